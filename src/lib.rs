@@ -1,0 +1,21 @@
+//! # synmove
+//!
+//! A muscle-driven, three-dimensional human body under the hierarchical control architecture of
+//! Walter, Günther, Haeufle & Schmitt (2021), *A geometry- and muscle-based control architecture
+//! for synthesising biological movement*, Biol Cybern 115:7–37.
+//!
+//! The crate is organised after the paper:
+//!
+//! - [`plant`]: the musculo-skeletal model of Sect. 2.1 (rigid bodies, MTUs, activation,
+//!   routing, passive joint torques, foot–ground contacts).
+//! - [`ode`]: the integrators (Shampine–Gordon variable-order Adams, Dormand–Prince 5(4)) with
+//!   dense output and event location.
+//! - [`model`]: model files (TOML), their validation, and the embedded default model.
+//!
+//! SI units and radians are used throughout; degrees appear only at file and plot edges.
+
+#![deny(missing_docs)]
+
+pub mod model;
+pub mod ode;
+pub mod plant;
