@@ -11,6 +11,7 @@
 //! - [`ode`]: the integrators (Shampine–Gordon variable-order Adams, Dormand–Prince 5(4)) with
 //!   dense output and event location.
 //! - [`model`]: model files (TOML), their validation, and the embedded default model.
+//! - [`report`]: figures, traces and metrics, written atomically.
 //!
 //! SI units and radians are used throughout; degrees appear only at file and plot edges.
 
@@ -19,3 +20,4 @@
 pub mod model;
 pub mod ode;
 pub mod plant;
+pub mod report;
