@@ -1,1 +1,599 @@
-//! Integrators.
+//! Integrators for the closed-loop system: the Shampine–Gordon variable-order Adams method
+//! ([`Adams`], S&G 1975, subroutines DE/STEP/INTRP) and Dormand–Prince 5(4) ([`DormandPrince`],
+//! the independent reference), both with dense output, event location with restart, scheduled
+//! time events, hard stops and a bounded history of past steps for delayed reads y(t − δ).
+//!
+//! This module owns the shared vocabulary: the system trait [`OdeSystem`], the integrator trait
+//! [`Integrator`], options, statistics and errors. The files below it own
+//!
+//! - `adams.rs`: DE/STEP/INTRP (modified divided differences, orders 1–12),
+//! - `dopri.rs`: Dormand–Prince 5(4) with Hairer's continuous extension,
+//! - `events.rs`: sign-change detection and the bracketing (Illinois) root finder,
+//! - `history.rs`: the ring buffer of past interpolants ([`History`]),
+//! - `driver.rs`: the output/event/restart loop shared by both methods.
+//!
+//! # Usage
+//!
+//! ```
+//! use synmove::ode::{Adams, History, Integrator, OdeOptions, OdeSystem, OutputMode};
+//!
+//! struct Decay;
+//! impl OdeSystem for Decay {
+//!     fn dim(&self) -> usize { 1 }
+//!     fn rhs(&mut self, _t: f64, y: &[f64], dydt: &mut [f64], _h: &History) { dydt[0] = -y[0]; }
+//! }
+//!
+//! let mut sys = Decay;
+//! let mut ode = Adams::new(1, OdeOptions::with_tol(1e-10, 1e-10)).expect("valid options");
+//! ode.init(&mut sys, 0.0, &[1.0]).expect("finite initial state");
+//! let mut y = [0.0];
+//! ode.advance(&mut sys, 1.0, OutputMode::Interpolate, &mut y).expect("smooth problem");
+//! assert!((y[0] - (-1.0f64).exp()).abs() < 1e-8);
+//! ```
+
+use std::borrow::Cow;
+
+mod adams;
+mod dopri;
+mod driver;
+mod events;
+mod history;
+
+pub use adams::Adams;
+pub use dopri::DormandPrince;
+pub use history::History;
+
+/// Highest order of the Adams method (S&G 1975: orders 1–12).
+pub const MAX_ORDER: usize = 12;
+
+/// Which sign changes of an event function count as events.
+///
+/// The sign of an event function value `g` is taken as negative for `g < 0` and positive for
+/// `g >= 0`; an exact zero therefore belongs to the positive side. This makes a crossing a
+/// property of two values and never counts one crossing twice.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Direction {
+    /// From negative to non-negative.
+    Rising,
+    /// From non-negative to negative.
+    Falling,
+    /// Either way.
+    #[default]
+    Both,
+}
+
+impl Direction {
+    /// Whether the change from `a` (earlier) to `b` (later) is a crossing in this direction.
+    #[must_use]
+    #[inline]
+    pub fn crosses(self, a: f64, b: f64) -> bool {
+        match self {
+            Direction::Rising => a < 0.0 && b >= 0.0,
+            Direction::Falling => a >= 0.0 && b < 0.0,
+            Direction::Both => (a < 0.0) != (b < 0.0),
+        }
+    }
+}
+
+/// What happened, passed to [`OdeSystem::on_event`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Event {
+    /// Event function `index` changed sign (in its direction).
+    State(usize),
+    /// A scheduled time event (see [`OdeSystem::next_time_event`]) was reached.
+    Time,
+}
+
+/// The handler's answer: go on or stop the integration at the event.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EventAction {
+    /// Restart at the event and continue towards the output time.
+    Continue,
+    /// Restart at the event, but return to the caller with [`Outcome::Stopped`].
+    Stop,
+}
+
+/// How the output time of [`Integrator::advance`] is approached.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum OutputMode {
+    /// Step past the output time and interpolate back (DE with positive `iflag`); the most
+    /// economical mode.
+    #[default]
+    Interpolate,
+    /// Never step past the output time (DE with negative `iflag`, `tcrit`): the last step is
+    /// shortened to end on it. Use this when the right-hand side is not defined, or changes,
+    /// beyond the output time.
+    HardStop,
+}
+
+/// Result of [`Integrator::advance`] or [`Integrator::step`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[must_use]
+pub enum Outcome {
+    /// The output time was reached; the output vector holds y(t).
+    Reached {
+        /// The output time.
+        t: f64,
+    },
+    /// [`Integrator::step`] took one step (which may have ended at an event that was handled).
+    Step {
+        /// End of the step (the event time if the step was cut at an event).
+        t: f64,
+    },
+    /// An event handler returned [`EventAction::Stop`]; the output vector (for `advance`) holds
+    /// the state at the event after the handler ran.
+    Stopped {
+        /// Time of the event.
+        t: f64,
+        /// The event whose handler asked to stop (the first one if several did).
+        event: Event,
+    },
+}
+
+impl Outcome {
+    /// The time the outcome refers to.
+    #[must_use]
+    pub fn t(&self) -> f64 {
+        match *self {
+            Outcome::Reached { t } | Outcome::Step { t } | Outcome::Stopped { t, .. } => t,
+        }
+    }
+}
+
+/// A system of first-order ODEs with discrete state that changes only at events.
+///
+/// The discrete state (contact flags, stick anchors, the current noise sample, ...) lives in the
+/// implementing type, not in `y`; it may change only in [`on_event`](OdeSystem::on_event). Between
+/// events [`rhs`](OdeSystem::rhs) must be a smooth function of `(t, y)`: the integrators restart
+/// at order 1 after every event, so derivative jumps there are harmless.
+pub trait OdeSystem {
+    /// Number of continuous states.
+    fn dim(&self) -> usize;
+
+    /// The right-hand side `dydt = f(t, y)`. Must not allocate in the hot loop.
+    ///
+    /// `history` gives read access to past states for delayed signals: call
+    /// [`History::eval_component`] or [`History::eval`] with `t - delay`. It is passed as an
+    /// argument (and not owned by the system) so that the integrator can hand out a shared
+    /// reference to its own history while it holds `&mut self`.
+    fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64], history: &History);
+
+    /// Number of event functions; constant for the life of the system.
+    fn n_events(&self) -> usize {
+        0
+    }
+
+    /// Fill `g` (length [`n_events`](OdeSystem::n_events)) with the event functions at `(t, y)`.
+    /// Events are the sign changes of `g[i]` in the direction of
+    /// [`event_direction`](OdeSystem::event_direction).
+    fn events(&mut self, t: f64, y: &[f64], g: &mut [f64]) {
+        let _ = (t, y, g);
+    }
+
+    /// Which sign changes of event function `index` count. Queried at every (re)start, so it may
+    /// depend on the discrete state.
+    fn event_direction(&self, index: usize) -> Direction {
+        let _ = index;
+        Direction::Both
+    }
+
+    /// Handle an event at time `t`: update the discrete state and, optionally, `y` (e.g. a
+    /// velocity jump). Called once per triggered event function, in index order, when several
+    /// trigger at the same (located) time.
+    fn on_event(&mut self, t: f64, y: &mut [f64], event: Event) -> EventAction {
+        let _ = (t, y, event);
+        EventAction::Continue
+    }
+
+    /// The earliest scheduled time event strictly after `t`, if any (e.g. the next 10 ms noise
+    /// update). The integrator never steps across it: it ends a step on it, calls
+    /// [`on_event`](OdeSystem::on_event) with [`Event::Time`] and restarts.
+    fn next_time_event(&self, t: f64) -> Option<f64> {
+        let _ = t;
+        None
+    }
+
+    /// Optional name of state component `index`, used in error messages.
+    fn state_name(&self, index: usize) -> Option<Cow<'_, str>> {
+        let _ = index;
+        None
+    }
+}
+
+/// A tolerance: one value for all components or one per component.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Tolerance {
+    /// The same value for every component.
+    Scalar(f64),
+    /// One value per component (length = dimension).
+    PerComponent(Vec<f64>),
+}
+
+impl Tolerance {
+    fn expand(&self, dim: usize, what: &'static str) -> Result<Vec<f64>, OdeError> {
+        let v = match self {
+            Tolerance::Scalar(x) => vec![*x; dim],
+            Tolerance::PerComponent(v) => {
+                if v.len() != dim {
+                    return Err(OdeError::InvalidOptions(what));
+                }
+                v.clone()
+            }
+        };
+        if v.iter().any(|x| !x.is_finite() || *x < 0.0) {
+            return Err(OdeError::InvalidOptions(what));
+        }
+        Ok(v)
+    }
+}
+
+/// Norm in which the weighted local error estimate is measured.
+///
+/// Each component's error is divided by its weight `rtol_i·|y_i| + atol_i` and the step is
+/// accepted when the norm of these ratios is at most 1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ErrorNorm {
+    /// Euclidean norm, as in S&G's STEP (and therefore as in the paper's integration). Strict for
+    /// large systems: a uniform error ε in all n components measures √n·ε.
+    #[default]
+    Euclidean,
+    /// Root mean square (Euclidean / √n), as in Hairer's codes; independent of the dimension.
+    Rms,
+}
+
+impl ErrorNorm {
+    /// Factor applied to the sum of squares before the square root.
+    pub(crate) fn sum_scale(self, dim: usize) -> f64 {
+        match self {
+            ErrorNorm::Euclidean => 1.0,
+            ErrorNorm::Rms => 1.0 / dim as f64,
+        }
+    }
+}
+
+/// Integrator options. The defaults are the paper's settings except for the maximum step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OdeOptions {
+    /// Relative tolerance (default 1e-6).
+    pub rtol: Tolerance,
+    /// Absolute tolerance (default 1e-6); must be positive in every component.
+    pub atol: Tolerance,
+    /// Maximum step size (default ∞; the paper uses 1 ms).
+    pub h_max: f64,
+    /// Initial step size; `None` lets the method choose (S&G: from the norm of the derivative).
+    pub h_init: Option<f64>,
+    /// Maximum number of steps per call of [`Integrator::advance`] (default 100 000).
+    pub max_steps: u64,
+    /// Time tolerance of event location in s (default 1e-10): the bracket around a root is
+    /// shrunk below this width; the event is placed at its late end.
+    pub event_tol: f64,
+    /// Number of sub-intervals of every step on which event functions are sampled (default 1:
+    /// only the step's endpoints). Values > 1 catch pairs of crossings inside one step.
+    pub event_samples: usize,
+    /// Iteration cap of the root finder (default 200; bisection guarantees convergence well
+    /// before that for any step/tolerance ratio up to 2^50).
+    pub max_root_iterations: usize,
+    /// Capacity of the history of past steps, in steps (default 0 = no history). Delayed reads
+    /// need `history_steps ≥ δ_max / h_min`; memory is `history_steps · dim · 14` floats for
+    /// Adams, `· 5` for Dormand–Prince.
+    pub history_steps: usize,
+    /// Norm of the weighted error estimate (default Euclidean, as in S&G).
+    pub norm: ErrorNorm,
+}
+
+impl Default for OdeOptions {
+    fn default() -> Self {
+        OdeOptions {
+            rtol: Tolerance::Scalar(1e-6),
+            atol: Tolerance::Scalar(1e-6),
+            h_max: f64::INFINITY,
+            h_init: None,
+            max_steps: 100_000,
+            event_tol: 1e-10,
+            event_samples: 1,
+            max_root_iterations: 200,
+            history_steps: 0,
+            norm: ErrorNorm::Euclidean,
+        }
+    }
+}
+
+impl OdeOptions {
+    /// Defaults with scalar tolerances.
+    #[must_use]
+    pub fn with_tol(rtol: f64, atol: f64) -> Self {
+        OdeOptions {
+            rtol: Tolerance::Scalar(rtol),
+            atol: Tolerance::Scalar(atol),
+            ..OdeOptions::default()
+        }
+    }
+
+    /// The paper's settings: rtol = atol = 1e-6, maximum step 1 ms.
+    #[must_use]
+    pub fn paper() -> Self {
+        OdeOptions {
+            h_max: 1e-3,
+            ..OdeOptions::with_tol(1e-6, 1e-6)
+        }
+    }
+
+    /// Check the options and expand the tolerances to `dim` components.
+    pub(crate) fn validate(&self, dim: usize) -> Result<(Vec<f64>, Vec<f64>), OdeError> {
+        if dim == 0 {
+            return Err(OdeError::InvalidOptions("dimension must be positive"));
+        }
+        let rtol = self
+            .rtol
+            .expand(dim, "rtol must be finite, >= 0, one per component")?;
+        let atol = self
+            .atol
+            .expand(dim, "atol must be finite, >= 0, one per component")?;
+        if atol.iter().any(|a| *a <= 0.0) {
+            return Err(OdeError::InvalidOptions(
+                "atol must be positive in every component",
+            ));
+        }
+        if self.h_max.is_nan() || self.h_max <= 0.0 {
+            return Err(OdeError::InvalidOptions("h_max must be positive"));
+        }
+        if let Some(h) = self.h_init
+            && !(h > 0.0 && h.is_finite())
+        {
+            return Err(OdeError::InvalidOptions(
+                "h_init must be positive and finite",
+            ));
+        }
+        if !(self.event_tol > 0.0 && self.event_tol.is_finite()) {
+            return Err(OdeError::InvalidOptions(
+                "event_tol must be positive and finite",
+            ));
+        }
+        if self.event_samples == 0 || self.max_root_iterations == 0 || self.max_steps == 0 {
+            return Err(OdeError::InvalidOptions(
+                "event_samples, max_root_iterations and max_steps must be positive",
+            ));
+        }
+        Ok((rtol, atol))
+    }
+}
+
+/// Counters of an integration (since construction or [`Integrator::reset_stats`]).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Accepted steps.
+    pub steps: u64,
+    /// Rejected step attempts.
+    pub rejected: u64,
+    /// Right-hand-side evaluations.
+    pub f_evals: u64,
+    /// Evaluations of the event-function vector (endpoint checks and root finding).
+    pub g_evals: u64,
+    /// State events handled (one per triggered event function).
+    pub events: u64,
+    /// Scheduled time events handled.
+    pub time_events: u64,
+    /// Fresh starts at order 1 after events (and the initial start).
+    pub restarts: u64,
+    /// Accepted steps by order: `order_histogram[k - 1]` counts steps of order k (1..=12);
+    /// Dormand–Prince steps count as order 5.
+    pub order_histogram: [u64; MAX_ORDER],
+    /// Number of times DE's stiffness test fired (50 consecutive steps at order ≤ 4, S&G 1975,
+    /// DE: `kle4`); the counter restarts after every warning and at every restart.
+    pub stiffness_warnings: u64,
+}
+
+/// Facts about the last accepted step, for diagnostics and tests.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepInfo {
+    /// Start of the step.
+    pub t_start: f64,
+    /// End of the step (before any cut at an event).
+    pub t_end: f64,
+    /// Order of the method used in the step.
+    pub order: usize,
+    /// Estimated local error in the weighted norm, in units of the tolerance (≤ 1 for an
+    /// accepted step). For Adams it is S&G's `err/eps`, the estimate of the order-k formula
+    /// (the result is the locally extrapolated order k+1 value).
+    pub error_estimate: f64,
+}
+
+/// Errors of the integrators, returned as values; the integrator must be re-initialised with
+/// [`Integrator::init`] after any of them.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OdeError {
+    /// The step size needed to meet the tolerance fell below 4·eps·|t| (S&G STEP, block 3).
+    #[error(
+        "step size underflow at t = {t}: h = {h:e}; the error is dominated by component {component}{}",
+        name_suffix(.name)
+    )]
+    StepSizeUnderflow {
+        /// Time of the last accepted point.
+        t: f64,
+        /// The rejected step size.
+        h: f64,
+        /// Component with the largest weighted error in the last attempt.
+        component: usize,
+        /// Its name, if the system provides names.
+        name: Option<String>,
+    },
+    /// More than the allowed number of steps in one call.
+    #[error(
+        "too many steps ({max_steps}) before reaching the output time, at t = {t}; the step is limited by component {component}{}{}",
+        name_suffix(.name),
+        if *.stiff { " (the problem appears stiff)" } else { "" }
+    )]
+    TooManySteps {
+        /// Time reached.
+        t: f64,
+        /// The limit.
+        max_steps: u64,
+        /// Component with the largest weighted error in the last step.
+        component: usize,
+        /// Its name, if the system provides names.
+        name: Option<String>,
+        /// Whether DE's stiffness test fired during the call.
+        stiff: bool,
+    },
+    /// The state became NaN or infinite.
+    #[error("non-finite state at t = {t}: component {component}{} = {value}", name_suffix(.name))]
+    NonFiniteState {
+        /// Time of the state.
+        t: f64,
+        /// First non-finite component.
+        component: usize,
+        /// Its name, if the system provides names.
+        name: Option<String>,
+        /// The offending value.
+        value: f64,
+    },
+    /// The right-hand side returned NaN or infinity.
+    #[error(
+        "non-finite derivative at t = {t}: component {component}{} = {value}",
+        name_suffix(.name)
+    )]
+    NonFiniteDerivative {
+        /// Time of the evaluation.
+        t: f64,
+        /// First non-finite component of the derivative.
+        component: usize,
+        /// Its name, if the system provides names.
+        name: Option<String>,
+        /// The offending value.
+        value: f64,
+    },
+    /// An event function returned NaN or infinity.
+    #[error("non-finite event function {index} at t = {t}")]
+    NonFiniteEvent {
+        /// Time of the evaluation.
+        t: f64,
+        /// Index of the event function.
+        index: usize,
+    },
+    /// The tolerances are too small for the machine precision (S&G STEP, block 0).
+    #[error(
+        "tolerances too small for machine precision at t = {t}; multiply them by at least {factor:.3}"
+    )]
+    ToleranceTooSmall {
+        /// Time of the attempt.
+        t: f64,
+        /// Factor by which the tolerances must grow.
+        factor: f64,
+    },
+    /// A delayed read went further back than the history holds.
+    #[error(
+        "history too short at t = {t}: y({requested}) was read, the history starts at {oldest}"
+    )]
+    HistoryUnderrun {
+        /// Time of the right-hand-side evaluation.
+        t: f64,
+        /// The time that was read.
+        requested: f64,
+        /// Oldest time available (NaN if the history is disabled).
+        oldest: f64,
+    },
+    /// [`OdeSystem::next_time_event`] returned a time not after the current one.
+    #[error("time event at {next} requested at t = {t}: time events must lie strictly ahead")]
+    InvalidTimeEvent {
+        /// Current time.
+        t: f64,
+        /// The returned time.
+        next: f64,
+    },
+    /// The output time lies before the range the integrator can still interpolate.
+    #[error("output time {tout} is before the current step [{t_lo}, {t_hi}]")]
+    OutputTimeOutOfRange {
+        /// Requested time.
+        tout: f64,
+        /// Start of the interpolation range.
+        t_lo: f64,
+        /// End of the interpolation range.
+        t_hi: f64,
+    },
+    /// Invalid options or arguments.
+    #[error("invalid input: {0}")]
+    InvalidOptions(&'static str),
+    /// [`Integrator::init`] has not been called (or an error occurred since).
+    #[error("integrator not initialised")]
+    NotInitialized,
+}
+
+fn name_suffix(name: &Option<String>) -> String {
+    match name {
+        Some(n) => format!(" ({n})"),
+        None => String::new(),
+    }
+}
+
+/// Name of component `i` as an owned string, for error values (cold path).
+pub(crate) fn component_name<S: OdeSystem + ?Sized>(sys: &S, i: usize) -> Option<String> {
+    sys.state_name(i).map(Cow::into_owned)
+}
+
+/// First non-finite entry of `v`, if any.
+#[inline]
+pub(crate) fn first_non_finite(v: &[f64]) -> Option<usize> {
+    // A sum is non-finite if any term is; check it first so the common case is one pass
+    // without branches per element.
+    let s: f64 = v.iter().map(|x| x * 0.0).sum();
+    if s == 0.0 {
+        None
+    } else {
+        v.iter().position(|x| !x.is_finite())
+    }
+}
+
+/// A numerical integrator for an [`OdeSystem`].
+///
+/// Forward integration only. The typical loop calls [`advance`](Integrator::advance) once per
+/// output time (e.g. every 10 ms for a 100 Hz recorder); events and time events are handled
+/// inside the call.
+pub trait Integrator {
+    /// Dimension of the state.
+    fn dim(&self) -> usize;
+
+    /// Start at `(t0, y0)`: clears the history, evaluates the event functions and the first
+    /// scheduled time event. Must be called before [`advance`](Integrator::advance) and after
+    /// any error.
+    fn init<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t0: f64,
+        y0: &[f64],
+    ) -> Result<(), OdeError>;
+
+    /// Integrate to `tout` and write y(tout) into `yout`, handling all events with time ≤ `tout`
+    /// on the way. Returns early with [`Outcome::Stopped`] if a handler asks to stop.
+    fn advance<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        tout: f64,
+        mode: OutputMode,
+        yout: &mut [f64],
+    ) -> Result<Outcome, OdeError>;
+
+    /// Take one step, not beyond `t_max` (a hard limit), handling an event in it. Returns
+    /// [`Outcome::Step`] with the end of the step (or of the cut step), [`Outcome::Stopped`],
+    /// or [`Outcome::Reached`] if the integrator already is at `t_max`.
+    fn step<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, t_max: f64)
+    -> Result<Outcome, OdeError>;
+
+    /// Dense output: y(t) for `t` inside the current step (INTRP for Adams). Fails outside.
+    fn dense_output(&self, t: f64, out: &mut [f64]) -> Result<(), OdeError>;
+
+    /// Current time of the integrator: end of the last step, or the event time if the last step
+    /// was cut at an event that is still to be handled.
+    fn t(&self) -> f64;
+
+    /// Facts about the last accepted step.
+    fn last_step(&self) -> StepInfo;
+
+    /// The history of past steps (for delayed reads outside the right-hand side).
+    fn history(&self) -> &History;
+
+    /// Counters.
+    fn stats(&self) -> &Stats;
+
+    /// Reset the counters to zero.
+    fn reset_stats(&mut self);
+}
