@@ -222,7 +222,7 @@ impl EventLocator {
                 last = Side::Lo;
             }
             bisect = false;
-            if iter % 4 == 0 {
+            if iter.is_multiple_of(4) {
                 if t_hi - t_lo > 0.5 * width_ref {
                     bisect = true;
                 }
