@@ -1,1 +1,4 @@
 //! Plant.
+
+pub mod activation;
+pub mod muscle;

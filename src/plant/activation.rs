@@ -1,0 +1,175 @@
+//! Hatze's activation dynamics in the form of Walter et al. (2021), Appendix A.2
+//! (Rockenfeller & Günther 2018): the Ca²⁺ state γ follows the stimulation u through a
+//! first-order lag, and the CE's activity a is a length-dependent sigmoid of γ.
+//!
+//! ```text
+//! γ̇ = M_H (u − γ)                                              (56)
+//! a(γ, l_CE) = (a0 + ϑ) / (1 + ϑ),  ϑ = (γ ϖ(l_CE))^ν,
+//!     ϖ(l_CE) = ϖ_opt · l_CE / l_CEopt                          (57)
+//! ∂a/∂l_CE = (1 − a0) ∂ϑ/∂l_CE / (1 + ϑ)²,  ∂ϑ/∂l_CE = ν ϑ / l_CE       (58, 59)
+//! ∂a/∂γ    = (1 − a0) ∂ϑ/∂γ    / (1 + ϑ)²,  ∂ϑ/∂γ    = ν ϑ / γ          (60)
+//! j^uλ = du/dl_CE |_(a_ss) = −(∂a/∂l_CE)/(∂a/∂γ) |_(γ = u) = −u / l_CE  (81)
+//! ```
+//!
+//! Conventions and edge cases:
+//!
+//! - The stimulation is clamped to [0, 1] before it enters (56) and the steady state.
+//! - A slightly negative γ (integration overshoot) is treated as γ = 0, so that ϑ = 0 and
+//!   a = a0; γ itself is never altered. With ϑ ≥ 0 the activity stays in [a0, 1).
+//! - ∂ϑ/∂γ is evaluated as ν ϖ (γ ϖ)^(ν−1), which is also valid at γ = 0 (0 for ν > 1,
+//!   ϖ for ν = 1, +∞ for ν < 1).
+//!
+//! This module owns only the activation law; the MTU force laws are in
+//! [`crate::plant::muscle`].
+
+// `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+/// The activation parameters shared by all MTUs of a model (model file table `[muscle_model]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActivationParams {
+    /// M_H [1/s], the rate constant of (56).
+    pub m_h: f64,
+    /// a0 [–], the resting activity (the activity at γ = 0).
+    pub a0: f64,
+    /// ν [–], the exponent of the sigmoid (57).
+    pub nu: f64,
+    /// ϖ_opt [–] = γ_C ρ0, the sigmoid's scale at l_CE = l_CEopt.
+    pub varpi_opt: f64,
+}
+
+impl Default for ActivationParams {
+    /// The values of the default model: M_H = 11.3 1/s, a0 = 0.005, ν = 3, ϖ_opt = 4.45
+    /// (Rockenfeller et al. 2015, fit for ν = 3; see `MODEL.md` §2).
+    fn default() -> Self {
+        Self {
+            m_h: 11.3,
+            a0: 0.005,
+            nu: 3.0,
+            varpi_opt: 4.45,
+        }
+    }
+}
+
+/// The activity and its partial derivatives at one (γ, l_CE).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Activity {
+    /// a [–], in [a0, 1).
+    pub a: f64,
+    /// ∂a/∂l_CE [1/m] at constant γ (58, 59).
+    pub da_dl_ce: f64,
+    /// ∂a/∂γ [–] at constant l_CE (60).
+    pub da_dgamma: f64,
+    /// ϑ = (γ ϖ)^ν [–], the sigmoid's argument.
+    pub theta: f64,
+}
+
+impl ActivationParams {
+    /// γ̇ = M_H (u − γ) (56), with u clamped to [0, 1]. Units: 1/s.
+    #[must_use]
+    #[inline]
+    pub fn gamma_dot(&self, u: f64, gamma: f64) -> f64 {
+        self.m_h * (u.clamp(0.0, 1.0) - gamma)
+    }
+
+    /// The activity a(γ, l_CE) (57) with ∂a/∂l_CE (58, 59) and ∂a/∂γ (60).
+    ///
+    /// `l_ce` and `l_ce_opt` in metres, `l_ce` > 0 (the caller checks; the MTU model rejects
+    /// l_CE ≤ 0 before it gets here).
+    #[must_use]
+    #[inline]
+    pub fn activity(&self, gamma: f64, l_ce: f64, l_ce_opt: f64) -> Activity {
+        let gamma = gamma.max(0.0);
+        let varpi = self.varpi_opt * l_ce / l_ce_opt;
+        let theta = (gamma * varpi).powf(self.nu);
+        let one_theta = 1.0 + theta;
+        let a = (self.a0 + theta) / one_theta;
+        let da_dtheta = (1.0 - self.a0) / (one_theta * one_theta);
+        let dtheta_dl = self.nu * theta / l_ce;
+        let dtheta_dgamma = if gamma > 0.0 {
+            self.nu * theta / gamma
+        } else if self.nu > 1.0 {
+            0.0
+        } else if self.nu == 1.0 {
+            varpi
+        } else {
+            f64::INFINITY
+        };
+        Activity {
+            a,
+            da_dl_ce: da_dtheta * dtheta_dl,
+            da_dgamma: da_dtheta * dtheta_dgamma,
+            theta,
+        }
+    }
+
+    /// The steady state of (56, 57): γ = u (clamped to [0, 1]), a = a_ss(u, l_CE), with
+    /// ∂a_ss/∂l_CE and ∂a_ss/∂u (= ∂a/∂γ at γ = u).
+    #[must_use]
+    #[inline]
+    pub fn steady_state(&self, u: f64, l_ce: f64, l_ce_opt: f64) -> Activity {
+        self.activity(u.clamp(0.0, 1.0), l_ce, l_ce_opt)
+    }
+
+    /// The stimulation u whose steady-state activity at `l_ce` is `a` (the inverse of
+    /// [`steady_state`](Self::steady_state) in u): u = ϑ^(1/ν) / ϖ(l_CE) with
+    /// ϑ = (a − a0)/(1 − a).
+    ///
+    /// `None` when no u in [0, 1] gives this activity (a < a0, a ≥ 1, or the required u
+    /// exceeds 1).
+    #[must_use]
+    pub fn stimulation_for_activity(&self, a: f64, l_ce: f64, l_ce_opt: f64) -> Option<f64> {
+        if !(a >= self.a0 && a < 1.0 && l_ce > 0.0) {
+            return None;
+        }
+        let theta = (a - self.a0) / (1.0 - a);
+        let u = theta.powf(1.0 / self.nu) / (self.varpi_opt * l_ce / l_ce_opt);
+        (u <= 1.0).then_some(u)
+    }
+}
+
+/// The length–stimulation Jacobian entry j^uλ = −u / l_CE [1/m] (27, 81): the change of the
+/// stimulation that keeps the steady-state activity constant when the CE length changes.
+#[must_use]
+#[inline]
+pub fn j_u_lambda(u: f64, l_ce: f64) -> f64 {
+    -u / l_ce
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn activity_is_a0_at_zero_gamma_and_tends_to_one() {
+        let p = ActivationParams::default();
+        let z = p.activity(0.0, 0.1, 0.1);
+        assert_eq!(z.a, p.a0);
+        assert_eq!(z.da_dgamma, 0.0);
+        let neg = p.activity(-1e-3, 0.1, 0.1);
+        assert_eq!(neg.a, p.a0);
+        let hi = p.activity(1.0, 0.1, 0.1);
+        assert!(hi.a > 0.98 && hi.a < 1.0);
+    }
+
+    #[test]
+    fn stimulation_for_activity_inverts_the_steady_state() {
+        let p = ActivationParams::default();
+        for &u in &[0.01, 0.1, 0.3, 0.9] {
+            let a = p.steady_state(u, 0.11, 0.1).a;
+            let back = p
+                .stimulation_for_activity(a, 0.11, 0.1)
+                .expect("invertible");
+            assert!((back - u).abs() < 1e-12, "{u} -> {a} -> {back}");
+        }
+        assert_eq!(p.stimulation_for_activity(p.a0 / 2.0, 0.1, 0.1), None);
+        assert_eq!(p.stimulation_for_activity(1.0, 0.1, 0.1), None);
+    }
+
+    #[test]
+    fn gamma_dot_clamps_the_stimulation() {
+        let p = ActivationParams::default();
+        assert_eq!(p.gamma_dot(2.0, 0.5), p.gamma_dot(1.0, 0.5));
+        assert_eq!(p.gamma_dot(-1.0, 0.5), p.gamma_dot(0.0, 0.5));
+    }
+}

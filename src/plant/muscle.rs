@@ -1,0 +1,1281 @@
+//! The extended Hill-type muscle–tendon unit (MTU) of Haeufle et al. (2014), J Biomech
+//! 47:1531, as used by Walter et al. (2021), Sect. 2.1(b) and Appendix A.1: a contractile
+//! element (CE) with a parallel elastic element (PEE), in series with a serial elastic (SEE)
+//! and a serial damping element (SDE).
+//!
+//! This module owns the force laws, the CE contraction velocity (5), the static equilibrium and
+//! every derivative the controller's Jacobians use (Appendix B.1, D). It knows nothing about
+//! paths or joints: its inputs are lengths, velocities and the activity of one MTU.
+//!
+//! # Equations (numbers of Walter et al. 2021)
+//!
+//! With F = F_max, L = l_CEopt, y = l_CE/L − 1 and the limb (asc for l_CE < L, des otherwise):
+//!
+//! ```text
+//! F_isom = exp(−|y / ΔW_limb|^ν_limb)                                         (49)
+//! ∂F_isom/∂l_CE = −ν_limb F_isom |y/ΔW_limb|^ν_limb / (y L)                    (50)
+//! A_rel = A_rel0 · L_A · Q_A,  L_A = 1 (l_CE < L) or F_isom,  Q_A = (1 + 3a)/4
+//! B_rel = B_rel0 · (3 + 4a)/7
+//! F_CE = F ((a F_isom + A_rel) / (1 − l̇_CE/(B_rel L)) − A_rel)       l̇_CE ≤ 0 (48)
+//!   eccentric (l̇_CE > 0): the same with A_rel,e = −F_ecc a F_isom,
+//!   B_rel,e = a F_isom (1 − F_ecc) B_rel / ((a F_isom + A_rel) S_ecc)
+//! F_PEE = K_PEE (l_CE − l_PEE0)^ν_PEE for l_CE ≥ l_PEE0, else 0,
+//!   K_PEE = F_PEE,rel F / (L (ΔW_des + 1 − L_PEE0))^ν_PEE, l_PEE0 = L_PEE0 L  (51, 52)
+//! F_SEE = 0                                      l_SEE ≤ l_SEE0
+//!       = K_SEEnl (l_SEE − l_SEE0)^ν_SEE          l_SEE0 < l_SEE < l_SEEnll
+//!       = ΔF_SEE0 + K_SEEl (l_SEE − l_SEEnll)     l_SEE ≥ l_SEEnll          (53, 54)
+//!   l_SEEnll = (1 + ΔU_SEEnll) l_SEE0, ν_SEE = ΔU_SEEnll/ΔU_SEEl,
+//!   K_SEEnl = ΔF_SEE0/(ΔU_SEEnll l_SEE0)^ν_SEE, K_SEEl = ΔF_SEE0/(ΔU_SEEl l_SEE0)
+//! F_SDE = D_max ((1 − R_SDE)(F_CE + F_PEE)/F + R_SDE)(l̇_MTU − l̇_CE)              (55)
+//! F_MTU = F_CE + F_PEE = F_SEE + F_SDE                                          (4)
+//! ```
+//!
+//! The printed (50) has l_CE² in its denominator; differentiating (49) gives L² (the form above
+//! is the same expression simplified), and the finite-difference tests confirm it.
+//!
+//! # Which A_rel, B_rel enter D_max
+//!
+//! The paper writes D_max = D_SDE F A_rel/(L B_rel); the authors' reference code uses the base
+//! constants, D_max = D_SDE F A_rel0/(L B_rel0), a constant per MTU. That is the default here
+//! ([`SdeHill::Base`]). [`SdeHill::Current`] uses the concentric A_rel(l_CE, a), B_rel(a) of
+//! the current state instead (it lowers D_max by about a third at low activity); both
+//! branches of the force–velocity relation then share that value so that F_SDE stays
+//! continuous at l̇_CE = 0.
+//!
+//! # The CE velocity (5): root of a quadratic
+//!
+//! Multiplying (4) by B L (1 − l̇_CE/(B L)) turns it into C2 v² + C1 v + C0 = 0 in v = l̇_CE,
+//! with w = l̇_MTU, A = A_rel, B = B_rel, P = F_PEE, S = F_SEE, d = D_max, R = R_SDE:
+//!
+//! ```text
+//! D0 = B L d (R + (1 − R)(a F_isom + P/F))
+//! C2 = d (R − (A − P/F)(1 − R))
+//! C1 = −C2 w − D0 − S + P − F A
+//! C0 = D0 w + B L (S − P − F a F_isom)
+//! ```
+//!
+//! (the sign convention of the reference code). Root selection, as in the reference code:
+//! the concentric root v_c = (−C1 − √Δ)/(2 C2) with the concentric A_rel, B_rel; if v_c > 0
+//! (or the concentric discriminant Δ is negative), the equation is re-solved with A_rel,e,
+//! B_rel,e and the eccentric root v_e = (−C1 + √Δ)/(2 C2) is taken. On each branch the
+//! residual (4) as a function of v tends to +∞ at both ends of the physical interval
+//! (v < B L concentric) or changes sign once (v > B_e L eccentric); the chosen root is the
+//! larger of the two roots where both lie on the physical side, i.e. the one with a positive
+//! CE force, and the smaller one otherwise. Both roots are evaluated in the cancellation-free
+//! form (2 C0/(−C1 ± √Δ) or (−C1 ∓ √Δ)/(2 C2), whichever has no subtraction), so the root
+//! stays accurate when C2 → 0 (the linear limit, e.g. D_SDE = 0). Both branches give v = 0 at
+//! the same state, so l̇_CE is continuous in l̇_MTU across v = 0.
+//!
+//! # Degenerate cases (each returns a value that is right, or an error)
+//!
+//! - l_CE ≤ 0 or non-finite: [`MtuError::NonPositiveCeLength`] / [`MtuError::NonFinite`].
+//! - l_CE > l_MTU (negative SEE length): [`MtuError::CeLongerThanMtu`].
+//! - a outside [0, 1]: [`MtuError::ActivityOutOfRange`].
+//! - Slack tendon (l_SEE ≤ l_SEE0): F_SEE = 0 and the equation is solved as usual; the SDE
+//!   still acts (as in the reference code), so l̇_CE stays finite and F_MTU = F_SDE. Without
+//!   damping (D_SDE = 0) a slack tendon with a stretched PEE has no finite solution and gives
+//!   [`MtuError::NoVelocityRoot`].
+//! - a F_isom = 0 (a0 = 0 and γ = 0): the eccentric hyperbola degenerates (B_rel,e = 0); the CE
+//!   force is then exactly 0 for every l̇_CE ≥ 0 and the linear equation P = S + F_SDE is
+//!   solved instead ([`Branch::Passive`]). The concentric branch stays regular (B_rel > 0).
+//! - Negative discriminant on the concentric branch: no concentric root exists, the eccentric
+//!   branch is tried. The reference code returns l̇_CE = 0 here; this module does not.
+//! - No root on the physical side of either branch (only at SEE velocities far beyond
+//!   physiology, |l̇_SEE| ≳ F/(d(1 − R)) ≈ 30 L/s): [`MtuError::NoVelocityRoot`].
+//!
+//! # Quasi-static derivatives (Appendix B.1, D)
+//!
+//! At v = 0 and fixed γ, F_CE + F_PEE = F a(γ, l_CE) F_isom + F_PEE, so
+//! ∂F_MTU/∂l_CE = F (∂a/∂l_CE F_isom + a ∂F_isom/∂l_CE) + ∂F_PEE/∂l_CE (as used in (41), (86)),
+//! ∂l_SEE/∂l_CE = (∂F_MTU/∂l_CE) / (∂F_SEE/∂l_SEE) (74), and the SDE-corrected form
+//! (1 − D_SDE)·(74) (76); see [`QuasiStatic`].
+//!
+//! The hot path ([`MtuParams::contraction`], [`MtuParams::evaluate`]) allocates nothing and
+//! returns small `Copy` structs.
+
+// `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use crate::plant::activation::{ActivationParams, Activity};
+
+/// Which Hill parameters enter D_max = D_SDE F A_rel/(L B_rel) of the SDE (55).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SdeHill {
+    /// The base constants A_rel0, B_rel0 (the reference code; D_max constant per MTU).
+    #[default]
+    Base,
+    /// The concentric A_rel(l_CE, a), B_rel(a) of the current state (the paper's notation).
+    Current,
+}
+
+/// The MTU parameters shared by all MTUs of a model (dimensionless, relative to each MTU's
+/// F_max, l_CEopt and l_SEE0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MuscleParameterSet {
+    /// ΔW_asc [–], width of the ascending limb of (49).
+    pub delta_w_asc: f64,
+    /// ΔW_des [–], width of the descending limb of (49).
+    pub delta_w_des: f64,
+    /// ν_asc [–], exponent of the ascending limb.
+    pub nu_asc: f64,
+    /// ν_des [–], exponent of the descending limb.
+    pub nu_des: f64,
+    /// A_rel0 [–], the Hill constant A_rel at a = 1, l_CE ≤ l_CEopt.
+    pub a_rel0: f64,
+    /// B_rel0 [1/s], the Hill constant B_rel at a = 1.
+    pub b_rel0: f64,
+    /// S_ecc [–], ratio of the eccentric to the concentric slope of F_CE(l̇_CE) at 0.
+    pub s_ecc: f64,
+    /// F_ecc [–], the eccentric force asymptote relative to a F_isom F_max.
+    pub f_ecc: f64,
+    /// L_PEE0 [–], the PEE slack length relative to l_CEopt.
+    pub l_pee0_rel: f64,
+    /// ν_PEE [–], exponent of (51).
+    pub nu_pee: f64,
+    /// F_PEE [–], the PEE force at l_CE = (1 + ΔW_des) l_CEopt relative to F_max.
+    pub f_pee_rel: f64,
+    /// ΔU_SEEnll [–], SEE strain at the nonlinear–linear transition.
+    pub delta_u_see_nll: f64,
+    /// ΔU_SEEl [–], additional strain of the linear part that adds ΔF_SEE0.
+    pub delta_u_see_l: f64,
+    /// ΔF_SEE0 [–], SEE force at the transition relative to F_max.
+    pub delta_f_see0_rel: f64,
+    /// D_SDE [–], the dimensionless SDE damping.
+    pub d_sde: f64,
+    /// R_SDE [–], the minimum SDE damping relative to D_max.
+    pub r_sde: f64,
+    /// Which A_rel, B_rel enter D_max.
+    pub sde_hill: SdeHill,
+}
+
+impl MuscleParameterSet {
+    /// The "standard" set of the authors' reference code (`MODEL.md` §2), consistent with the
+    /// paper's A_rel = 0.2, B_rel = 2 1/s. The default.
+    pub const STANDARD: Self = Self {
+        delta_w_asc: 0.45,
+        delta_w_des: 0.45,
+        nu_asc: 3.0,
+        nu_des: 1.5,
+        a_rel0: 0.2,
+        b_rel0: 2.0,
+        s_ecc: 2.0,
+        f_ecc: 1.5,
+        l_pee0_rel: 0.95,
+        nu_pee: 2.5,
+        f_pee_rel: 2.0,
+        delta_u_see_nll: 0.0425,
+        delta_u_see_l: 0.017,
+        delta_f_see0_rel: 0.4,
+        d_sde: 0.3,
+        r_sde: 0.01,
+        sde_hill: SdeHill::Base,
+    };
+
+    /// The set of Haeufle et al. (2014) (their supplementary parameter file): ΔW = 0.35,
+    /// A_rel0 = 0.25, B_rel0 = 2.25 1/s, L_PEE0 = 0.9; ΔF_SEE0 = 568 N for F_max = 1420 N,
+    /// i.e. 0.4 F_max; the rest as in [`STANDARD`](Self::STANDARD).
+    pub const HAEUFLE2014: Self = Self {
+        delta_w_asc: 0.35,
+        delta_w_des: 0.35,
+        nu_asc: 3.0,
+        nu_des: 1.5,
+        a_rel0: 0.25,
+        b_rel0: 2.25,
+        s_ecc: 2.0,
+        f_ecc: 1.5,
+        l_pee0_rel: 0.9,
+        nu_pee: 2.5,
+        f_pee_rel: 2.0,
+        delta_u_see_nll: 0.0425,
+        delta_u_see_l: 0.017,
+        delta_f_see0_rel: 0.4,
+        d_sde: 0.3,
+        r_sde: 0.01,
+        sde_hill: SdeHill::Base,
+    };
+
+    /// The set of a given name: `"standard"` or `"haeufle2014"`.
+    #[must_use]
+    pub fn by_name(name: &str) -> Option<Self> {
+        match name {
+            "standard" => Some(Self::STANDARD),
+            "haeufle2014" => Some(Self::HAEUFLE2014),
+            _ => None,
+        }
+    }
+
+    /// ν_SEE = ΔU_SEEnll / ΔU_SEEl, which makes F_SEE C¹ at l_SEEnll.
+    #[must_use]
+    pub fn nu_see(&self) -> f64 {
+        self.delta_u_see_nll / self.delta_u_see_l
+    }
+
+    /// Every non-physical value, as (parameter name, message). Empty when the set is usable.
+    #[must_use]
+    pub fn problems(&self) -> Vec<(&'static str, String)> {
+        let mut p = Vec::new();
+        let mut positive = |name: &'static str, v: f64| {
+            if !(v.is_finite() && v > 0.0) {
+                p.push((name, format!("must be finite and > 0 (got {v})")));
+            }
+        };
+        positive("delta_w_asc", self.delta_w_asc);
+        positive("delta_w_des", self.delta_w_des);
+        positive("nu_asc", self.nu_asc);
+        positive("nu_des", self.nu_des);
+        positive("a_rel0", self.a_rel0);
+        positive("b_rel0", self.b_rel0);
+        positive("s_ecc", self.s_ecc);
+        positive("l_pee0", self.l_pee0_rel);
+        positive("delta_u_see_nll", self.delta_u_see_nll);
+        positive("delta_u_see_l", self.delta_u_see_l);
+        positive("delta_f_see0", self.delta_f_see0_rel);
+        if !(self.f_ecc.is_finite() && self.f_ecc > 1.0) {
+            p.push((
+                "f_ecc",
+                format!(
+                    "must be finite and > 1 (the eccentric force exceeds the isometric one; got {})",
+                    self.f_ecc
+                ),
+            ));
+        }
+        if !(self.nu_pee.is_finite() && self.nu_pee >= 1.0) {
+            p.push((
+                "nu_pee",
+                format!(
+                    "must be finite and >= 1 (finite PEE stiffness at slack; got {})",
+                    self.nu_pee
+                ),
+            ));
+        }
+        if !(self.f_pee_rel.is_finite() && self.f_pee_rel >= 0.0) {
+            p.push((
+                "f_pee",
+                format!("must be finite and >= 0 (got {})", self.f_pee_rel),
+            ));
+        }
+        if self.l_pee0_rel.is_finite()
+            && self.delta_w_des.is_finite()
+            && self.l_pee0_rel >= 1.0 + self.delta_w_des
+        {
+            p.push((
+                "l_pee0",
+                format!(
+                    "must be < 1 + delta_w_des = {} (K_PEE is defined by the force at that length; got {})",
+                    1.0 + self.delta_w_des,
+                    self.l_pee0_rel
+                ),
+            ));
+        }
+        let nu_see = self.nu_see();
+        if self.delta_u_see_nll > 0.0 && self.delta_u_see_l > 0.0 && !(nu_see >= 1.0) {
+            p.push((
+                "delta_u_see_nll",
+                format!(
+                    "delta_u_see_nll / delta_u_see_l = nu_SEE must be >= 1 (finite SEE stiffness at slack; got {nu_see})"
+                ),
+            ));
+        }
+        if !(self.d_sde.is_finite() && self.d_sde >= 0.0) {
+            p.push((
+                "d_sde",
+                format!("must be finite and >= 0 (got {})", self.d_sde),
+            ));
+        }
+        if !(self.r_sde.is_finite() && (0.0..=1.0).contains(&self.r_sde)) {
+            p.push(("r_sde", format!("must be in [0, 1] (got {})", self.r_sde)));
+        }
+        p
+    }
+}
+
+impl Default for MuscleParameterSet {
+    fn default() -> Self {
+        Self::STANDARD
+    }
+}
+
+/// An MTU that cannot be evaluated at the given state, or a quantity that does not exist there.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum MtuError {
+    /// l_CE ≤ 0 (or NaN): the force laws are undefined.
+    #[error("CE length {l_ce} m is not positive")]
+    NonPositiveCeLength {
+        /// The offending l_CE [m].
+        l_ce: f64,
+    },
+    /// An input is NaN or infinite.
+    #[error("{what} is not finite ({value})")]
+    NonFinite {
+        /// Which input.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The activity lies outside [0, 1].
+    #[error("activity {a} is outside [0, 1]")]
+    ActivityOutOfRange {
+        /// The offending activity.
+        a: f64,
+    },
+    /// l_CE > l_MTU: the SEE would have a negative length.
+    #[error("CE length {l_ce} m exceeds the MTU length {l_mtu} m")]
+    CeLongerThanMtu {
+        /// l_CE [m].
+        l_ce: f64,
+        /// l_MTU [m].
+        l_mtu: f64,
+    },
+    /// The force equilibrium (4) has no root on the physical side of either branch.
+    #[error(
+        "no CE velocity satisfies the force equilibrium at l_CE = {l_ce} m, l_MTU = {l_mtu} m, \
+         l̇_MTU = {l_mtu_dot} m/s, a = {a}"
+    )]
+    NoVelocityRoot {
+        /// l_CE [m].
+        l_ce: f64,
+        /// l_MTU [m].
+        l_mtu: f64,
+        /// l̇_MTU [m/s].
+        l_mtu_dot: f64,
+        /// a [–].
+        a: f64,
+    },
+    /// ∂l_SEE/∂l_CE (74) does not exist: the tendon is slack (∂F_SEE/∂l_SEE = 0).
+    #[error("the tendon is slack (zero SEE stiffness): dl_SEE/dl_CE is unbounded")]
+    SlackTendon,
+    /// ∂F_SEE/∂l_SEE + ∂F_MTU/∂l_CE = 0: the quasi-static length split is singular.
+    #[error("SEE and CE stiffnesses cancel: the quasi-static length split is singular")]
+    SingularStiffness,
+    /// The MTU is not longer than its tendon slack length, so no SEE force can hold the CE.
+    #[error("MTU length {l_mtu} m is not longer than the tendon slack length {l_see0} m")]
+    MtuShorterThanSlack {
+        /// l_MTU [m].
+        l_mtu: f64,
+        /// l_SEE0 [m].
+        l_see0: f64,
+    },
+    /// No l_CE in (0, l_MTU − l_SEE0] satisfies the static equilibrium.
+    #[error("no static equilibrium for l_MTU = {l_mtu} m, γ = {gamma}")]
+    NoStaticEquilibrium {
+        /// l_MTU [m].
+        l_mtu: f64,
+        /// γ [–].
+        gamma: f64,
+    },
+    /// The MTU is not longer than l_CEopt, so the l_SEE0 rule has no positive solution.
+    #[error("MTU length {l_mtu} m is not longer than l_CEopt = {l_ce_opt} m")]
+    MtuShorterThanOptimalCe {
+        /// l_MTU [m].
+        l_mtu: f64,
+        /// l_CEopt [m].
+        l_ce_opt: f64,
+    },
+}
+
+/// A parameter value that makes an MTU non-physical.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("MTU parameter `{name}` {message}")]
+pub struct InvalidParameter {
+    /// The parameter's model-file name.
+    pub name: &'static str,
+    /// What is wrong.
+    pub message: String,
+}
+
+/// One MTU's parameters with every derived constant precomputed (Model, immutable).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MtuParams {
+    set: MuscleParameterSet,
+    f_max: f64,
+    l_ce_opt: f64,
+    l_see0: f64,
+    // Derived.
+    l_pee0: f64,
+    k_pee: f64,
+    l_see_nll: f64,
+    nu_see: f64,
+    k_see_nl: f64,
+    k_see_l: f64,
+    delta_f_see0: f64,
+    d_max_base: f64,
+}
+
+/// Which branch of the force–velocity relation the CE velocity lies on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Branch {
+    /// l̇_CE ≤ 0, the concentric hyperbola (48).
+    Concentric,
+    /// l̇_CE > 0, the eccentric hyperbola (A_rel,e, B_rel,e).
+    Eccentric,
+    /// l̇_CE ≥ 0 with a F_isom = 0: no CE force at all.
+    Passive,
+}
+
+/// The velocity-independent quantities of one MTU at (l_CE, l_MTU, a).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ElementForces {
+    /// l_SEE = l_MTU − l_CE [m].
+    pub l_see: f64,
+    /// F_isom [–] (49).
+    pub f_isom: f64,
+    /// ∂F_isom/∂l_CE [1/m] (50).
+    pub df_isom_dl_ce: f64,
+    /// F_PEE [N] (51).
+    pub f_pee: f64,
+    /// ∂F_PEE/∂l_CE [N/m] (52).
+    pub df_pee_dl_ce: f64,
+    /// F_SEE [N] (53).
+    pub f_see: f64,
+    /// ∂F_SEE/∂l_SEE [N/m] (54).
+    pub df_see_dl_see: f64,
+    /// Concentric A_rel(l_CE, a) [–].
+    pub a_rel: f64,
+    /// Concentric B_rel(a) [1/s].
+    pub b_rel: f64,
+    /// D_max [N s/m] of the SDE at this state.
+    pub d_max: f64,
+}
+
+/// The CE velocity (5) and the forces of (4) at one state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Contraction {
+    /// l̇_CE [m/s].
+    pub l_ce_dot: f64,
+    /// F_CE [N] (48).
+    pub f_ce: f64,
+    /// F_SDE [N] (55).
+    pub f_sde: f64,
+    /// F_MTU = F_SEE + F_SDE [N] (4).
+    pub f_mtu: f64,
+    /// The branch l̇_CE lies on.
+    pub branch: Branch,
+    /// The velocity-independent parts.
+    pub elements: ElementForces,
+}
+
+/// The CE force at a given velocity and its slope.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CeForce {
+    /// F_CE [N].
+    pub f_ce: f64,
+    /// ∂F_CE/∂l̇_CE [N s/m] at constant l_CE, a.
+    pub df_ce_dv: f64,
+    /// The branch.
+    pub branch: Branch,
+}
+
+/// Which form of ∂l_SEE/∂l_CE to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SeeCeRatio {
+    /// The quasi-static ratio (74).
+    #[default]
+    QuasiStatic,
+    /// The SDE-corrected ratio (76) = (1 − D_SDE)·(74).
+    SdeCorrected,
+}
+
+/// Quasi-static stiffnesses of one MTU at (l_CE, l_MTU, γ) (Appendix B.1, D).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QuasiStatic {
+    /// ∂F_MTU/∂l_CE [N/m] = F (∂a/∂l_CE F_isom + a ∂F_isom/∂l_CE) + ∂F_PEE/∂l_CE at fixed γ,
+    /// l̇_CE = 0 (as used in (41), (86)).
+    pub df_mtu_dl_ce: f64,
+    /// ∂F_SEE/∂l_SEE [N/m] (54).
+    pub df_see_dl_see: f64,
+    /// D_SDE [–] of this MTU, for (76).
+    pub d_sde: f64,
+}
+
+impl QuasiStatic {
+    fn factor(&self, form: SeeCeRatio) -> f64 {
+        match form {
+            SeeCeRatio::QuasiStatic => 1.0,
+            SeeCeRatio::SdeCorrected => 1.0 - self.d_sde,
+        }
+    }
+
+    /// ∂l_SEE/∂l_CE, (74) or (76) [–].
+    ///
+    /// # Errors
+    /// [`MtuError::SlackTendon`] when ∂F_SEE/∂l_SEE = 0 (the paper assumes a taut tendon).
+    pub fn dl_see_dl_ce(&self, form: SeeCeRatio) -> Result<f64, MtuError> {
+        if self.df_see_dl_see > 0.0 {
+            Ok(self.factor(form) * self.df_mtu_dl_ce / self.df_see_dl_see)
+        } else {
+            Err(MtuError::SlackTendon)
+        }
+    }
+
+    /// ∂l_CE/∂l_MTU = 1/(1 + ∂l_SEE/∂l_CE) [–], the MTU's diagonal entry of
+    /// (I + ∂l_SEE/∂l_CE)⁻¹ in (18), (71), written as k_SEE/(k_SEE + c ∂F_MTU/∂l_CE) so that it
+    /// is also defined (= 0) for a slack tendon.
+    ///
+    /// # Errors
+    /// [`MtuError::SingularStiffness`] when the denominator vanishes.
+    pub fn dl_ce_dl_mtu(&self, form: SeeCeRatio) -> Result<f64, MtuError> {
+        let den = self.df_see_dl_see + self.factor(form) * self.df_mtu_dl_ce;
+        if den != 0.0 && den.is_finite() {
+            Ok(self.df_see_dl_see / den)
+        } else {
+            Err(MtuError::SingularStiffness)
+        }
+    }
+}
+
+/// Everything one MTU contributes to one right-hand-side and controller evaluation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MtuEval {
+    /// a(γ, l_CE) and its derivatives.
+    pub activity: Activity,
+    /// l̇_CE and the forces.
+    pub contraction: Contraction,
+    /// The quasi-static stiffnesses.
+    pub quasi_static: QuasiStatic,
+}
+
+/// Roots of c2 v² + c1 v + c0 = 0 without cancellation: `minus` = (−c1 − √Δ)/(2 c2),
+/// `plus` = (−c1 + √Δ)/(2 c2), each through whichever of its two algebraically equal forms
+/// involves no subtraction. `None` where the root is at infinity.
+#[inline]
+fn root_minus(c2: f64, c1: f64, c0: f64, sqrt_disc: f64) -> Option<f64> {
+    if c1 < 0.0 {
+        Some(2.0 * c0 / (-c1 + sqrt_disc))
+    } else if c2 != 0.0 {
+        Some((-c1 - sqrt_disc) / (2.0 * c2))
+    } else {
+        None
+    }
+}
+
+#[inline]
+fn root_plus(c2: f64, c1: f64, c0: f64, sqrt_disc: f64) -> Option<f64> {
+    if c1 > 0.0 {
+        Some(2.0 * c0 / (-c1 - sqrt_disc))
+    } else if c2 != 0.0 {
+        Some((-c1 + sqrt_disc) / (2.0 * c2))
+    } else {
+        None
+    }
+}
+
+impl MtuParams {
+    /// Resolves one MTU from the shared set and its own F_max [N], l_CEopt [m], l_SEE0 [m].
+    ///
+    /// # Errors
+    /// The first non-physical value ([`MuscleParameterSet::problems`], F_max, l_CEopt or
+    /// l_SEE0 not finite and positive).
+    pub fn new(
+        set: MuscleParameterSet,
+        f_max: f64,
+        l_ce_opt: f64,
+        l_see0: f64,
+    ) -> Result<Self, InvalidParameter> {
+        for (name, v) in [("f_max", f_max), ("l_ce_opt", l_ce_opt), ("l_see0", l_see0)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(InvalidParameter {
+                    name,
+                    message: format!("must be finite and > 0 (got {v})"),
+                });
+            }
+        }
+        if let Some((name, message)) = set.problems().into_iter().next() {
+            return Err(InvalidParameter { name, message });
+        }
+        let l_pee0 = set.l_pee0_rel * l_ce_opt;
+        let k_pee = set.f_pee_rel * f_max
+            / (l_ce_opt * (set.delta_w_des + 1.0 - set.l_pee0_rel)).powf(set.nu_pee);
+        let nu_see = set.nu_see();
+        let delta_f_see0 = set.delta_f_see0_rel * f_max;
+        Ok(Self {
+            set,
+            f_max,
+            l_ce_opt,
+            l_see0,
+            l_pee0,
+            k_pee,
+            l_see_nll: (1.0 + set.delta_u_see_nll) * l_see0,
+            nu_see,
+            k_see_nl: delta_f_see0 / (set.delta_u_see_nll * l_see0).powf(nu_see),
+            k_see_l: delta_f_see0 / (set.delta_u_see_l * l_see0),
+            delta_f_see0,
+            d_max_base: set.d_sde * f_max * set.a_rel0 / (l_ce_opt * set.b_rel0),
+        })
+    }
+
+    /// The shared parameter set.
+    #[must_use]
+    pub fn set(&self) -> &MuscleParameterSet {
+        &self.set
+    }
+    /// F_max [N].
+    #[must_use]
+    pub fn f_max(&self) -> f64 {
+        self.f_max
+    }
+    /// l_CEopt [m].
+    #[must_use]
+    pub fn l_ce_opt(&self) -> f64 {
+        self.l_ce_opt
+    }
+    /// l_SEE0 [m], the tendon slack length.
+    #[must_use]
+    pub fn l_see0(&self) -> f64 {
+        self.l_see0
+    }
+    /// l_PEE0 = L_PEE0 l_CEopt [m].
+    #[must_use]
+    pub fn l_pee0(&self) -> f64 {
+        self.l_pee0
+    }
+    /// K_PEE [N/m^ν_PEE].
+    #[must_use]
+    pub fn k_pee(&self) -> f64 {
+        self.k_pee
+    }
+    /// l_SEEnll [m], the nonlinear–linear transition of the SEE.
+    #[must_use]
+    pub fn l_see_nll(&self) -> f64 {
+        self.l_see_nll
+    }
+    /// ν_SEE [–].
+    #[must_use]
+    pub fn nu_see(&self) -> f64 {
+        self.nu_see
+    }
+    /// K_SEEnl [N/m^ν_SEE].
+    #[must_use]
+    pub fn k_see_nl(&self) -> f64 {
+        self.k_see_nl
+    }
+    /// K_SEEl [N/m].
+    #[must_use]
+    pub fn k_see_l(&self) -> f64 {
+        self.k_see_l
+    }
+    /// ΔF_SEE0 [N].
+    #[must_use]
+    pub fn delta_f_see0(&self) -> f64 {
+        self.delta_f_see0
+    }
+    /// D_max with the base constants A_rel0, B_rel0 [N s/m].
+    #[must_use]
+    pub fn d_max_base(&self) -> f64 {
+        self.d_max_base
+    }
+
+    /// F_isom (49) and ∂F_isom/∂l_CE (50) [1/m].
+    #[must_use]
+    #[inline]
+    pub fn isometric(&self, l_ce: f64) -> (f64, f64) {
+        let y = l_ce / self.l_ce_opt - 1.0;
+        let (dw, nu) = if y < 0.0 {
+            (self.set.delta_w_asc, self.set.nu_asc)
+        } else {
+            (self.set.delta_w_des, self.set.nu_des)
+        };
+        let p = (y.abs() / dw).powf(nu);
+        let f = (-p).exp();
+        let df = if y != 0.0 {
+            -nu * f * p / (y * self.l_ce_opt)
+        } else {
+            0.0
+        };
+        (f, df)
+    }
+
+    /// F_PEE (51) [N] and ∂F_PEE/∂l_CE (52) [N/m].
+    #[must_use]
+    #[inline]
+    pub fn pee(&self, l_ce: f64) -> (f64, f64) {
+        let dl = l_ce - self.l_pee0;
+        if dl > 0.0 {
+            let f = self.k_pee * dl.powf(self.set.nu_pee);
+            (f, self.set.nu_pee * f / dl)
+        } else {
+            (0.0, 0.0)
+        }
+    }
+
+    /// F_SEE (53) [N] and ∂F_SEE/∂l_SEE (54) [N/m].
+    #[must_use]
+    #[inline]
+    pub fn see(&self, l_see: f64) -> (f64, f64) {
+        if l_see >= self.l_see_nll {
+            (
+                self.delta_f_see0 + self.k_see_l * (l_see - self.l_see_nll),
+                self.k_see_l,
+            )
+        } else if l_see > self.l_see0 {
+            let dl = l_see - self.l_see0;
+            let f = self.k_see_nl * dl.powf(self.nu_see);
+            (f, self.nu_see * f / dl)
+        } else {
+            (0.0, 0.0)
+        }
+    }
+
+    /// E_SEE [J], the strain energy of the SEE: the integral of (53) from l_SEE0 to `l_see`.
+    #[must_use]
+    pub fn see_energy(&self, l_see: f64) -> f64 {
+        let nu1 = self.nu_see + 1.0;
+        if l_see >= self.l_see_nll {
+            let dl = l_see - self.l_see_nll;
+            let e_nll = self.k_see_nl * (self.l_see_nll - self.l_see0).powf(nu1) / nu1;
+            e_nll + self.delta_f_see0 * dl + 0.5 * self.k_see_l * dl * dl
+        } else if l_see > self.l_see0 {
+            self.k_see_nl * (l_see - self.l_see0).powf(nu1) / nu1
+        } else {
+            0.0
+        }
+    }
+
+    /// The concentric Hill parameters A_rel(l_CE, a) [–] and B_rel(a) [1/s], given F_isom.
+    #[must_use]
+    #[inline]
+    pub fn hill(&self, l_ce: f64, f_isom: f64, a: f64) -> (f64, f64) {
+        let l_a = if l_ce < self.l_ce_opt { 1.0 } else { f_isom };
+        let a_rel = self.set.a_rel0 * l_a * 0.25 * (1.0 + 3.0 * a);
+        let b_rel = self.set.b_rel0 * (3.0 + 4.0 * a) / 7.0;
+        (a_rel, b_rel)
+    }
+
+    /// The eccentric Hill parameters A_rel,e [–] and B_rel,e [1/s] from a F_isom and the
+    /// concentric A_rel, B_rel.
+    #[must_use]
+    #[inline]
+    pub fn hill_eccentric(&self, af: f64, a_rel: f64, b_rel: f64) -> (f64, f64) {
+        let f_ecc = self.set.f_ecc;
+        (
+            -f_ecc * af,
+            af * (1.0 - f_ecc) * b_rel / ((af + a_rel) * self.set.s_ecc),
+        )
+    }
+
+    #[inline]
+    fn check_state(&self, l_ce: f64, l_mtu: f64, a: f64) -> Result<(), MtuError> {
+        if !(l_ce > 0.0) {
+            return Err(MtuError::NonPositiveCeLength { l_ce });
+        }
+        if !l_ce.is_finite() {
+            return Err(MtuError::NonFinite {
+                what: "l_CE",
+                value: l_ce,
+            });
+        }
+        if !l_mtu.is_finite() {
+            return Err(MtuError::NonFinite {
+                what: "l_MTU",
+                value: l_mtu,
+            });
+        }
+        if !(0.0..=1.0).contains(&a) {
+            return Err(MtuError::ActivityOutOfRange { a });
+        }
+        if l_ce > l_mtu {
+            return Err(MtuError::CeLongerThanMtu { l_ce, l_mtu });
+        }
+        Ok(())
+    }
+
+    /// The velocity-independent quantities at (l_CE, l_MTU, a): (49–54), A_rel, B_rel, D_max.
+    ///
+    /// # Errors
+    /// l_CE ≤ 0, non-finite input, a ∉ [0, 1], l_CE > l_MTU.
+    #[inline]
+    pub fn elements(&self, l_ce: f64, l_mtu: f64, a: f64) -> Result<ElementForces, MtuError> {
+        self.check_state(l_ce, l_mtu, a)?;
+        let (f_isom, df_isom_dl_ce) = self.isometric(l_ce);
+        let (f_pee, df_pee_dl_ce) = self.pee(l_ce);
+        let l_see = l_mtu - l_ce;
+        let (f_see, df_see_dl_see) = self.see(l_see);
+        let (a_rel, b_rel) = self.hill(l_ce, f_isom, a);
+        let d_max = match self.set.sde_hill {
+            SdeHill::Base => self.d_max_base,
+            SdeHill::Current => self.set.d_sde * self.f_max * a_rel / (self.l_ce_opt * b_rel),
+        };
+        Ok(ElementForces {
+            l_see,
+            f_isom,
+            df_isom_dl_ce,
+            f_pee,
+            df_pee_dl_ce,
+            f_see,
+            df_see_dl_see,
+            a_rel,
+            b_rel,
+            d_max,
+        })
+    }
+
+    /// F_CE (48) at a prescribed velocity `l_ce_dot` [m/s], concentric for l̇_CE ≤ 0 and
+    /// eccentric otherwise, with its slope ∂F_CE/∂l̇_CE.
+    ///
+    /// # Errors
+    /// l_CE ≤ 0, non-finite input, a ∉ [0, 1].
+    pub fn ce_force(&self, l_ce: f64, l_ce_dot: f64, a: f64) -> Result<CeForce, MtuError> {
+        self.check_state(l_ce, f64::MAX, a)?;
+        if !l_ce_dot.is_finite() {
+            return Err(MtuError::NonFinite {
+                what: "l̇_CE",
+                value: l_ce_dot,
+            });
+        }
+        let (f_isom, _) = self.isometric(l_ce);
+        let af = a * f_isom;
+        let (a_rel, b_rel) = self.hill(l_ce, f_isom, a);
+        let (a_h, b_h, branch) = if l_ce_dot <= 0.0 {
+            (a_rel, b_rel, Branch::Concentric)
+        } else if af > 0.0 {
+            let (ae, be) = self.hill_eccentric(af, a_rel, b_rel);
+            (ae, be, Branch::Eccentric)
+        } else {
+            return Ok(CeForce {
+                f_ce: 0.0,
+                df_ce_dv: 0.0,
+                branch: Branch::Passive,
+            });
+        };
+        let bl = b_h * self.l_ce_opt;
+        let den = 1.0 - l_ce_dot / bl;
+        Ok(CeForce {
+            f_ce: self.f_max * ((af + a_h) / den - a_h),
+            df_ce_dv: self.f_max * (af + a_h) / (bl * den * den),
+            branch,
+        })
+    }
+
+    /// The CE contraction velocity l̇_CE (5) and the forces of (4) at
+    /// (l_CE [m], l_MTU [m], l̇_MTU [m/s], a [–]). See the module doc for the root selection
+    /// and the degenerate cases.
+    ///
+    /// # Errors
+    /// Invalid state ([`elements`](Self::elements)), non-finite l̇_MTU, or
+    /// [`MtuError::NoVelocityRoot`].
+    #[inline]
+    pub fn contraction(
+        &self,
+        l_ce: f64,
+        l_mtu: f64,
+        l_mtu_dot: f64,
+        a: f64,
+    ) -> Result<Contraction, MtuError> {
+        let e = self.elements(l_ce, l_mtu, a)?;
+        self.contraction_with(&e, l_ce, l_mtu, l_mtu_dot, a)
+    }
+
+    /// [`contraction`](Self::contraction) from already computed [`ElementForces`] (which must
+    /// belong to the same l_CE, l_MTU, a).
+    ///
+    /// # Errors
+    /// Non-finite l̇_MTU or [`MtuError::NoVelocityRoot`].
+    #[inline]
+    pub fn contraction_with(
+        &self,
+        e: &ElementForces,
+        l_ce: f64,
+        l_mtu: f64,
+        l_mtu_dot: f64,
+        a: f64,
+    ) -> Result<Contraction, MtuError> {
+        if !l_mtu_dot.is_finite() {
+            return Err(MtuError::NonFinite {
+                what: "l̇_MTU",
+                value: l_mtu_dot,
+            });
+        }
+        let f = self.f_max;
+        let l_opt = self.l_ce_opt;
+        let r = self.set.r_sde;
+        let d = e.d_max;
+        let p = e.f_pee;
+        let s = e.f_see;
+        let w = l_mtu_dot;
+        let af = a * e.f_isom;
+        let p_rel = p / f;
+        let no_root = MtuError::NoVelocityRoot {
+            l_ce,
+            l_mtu,
+            l_mtu_dot,
+            a,
+        };
+        // The SDE factor (1 − R)(F_CE + F_PEE)/F + R does not depend on the branch at v = 0;
+        // D0/(B L) is shared by both branches.
+        let d0_per_bl = d * (r + (1.0 - r) * (af + p_rel));
+
+        // Coefficients for Hill parameters (A, B): returns (C2, C1, C0).
+        let coeffs = |a_h: f64, b_h: f64| {
+            let bl = b_h * l_opt;
+            let d0 = bl * d0_per_bl;
+            let c2 = d * (r - (a_h - p_rel) * (1.0 - r));
+            let c1 = -c2 * w - d0 - s + p - f * a_h;
+            let c0 = d0 * w + bl * (s - p - f * af);
+            (c2, c1, c0)
+        };
+
+        // Concentric branch first.
+        let (c2, c1, c0) = coeffs(e.a_rel, e.b_rel);
+        let disc = c1 * c1 - 4.0 * c2 * c0;
+        let conc = if disc >= 0.0 {
+            root_minus(c2, c1, c0, disc.sqrt())
+        } else {
+            None
+        };
+        let (v, a_h, b_h, branch) = match conc {
+            Some(v) if v <= 0.0 => (v, e.a_rel, e.b_rel, Branch::Concentric),
+            _ => {
+                if af > 0.0 {
+                    let (ae, be) = self.hill_eccentric(af, e.a_rel, e.b_rel);
+                    let (c2, c1, c0) = coeffs(ae, be);
+                    let disc = c1 * c1 - 4.0 * c2 * c0;
+                    if !(disc >= 0.0) {
+                        return Err(no_root);
+                    }
+                    match root_plus(c2, c1, c0, disc.sqrt()) {
+                        Some(v) if v >= 0.0 && v.is_finite() => (v, ae, be, Branch::Eccentric),
+                        _ => return Err(no_root),
+                    }
+                } else {
+                    // a F_isom = 0: F_CE ≡ 0 for l̇_CE ≥ 0, so F_PEE = F_SEE + F_SDE is linear.
+                    let damp = d * (r + (1.0 - r) * p_rel);
+                    if !(damp > 0.0) {
+                        return Err(no_root);
+                    }
+                    let v = w - (p - s) / damp;
+                    if !(v >= 0.0) {
+                        return Err(no_root);
+                    }
+                    let f_sde = damp * (w - v);
+                    return Ok(Contraction {
+                        l_ce_dot: v,
+                        f_ce: 0.0,
+                        f_sde,
+                        f_mtu: s + f_sde,
+                        branch: Branch::Passive,
+                        elements: *e,
+                    });
+                }
+            }
+        };
+        let f_ce = f * ((af + a_h) / (1.0 - v / (b_h * l_opt)) - a_h);
+        let f_sde = d * ((1.0 - r) * (f_ce + p) / f + r) * (w - v);
+        Ok(Contraction {
+            l_ce_dot: v,
+            f_ce,
+            f_sde,
+            f_mtu: s + f_sde,
+            branch,
+            elements: *e,
+        })
+    }
+
+    /// The quasi-static stiffnesses at fixed γ and l̇_CE = 0 from the element forces, the
+    /// activity a and ∂a/∂l_CE ([`ActivationParams::activity`]).
+    #[must_use]
+    #[inline]
+    pub fn quasi_static(&self, e: &ElementForces, a: f64, da_dl_ce: f64) -> QuasiStatic {
+        QuasiStatic {
+            df_mtu_dl_ce: self.f_max * (da_dl_ce * e.f_isom + a * e.df_isom_dl_ce) + e.df_pee_dl_ce,
+            df_see_dl_see: e.df_see_dl_see,
+            d_sde: self.set.d_sde,
+        }
+    }
+
+    /// One MTU's complete evaluation at (l_CE, l_MTU, l̇_MTU, γ): the activity (57–60),
+    /// l̇_CE (5), the forces (4), and the quasi-static stiffnesses (74, 76, 86).
+    ///
+    /// # Errors
+    /// As [`contraction`](Self::contraction); γ must be finite.
+    #[inline]
+    pub fn evaluate(
+        &self,
+        act: &ActivationParams,
+        l_ce: f64,
+        l_mtu: f64,
+        l_mtu_dot: f64,
+        gamma: f64,
+    ) -> Result<MtuEval, MtuError> {
+        if !(l_ce > 0.0) {
+            return Err(MtuError::NonPositiveCeLength { l_ce });
+        }
+        if !gamma.is_finite() {
+            return Err(MtuError::NonFinite {
+                what: "γ",
+                value: gamma,
+            });
+        }
+        let activity = act.activity(gamma, l_ce, self.l_ce_opt);
+        let e = self.elements(l_ce, l_mtu, activity.a)?;
+        let contraction = self.contraction_with(&e, l_ce, l_mtu, l_mtu_dot, activity.a)?;
+        let quasi_static = self.quasi_static(&e, activity.a, activity.da_dl_ce);
+        Ok(MtuEval {
+            activity,
+            contraction,
+            quasi_static,
+        })
+    }
+
+    /// The static residual F_SEE − F_CE − F_PEE [N] at l̇_CE = 0, a = a(γ, l_CE).
+    ///
+    /// # Errors
+    /// As [`elements`](Self::elements).
+    pub fn static_residual(
+        &self,
+        act: &ActivationParams,
+        l_ce: f64,
+        l_mtu: f64,
+        gamma: f64,
+    ) -> Result<f64, MtuError> {
+        if !(l_ce > 0.0) {
+            return Err(MtuError::NonPositiveCeLength { l_ce });
+        }
+        let a = act.activity(gamma, l_ce, self.l_ce_opt).a;
+        let e = self.elements(l_ce, l_mtu, a)?;
+        Ok(e.f_see - self.f_max * a * e.f_isom - e.f_pee)
+    }
+
+    /// The static equilibrium: the CE length at which F_SEE = F_CE + F_PEE with l̇_CE = 0 and
+    /// a = a(γ, l_CE), for a given l_MTU [m] and γ [–].
+    ///
+    /// The residual g(l_CE) = F_SEE − F_CE − F_PEE is negative at l_CE = l_MTU − l_SEE0 (slack
+    /// tendon, a ≥ a0 > 0 or a stretched PEE); the search walks from there towards shorter CE
+    /// lengths in steps of 1 % of l_CEopt until g > 0, then brackets the root to machine
+    /// precision (Illinois regula falsi with bisection fallback). The root found is the
+    /// longest-CE one, where ∂g/∂l_CE < 0: a stable quasi-static equilibrium even where the
+    /// descending limb allows several.
+    ///
+    /// # Errors
+    /// [`MtuError::MtuShorterThanSlack`] when l_MTU ≤ l_SEE0; [`MtuError::NoStaticEquilibrium`]
+    /// when g does not change sign in (0, l_MTU − l_SEE0]: the MTU is so close to its slack
+    /// length that the SEE cannot even balance the CE's residual force a F_isom(l_CE → 0) F_max.
+    pub fn static_equilibrium(
+        &self,
+        act: &ActivationParams,
+        l_mtu: f64,
+        gamma: f64,
+    ) -> Result<f64, MtuError> {
+        if !l_mtu.is_finite() {
+            return Err(MtuError::NonFinite {
+                what: "l_MTU",
+                value: l_mtu,
+            });
+        }
+        if !gamma.is_finite() {
+            return Err(MtuError::NonFinite {
+                what: "γ",
+                value: gamma,
+            });
+        }
+        if !(l_mtu > self.l_see0) {
+            return Err(MtuError::MtuShorterThanSlack {
+                l_mtu,
+                l_see0: self.l_see0,
+            });
+        }
+        let none = MtuError::NoStaticEquilibrium { l_mtu, gamma };
+        let g = |l: f64| self.static_residual(act, l, l_mtu, gamma);
+        let mut hi = l_mtu - self.l_see0;
+        let mut g_hi = g(hi)?;
+        if g_hi == 0.0 {
+            return Ok(hi);
+        }
+        if g_hi > 0.0 {
+            return Err(none);
+        }
+        let step = 0.01 * self.l_ce_opt;
+        let l_min = (1e-6 * self.l_ce_opt).min(0.5 * hi);
+        let (mut lo, mut g_lo) = loop {
+            let lo = (hi - step).max(l_min);
+            let g_lo = g(lo)?;
+            if g_lo >= 0.0 {
+                break (lo, g_lo);
+            }
+            if lo <= l_min {
+                return Err(none);
+            }
+            hi = lo;
+            g_hi = g_lo;
+        };
+        if g_lo == 0.0 {
+            return Ok(lo);
+        }
+        // Illinois: g(lo) > 0 > g(hi).
+        let mut side = 0i8;
+        for _ in 0..200 {
+            let width = hi - lo;
+            if width <= 4.0 * f64::EPSILON * hi {
+                break;
+            }
+            let mut x = hi - g_hi * (hi - lo) / (g_hi - g_lo);
+            if !(x > lo && x < hi) {
+                x = 0.5 * (lo + hi);
+            }
+            let gx = g(x)?;
+            if gx == 0.0 {
+                return Ok(x);
+            }
+            if gx > 0.0 {
+                lo = x;
+                g_lo = gx;
+                if side == -1 {
+                    g_hi *= 0.5;
+                }
+                side = -1;
+            } else {
+                hi = x;
+                g_hi = gx;
+                if side == 1 {
+                    g_lo *= 0.5;
+                }
+                side = 1;
+            }
+        }
+        // The end with the smaller residual.
+        let (glo, ghi) = (g(lo)?, g(hi)?);
+        Ok(if glo.abs() <= ghi.abs() { lo } else { hi })
+    }
+}
+
+/// The tendon slack length rule of `MODEL.md` §2: the l_SEE0 [m] for which, at MTU length
+/// `l_mtu` [m] and stimulation `u_ref` in steady state (γ = u_ref), the static equilibrium
+/// gives l_CE = l_CEopt exactly.
+///
+/// Closed form: at l_CE = l_CEopt the required SEE force is
+/// S* = F_max a_ss(u_ref, l_CEopt) + F_PEE(l_CEopt); with the SEE law (53) written in the
+/// strain ε = (l_SEE − l_SEE0)/l_SEE0, S*/ΔF_SEE0 = (ε/ΔU_SEEnll)^ν_SEE (nonlinear part) or
+/// 1 + (ε − ΔU_SEEnll)/ΔU_SEEl (linear part), which gives ε*, and then
+/// l_SEE0 = (l_MTU − l_CEopt)/(1 + ε*).
+///
+/// # Errors
+/// [`MtuError::MtuShorterThanOptimalCe`] when l_MTU ≤ l_CEopt; [`InvalidParameter`]-type
+/// problems are reported as [`MtuError::NonFinite`] on the offending input.
+pub fn l_see0_for_optimal_length(
+    set: &MuscleParameterSet,
+    act: &ActivationParams,
+    f_max: f64,
+    l_ce_opt: f64,
+    l_mtu: f64,
+    u_ref: f64,
+) -> Result<f64, MtuError> {
+    for (what, value) in [
+        ("F_max", f_max),
+        ("l_CEopt", l_ce_opt),
+        ("l_MTU", l_mtu),
+        ("u_ref", u_ref),
+    ] {
+        if !value.is_finite() {
+            return Err(MtuError::NonFinite { what, value });
+        }
+    }
+    if !(l_mtu > l_ce_opt) {
+        return Err(MtuError::MtuShorterThanOptimalCe { l_mtu, l_ce_opt });
+    }
+    // Any l_SEE0 will do to evaluate F_PEE(l_CEopt): it does not depend on the tendon.
+    let probe = MtuParams::new(*set, f_max, l_ce_opt, 1.0).map_err(|_| MtuError::NonFinite {
+        what: "parameter set",
+        value: f64::NAN,
+    })?;
+    let a = act.steady_state(u_ref, l_ce_opt, l_ce_opt).a;
+    let s_star = f_max * a + probe.pee(l_ce_opt).0;
+    let ratio = s_star / probe.delta_f_see0();
+    let eps = if ratio < 1.0 {
+        set.delta_u_see_nll * ratio.powf(1.0 / set.nu_see())
+    } else {
+        set.delta_u_see_nll + set.delta_u_see_l * (ratio - 1.0)
+    };
+    Ok((l_mtu - l_ce_opt) / (1.0 + eps))
+}
+
+/// A named MTU of a model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mtu {
+    /// Its name, e.g. `An_Ex_l`.
+    pub name: String,
+    /// Its resolved parameters.
+    pub params: MtuParams,
+}
+
+/// The muscles of a model: the activation parameters and the MTUs in model-file order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MuscleSet {
+    /// The activation parameters shared by all MTUs.
+    pub activation: ActivationParams,
+    /// The shared MTU parameter set (after overrides).
+    pub set: MuscleParameterSet,
+    /// The MTUs, in model-file order (this order is the MTU index everywhere).
+    pub mtus: Vec<Mtu>,
+}
+
+impl MuscleSet {
+    /// The number of MTUs.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.mtus.len()
+    }
+
+    /// Whether there are no MTUs.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.mtus.is_empty()
+    }
+
+    /// The index of the MTU named `name`.
+    #[must_use]
+    pub fn index_of(&self, name: &str) -> Option<usize> {
+        self.mtus.iter().position(|m| m.name == name)
+    }
+
+    /// The MTU named `name`.
+    #[must_use]
+    pub fn get(&self, name: &str) -> Option<&Mtu> {
+        self.mtus.iter().find(|m| m.name == name)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mtu() -> MtuParams {
+        MtuParams::new(MuscleParameterSet::STANDARD, 3000.0, 0.05, 0.34).expect("valid")
+    }
+
+    #[test]
+    fn derived_constants_match_the_definitions() {
+        let m = mtu();
+        assert!((m.nu_see() - 2.5).abs() < 1e-15);
+        assert!((m.l_see_nll() - 1.0425 * 0.34).abs() < 1e-15);
+        assert!((m.k_see_l() - 0.4 * 3000.0 / (0.017 * 0.34)).abs() < 1e-6);
+        // F_PEE at (1 + ΔW_des) l_CEopt is F_PEE,rel F_max by construction.
+        let (f, _) = m.pee(1.45 * 0.05);
+        assert!((f - 2.0 * 3000.0).abs() < 1e-9);
+        assert!((m.d_max_base() - 0.3 * 3000.0 * 0.2 / (0.05 * 2.0)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn roots_are_the_textbook_roots() {
+        // (v − 2)(v + 3)·(−1) = −v² − v + 6.
+        let (c2, c1, c0): (f64, f64, f64) = (-1.0, -1.0, 6.0);
+        let sq = (c1 * c1 - 4.0 * c2 * c0).sqrt();
+        let m = root_minus(c2, c1, c0, sq).expect("finite");
+        let p = root_plus(c2, c1, c0, sq).expect("finite");
+        assert!((m - (-c1 - sq) / (2.0 * c2)).abs() < 1e-14);
+        assert!((p - (-c1 + sq) / (2.0 * c2)).abs() < 1e-14);
+        // Linear limit.
+        assert_eq!(root_minus(0.0, -2.0, 4.0, 2.0), Some(2.0));
+        assert_eq!(root_plus(0.0, -2.0, 4.0, 2.0), None);
+    }
+
+    #[test]
+    fn invalid_parameters_are_named() {
+        let err = MtuParams::new(MuscleParameterSet::STANDARD, -1.0, 0.05, 0.3).unwrap_err();
+        assert_eq!(err.name, "f_max");
+        let set = MuscleParameterSet {
+            delta_w_des: 0.0,
+            ..MuscleParameterSet::STANDARD
+        };
+        let err = MtuParams::new(set, 1.0, 0.05, 0.3).unwrap_err();
+        assert_eq!(err.name, "delta_w_des");
+    }
+}
