@@ -302,7 +302,7 @@ pub enum MtuError {
     /// l_CE ≤ 0 (or NaN): the force laws are undefined.
     #[error("CE length {l_ce} m is not positive")]
     NonPositiveCeLength {
-        /// The offending l_CE [m].
+        /// The offending l_CE \[m\].
         l_ce: f64,
     },
     /// An input is NaN or infinite.
@@ -322,9 +322,9 @@ pub enum MtuError {
     /// l_CE > l_MTU: the SEE would have a negative length.
     #[error("CE length {l_ce} m exceeds the MTU length {l_mtu} m")]
     CeLongerThanMtu {
-        /// l_CE [m].
+        /// l_CE \[m\].
         l_ce: f64,
-        /// l_MTU [m].
+        /// l_MTU \[m\].
         l_mtu: f64,
     },
     /// The force equilibrium (4) has no root on the physical side of either branch.
@@ -333,9 +333,9 @@ pub enum MtuError {
          l̇_MTU = {l_mtu_dot} m/s, a = {a}"
     )]
     NoVelocityRoot {
-        /// l_CE [m].
+        /// l_CE \[m\].
         l_ce: f64,
-        /// l_MTU [m].
+        /// l_MTU \[m\].
         l_mtu: f64,
         /// l̇_MTU [m/s].
         l_mtu_dot: f64,
@@ -351,15 +351,15 @@ pub enum MtuError {
     /// The MTU is not longer than its tendon slack length, so no SEE force can hold the CE.
     #[error("MTU length {l_mtu} m is not longer than the tendon slack length {l_see0} m")]
     MtuShorterThanSlack {
-        /// l_MTU [m].
+        /// l_MTU \[m\].
         l_mtu: f64,
-        /// l_SEE0 [m].
+        /// l_SEE0 \[m\].
         l_see0: f64,
     },
     /// No l_CE in (0, l_MTU − l_SEE0] satisfies the static equilibrium.
     #[error("no static equilibrium for l_MTU = {l_mtu} m, γ = {gamma}")]
     NoStaticEquilibrium {
-        /// l_MTU [m].
+        /// l_MTU \[m\].
         l_mtu: f64,
         /// γ [–].
         gamma: f64,
@@ -367,9 +367,9 @@ pub enum MtuError {
     /// The MTU is not longer than l_CEopt, so the l_SEE0 rule has no positive solution.
     #[error("MTU length {l_mtu} m is not longer than l_CEopt = {l_ce_opt} m")]
     MtuShorterThanOptimalCe {
-        /// l_MTU [m].
+        /// l_MTU \[m\].
         l_mtu: f64,
-        /// l_CEopt [m].
+        /// l_CEopt \[m\].
         l_ce_opt: f64,
     },
 }
@@ -416,17 +416,17 @@ pub enum Branch {
 /// The velocity-independent quantities of one MTU at (l_CE, l_MTU, a).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ElementForces {
-    /// l_SEE = l_MTU − l_CE [m].
+    /// l_SEE = l_MTU − l_CE \[m\].
     pub l_see: f64,
     /// F_isom [–] (49).
     pub f_isom: f64,
     /// ∂F_isom/∂l_CE [1/m] (50).
     pub df_isom_dl_ce: f64,
-    /// F_PEE [N] (51).
+    /// F_PEE \[N\] (51).
     pub f_pee: f64,
     /// ∂F_PEE/∂l_CE [N/m] (52).
     pub df_pee_dl_ce: f64,
-    /// F_SEE [N] (53).
+    /// F_SEE \[N\] (53).
     pub f_see: f64,
     /// ∂F_SEE/∂l_SEE [N/m] (54).
     pub df_see_dl_see: f64,
@@ -443,11 +443,11 @@ pub struct ElementForces {
 pub struct Contraction {
     /// l̇_CE [m/s].
     pub l_ce_dot: f64,
-    /// F_CE [N] (48).
+    /// F_CE \[N\] (48).
     pub f_ce: f64,
-    /// F_SDE [N] (55).
+    /// F_SDE \[N\] (55).
     pub f_sde: f64,
-    /// F_MTU = F_SEE + F_SDE [N] (4).
+    /// F_MTU = F_SEE + F_SDE \[N\] (4).
     pub f_mtu: f64,
     /// The branch l̇_CE lies on.
     pub branch: Branch,
@@ -458,7 +458,7 @@ pub struct Contraction {
 /// The CE force at a given velocity and its slope.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CeForce {
-    /// F_CE [N].
+    /// F_CE \[N\].
     pub f_ce: f64,
     /// ∂F_CE/∂l̇_CE [N s/m] at constant l_CE, a.
     pub df_ce_dv: f64,
@@ -561,7 +561,7 @@ fn root_plus(c2: f64, c1: f64, c0: f64, sqrt_disc: f64) -> Option<f64> {
 }
 
 impl MtuParams {
-    /// Resolves one MTU from the shared set and its own F_max [N], l_CEopt [m], l_SEE0 [m].
+    /// Resolves one MTU from the shared set and its own F_max \[N\], l_CEopt \[m\], l_SEE0 \[m\].
     ///
     /// # Errors
     /// The first non-physical value ([`MuscleParameterSet::problems`], F_max, l_CEopt or
@@ -609,22 +609,22 @@ impl MtuParams {
     pub fn set(&self) -> &MuscleParameterSet {
         &self.set
     }
-    /// F_max [N].
+    /// F_max \[N\].
     #[must_use]
     pub fn f_max(&self) -> f64 {
         self.f_max
     }
-    /// l_CEopt [m].
+    /// l_CEopt \[m\].
     #[must_use]
     pub fn l_ce_opt(&self) -> f64 {
         self.l_ce_opt
     }
-    /// l_SEE0 [m], the tendon slack length.
+    /// l_SEE0 \[m\], the tendon slack length.
     #[must_use]
     pub fn l_see0(&self) -> f64 {
         self.l_see0
     }
-    /// l_PEE0 = L_PEE0 l_CEopt [m].
+    /// l_PEE0 = L_PEE0 l_CEopt \[m\].
     #[must_use]
     pub fn l_pee0(&self) -> f64 {
         self.l_pee0
@@ -634,7 +634,7 @@ impl MtuParams {
     pub fn k_pee(&self) -> f64 {
         self.k_pee
     }
-    /// l_SEEnll [m], the nonlinear–linear transition of the SEE.
+    /// l_SEEnll \[m\], the nonlinear–linear transition of the SEE.
     #[must_use]
     pub fn l_see_nll(&self) -> f64 {
         self.l_see_nll
@@ -654,7 +654,7 @@ impl MtuParams {
     pub fn k_see_l(&self) -> f64 {
         self.k_see_l
     }
-    /// ΔF_SEE0 [N].
+    /// ΔF_SEE0 \[N\].
     #[must_use]
     pub fn delta_f_see0(&self) -> f64 {
         self.delta_f_see0
@@ -685,7 +685,7 @@ impl MtuParams {
         (f, df)
     }
 
-    /// F_PEE (51) [N] and ∂F_PEE/∂l_CE (52) [N/m].
+    /// F_PEE (51) \[N\] and ∂F_PEE/∂l_CE (52) [N/m].
     #[must_use]
     #[inline]
     pub fn pee(&self, l_ce: f64) -> (f64, f64) {
@@ -698,7 +698,7 @@ impl MtuParams {
         }
     }
 
-    /// F_SEE (53) [N] and ∂F_SEE/∂l_SEE (54) [N/m].
+    /// F_SEE (53) \[N\] and ∂F_SEE/∂l_SEE (54) [N/m].
     #[must_use]
     #[inline]
     pub fn see(&self, l_see: f64) -> (f64, f64) {
@@ -716,7 +716,7 @@ impl MtuParams {
         }
     }
 
-    /// E_SEE [J], the strain energy of the SEE: the integral of (53) from l_SEE0 to `l_see`.
+    /// E_SEE \[J\], the strain energy of the SEE: the integral of (53) from l_SEE0 to `l_see`.
     #[must_use]
     pub fn see_energy(&self, l_see: f64) -> f64 {
         let nu1 = self.nu_see + 1.0;
@@ -847,7 +847,7 @@ impl MtuParams {
     }
 
     /// The CE contraction velocity l̇_CE (5) and the forces of (4) at
-    /// (l_CE [m], l_MTU [m], l̇_MTU [m/s], a [–]). See the module doc for the root selection
+    /// (l_CE \[m\], l_MTU \[m\], l̇_MTU [m/s], a [–]). See the module doc for the root selection
     /// and the degenerate cases.
     ///
     /// # Errors
@@ -1016,7 +1016,7 @@ impl MtuParams {
         })
     }
 
-    /// The static residual F_SEE − F_CE − F_PEE [N] at l̇_CE = 0, a = a(γ, l_CE).
+    /// The static residual F_SEE − F_CE − F_PEE \[N\] at l̇_CE = 0, a = a(γ, l_CE).
     ///
     /// # Errors
     /// As [`elements`](Self::elements).
@@ -1036,7 +1036,7 @@ impl MtuParams {
     }
 
     /// The static equilibrium: the CE length at which F_SEE = F_CE + F_PEE with l̇_CE = 0 and
-    /// a = a(γ, l_CE), for a given l_MTU [m] and γ [–].
+    /// a = a(γ, l_CE), for a given l_MTU \[m\] and γ [–].
     ///
     /// The residual g(l_CE) = F_SEE − F_CE − F_PEE is negative at l_CE = l_MTU − l_SEE0 (slack
     /// tendon, a ≥ a0 > 0 or a stretched PEE); the search walks from there towards shorter CE
@@ -1137,8 +1137,8 @@ impl MtuParams {
     }
 }
 
-/// The tendon slack length rule of `MODEL.md` §2: the l_SEE0 [m] for which, at MTU length
-/// `l_mtu` [m] and stimulation `u_ref` in steady state (γ = u_ref), the static equilibrium
+/// The tendon slack length rule of `MODEL.md` §2: the l_SEE0 \[m\] for which, at MTU length
+/// `l_mtu` \[m\] and stimulation `u_ref` in steady state (γ = u_ref), the static equilibrium
 /// gives l_CE = l_CEopt exactly.
 ///
 /// Closed form: at l_CE = l_CEopt the required SEE force is
