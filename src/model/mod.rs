@@ -13,6 +13,8 @@
 //! and a `validate(&self, &mut Validator)` method; the line numbers are looked up here from the
 //! field paths, so validation code never deals with byte offsets.
 
+pub mod muscles;
+
 use std::fmt;
 use std::path::Path;
 

@@ -211,13 +211,15 @@ impl MuscleParameterSet {
         self.delta_u_see_nll / self.delta_u_see_l
     }
 
-    /// Every non-physical value, as (parameter name, message). Empty when the set is usable.
+    /// Every non-physical value, as (parameter name, message naming it). Empty when the set is
+    /// usable. A problem that involves two parameters is listed under one of them; see
+    /// [`related_parameters`](Self::related_parameters).
     #[must_use]
     pub fn problems(&self) -> Vec<(&'static str, String)> {
         let mut p = Vec::new();
         let mut positive = |name: &'static str, v: f64| {
             if !(v.is_finite() && v > 0.0) {
-                p.push((name, format!("must be finite and > 0 (got {v})")));
+                p.push((name, format!("{name} must be finite and > 0 (got {v})")));
             }
         };
         positive("delta_w_asc", self.delta_w_asc);
@@ -235,7 +237,7 @@ impl MuscleParameterSet {
             p.push((
                 "f_ecc",
                 format!(
-                    "must be finite and > 1 (the eccentric force exceeds the isometric one; got {})",
+                    "f_ecc must be finite and > 1 (the eccentric force exceeds the isometric one; got {})",
                     self.f_ecc
                 ),
             ));
@@ -244,7 +246,7 @@ impl MuscleParameterSet {
             p.push((
                 "nu_pee",
                 format!(
-                    "must be finite and >= 1 (finite PEE stiffness at slack; got {})",
+                    "nu_pee must be finite and >= 1 (finite PEE stiffness at slack; got {})",
                     self.nu_pee
                 ),
             ));
@@ -252,7 +254,7 @@ impl MuscleParameterSet {
         if !(self.f_pee_rel.is_finite() && self.f_pee_rel >= 0.0) {
             p.push((
                 "f_pee",
-                format!("must be finite and >= 0 (got {})", self.f_pee_rel),
+                format!("f_pee must be finite and >= 0 (got {})", self.f_pee_rel),
             ));
         }
         if self.l_pee0_rel.is_finite()
@@ -262,7 +264,7 @@ impl MuscleParameterSet {
             p.push((
                 "l_pee0",
                 format!(
-                    "must be < 1 + delta_w_des = {} (K_PEE is defined by the force at that length; got {})",
+                    "l_pee0 must be < 1 + delta_w_des = {} (K_PEE is defined by the force at that length; got {})",
                     1.0 + self.delta_w_des,
                     self.l_pee0_rel
                 ),
@@ -280,13 +282,28 @@ impl MuscleParameterSet {
         if !(self.d_sde.is_finite() && self.d_sde >= 0.0) {
             p.push((
                 "d_sde",
-                format!("must be finite and >= 0 (got {})", self.d_sde),
+                format!("d_sde must be finite and >= 0 (got {})", self.d_sde),
             ));
         }
         if !(self.r_sde.is_finite() && (0.0..=1.0).contains(&self.r_sde)) {
-            p.push(("r_sde", format!("must be in [0, 1] (got {})", self.r_sde)));
+            p.push((
+                "r_sde",
+                format!("r_sde must be in [0, 1] (got {})", self.r_sde),
+            ));
         }
         p
+    }
+}
+
+impl MuscleParameterSet {
+    /// The parameters that a problem listed under `name` also depends on.
+    #[must_use]
+    pub fn related_parameters(name: &str) -> &'static [&'static str] {
+        match name {
+            "l_pee0" => &["delta_w_des"],
+            "delta_u_see_nll" => &["delta_u_see_l"],
+            _ => &[],
+        }
     }
 }
 
@@ -376,11 +393,11 @@ pub enum MtuError {
 
 /// A parameter value that makes an MTU non-physical.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("MTU parameter `{name}` {message}")]
+#[error("invalid MTU parameter: {message}")]
 pub struct InvalidParameter {
     /// The parameter's model-file name.
     pub name: &'static str,
-    /// What is wrong.
+    /// What is wrong (naming the parameter).
     pub message: String,
 }
 
@@ -576,7 +593,7 @@ impl MtuParams {
             if !(v.is_finite() && v > 0.0) {
                 return Err(InvalidParameter {
                     name,
-                    message: format!("must be finite and > 0 (got {v})"),
+                    message: format!("{name} must be finite and > 0 (got {v})"),
                 });
             }
         }
