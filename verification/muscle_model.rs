@@ -213,3 +213,72 @@ fn unknown_keys_and_set_names_are_rejected_with_their_line() {
     let msg = first_problem(&text);
     assert!(msg.contains("l_see0"), "{msg}");
 }
+
+#[test]
+fn curves_figure_has_labelled_panels_for_the_chosen_muscle() {
+    use synmove::report::curves::{CurvesError, render_curves_svg, write_curves_svg};
+    let set = MuscleSections::load_default().expect("valid");
+    let svg = render_curves_svg(&set, Some("Kn_Ex_r")).expect("renders");
+    for label in [
+        "Kn_Ex_r: F_max = 3000 N",
+        "CE length l_CE / l_CEopt [–]",
+        "force [N]",
+        "[1/s]",
+        "SEE elongation l_SEE − l_SEE0 [mm]",
+        "stimulation u [–]",
+        "activity a_ss [–]",
+        "a = 0.5",
+        "l_CE = 1.2 l_CEopt",
+    ] {
+        assert!(svg.contains(label), "missing label {label:?}");
+    }
+    // Deterministic output.
+    assert_eq!(
+        svg,
+        render_curves_svg(&set, Some("Kn_Ex_r")).expect("renders")
+    );
+    let err = render_curves_svg(&set, Some("Kn_Ex")).expect_err("unknown");
+    assert!(matches!(err, CurvesError::UnknownMuscle { .. }));
+    assert!(err.to_string().contains("Kn_Ex_l"), "{err}");
+    let dir = std::env::temp_dir().join(format!("synmove-curves-{}", std::process::id()));
+    let path = dir.join("curves.svg");
+    write_curves_svg(&set, None, &path).expect("written");
+    let text = std::fs::read_to_string(&path).expect("read back");
+    assert!(text.starts_with("<svg") && text.contains(&set.mtus[0].name));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn curves_command_writes_the_figure_and_reports_bad_input() {
+    let exe = env!("CARGO_BIN_EXE_synmove");
+    let dir = std::env::temp_dir().join(format!("synmove-curves-cli-{}", std::process::id()));
+    let out = dir.join("c.svg");
+    let run = std::process::Command::new(exe)
+        .args([
+            "curves",
+            "--model",
+            "verification/fixtures/muscles_haeufle2014.toml",
+            "-o",
+        ])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(
+        std::fs::read_to_string(&out)
+            .expect("svg")
+            .contains("example: F_max = 1420 N")
+    );
+    let run = std::process::Command::new(exe)
+        .args(["curves", "--muscle", "nope", "-o"])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    assert!(!run.status.success());
+    assert!(String::from_utf8_lossy(&run.stderr).contains("no MTU named `nope`"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,0 +1,317 @@
+//! The characteristic curves of one MTU, the figure a muscle modeller checks first
+//! (`synmove curves`): one SVG with four panels,
+//!
+//! 1. force–length: active F_isom F_max (a = 1), passive F_PEE and their sum, against
+//!    l_CE/l_CEopt;
+//! 2. force–velocity at l_CE = l_CEopt for a = 0.1, 0.5, 1, concentric and eccentric
+//!    (l̇_CE > 0 is lengthening), against l̇_CE/l_CEopt;
+//! 3. SEE force against its elongation l_SEE − l_SEE0, with the nonlinear–linear transition
+//!    marked;
+//! 4. steady-state activity a_ss(u) at l_CE = 0.8, 1.0, 1.2 l_CEopt.
+//!
+//! The curves are computed with the same functions the simulation uses
+//! ([`crate::plant::muscle`], [`crate::plant::activation`]); this module only samples and
+//! draws them. The file is written through [`crate::report::write_atomic`].
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use crate::plant::muscle::{Mtu, MtuError, MuscleSet};
+use crate::report::write_atomic;
+
+/// Why the figure could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum CurvesError {
+    /// No MTU of this name in the set.
+    #[error("no MTU named `{name}` (known: {known})")]
+    UnknownMuscle {
+        /// The name asked for.
+        name: String,
+        /// The names available, comma-separated.
+        known: String,
+    },
+    /// The set has no MTU at all.
+    #[error("the model has no MTUs")]
+    NoMuscles,
+    /// A force law could not be evaluated (a parameter set that slipped past validation).
+    #[error("evaluating the curves: {0}")]
+    Muscle(#[from] MtuError),
+    /// The plotting library failed.
+    #[error("drawing the figure: {0}")]
+    Plot(String),
+    /// The file could not be written.
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+}
+
+fn plot_err<E: std::fmt::Display>(e: E) -> CurvesError {
+    CurvesError::Plot(e.to_string())
+}
+
+/// Width and height of the figure in SVG pixels.
+pub const FIGURE_SIZE: (u32, u32) = (1200, 900);
+
+/// Picks the MTU: by name, or the first one of the set.
+///
+/// # Errors
+/// [`CurvesError::UnknownMuscle`] or [`CurvesError::NoMuscles`].
+pub fn select<'a>(set: &'a MuscleSet, name: Option<&str>) -> Result<&'a Mtu, CurvesError> {
+    match name {
+        Some(n) => set.get(n).ok_or_else(|| CurvesError::UnknownMuscle {
+            name: n.to_string(),
+            known: set
+                .mtus
+                .iter()
+                .map(|m| m.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
+        }),
+        None => set.mtus.first().ok_or(CurvesError::NoMuscles),
+    }
+}
+
+fn linspace(a: f64, b: f64, n: usize) -> impl Iterator<Item = f64> {
+    (0..n).map(move |i| a + (b - a) * i as f64 / (n - 1) as f64)
+}
+
+const SERIES: [RGBColor; 3] = [
+    RGBColor(0x1f, 0x77, 0xb4),
+    RGBColor(0xd6, 0x27, 0x28),
+    RGBColor(0x2c, 0xa0, 0x2c),
+];
+
+/// Renders the figure for the MTU `name` (or the first MTU) of `set` as SVG text.
+///
+/// # Errors
+/// See [`CurvesError`].
+pub fn render_curves_svg(set: &MuscleSet, name: Option<&str>) -> Result<String, CurvesError> {
+    let mtu = select(set, name)?;
+    let m = &mtu.params;
+    let act = &set.activation;
+    let f_max = m.f_max();
+    let l_opt = m.l_ce_opt();
+
+    // Panel 1: force–length.
+    let x_fl = (0.4, 1.8);
+    let y_fl_max = 2.0 * f_max;
+    let mut active = Vec::new();
+    let mut passive = Vec::new();
+    let mut total = Vec::new();
+    for x in linspace(x_fl.0, x_fl.1, 561) {
+        let l = x * l_opt;
+        let fa = m.isometric(l).0 * f_max;
+        let fp = m.pee(l).0;
+        active.push((x, fa));
+        if fp <= y_fl_max {
+            passive.push((x, fp));
+        }
+        if fa + fp <= y_fl_max {
+            total.push((x, fa + fp));
+        }
+    }
+
+    // Panel 2: force–velocity at l_CEopt.
+    let x_fv = (-10.0, 6.0);
+    let activities = [0.1, 0.5, 1.0];
+    let mut fv = Vec::new();
+    for &a in &activities {
+        let mut pts = Vec::new();
+        for x in linspace(x_fv.0, x_fv.1, 801) {
+            let f = m.ce_force(l_opt, x * l_opt, a)?.f_ce;
+            if f >= 0.0 {
+                pts.push((x, f));
+            }
+        }
+        fv.push(pts);
+    }
+    let y_fv_max = 1.1 * m.set().f_ecc * f_max;
+
+    // Panel 3: SEE force–elongation, in mm.
+    let s = m.set();
+    let dl_max = (s.delta_u_see_nll + 2.0 * s.delta_u_see_l) * m.l_see0();
+    let see: Vec<(f64, f64)> = linspace(-0.1 * dl_max, dl_max, 401)
+        .map(|dl| (1e3 * dl, m.see(m.l_see0() + dl).0))
+        .collect();
+    let nll = (1e3 * (m.l_see_nll() - m.l_see0()), m.delta_f_see0());
+
+    // Panel 4: steady-state activity.
+    let lengths = [0.8, 1.0, 1.2];
+    let ass: Vec<Vec<(f64, f64)>> = lengths
+        .iter()
+        .map(|&x| {
+            linspace(0.0, 1.0, 401)
+                .map(|u| (u, act.steady_state(u, x * l_opt, l_opt).a))
+                .collect()
+        })
+        .collect();
+
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, FIGURE_SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let title = format!(
+            "{}: F_max = {:.0} N, l_CEopt = {:.3} m, l_SEE0 = {:.3} m",
+            mtu.name,
+            f_max,
+            l_opt,
+            m.l_see0()
+        );
+        let root = root.titled(&title, ("sans-serif", 26)).map_err(plot_err)?;
+        let panels = root.split_evenly((2, 2));
+        let label_font = ("sans-serif", 18);
+
+        // 1
+        let mut c = ChartBuilder::on(&panels[0])
+            .caption("Force–length (l̇_CE = 0)", ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x_fl.0..x_fl.1, 0.0..y_fl_max)
+            .map_err(plot_err)?;
+        c.configure_mesh()
+            .x_desc("CE length l_CE / l_CEopt [–]")
+            .y_desc("force [N]")
+            .y_label_formatter(&|v| format!("{v:.0}"))
+            .axis_desc_style(label_font)
+            .draw()
+            .map_err(plot_err)?;
+        for (pts, label, color) in [
+            (&active, "active F_isom·F_max (a = 1)", SERIES[0]),
+            (&passive, "passive F_PEE", SERIES[1]),
+            (&total, "sum (a = 1)", SERIES[2]),
+        ] {
+            c.draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
+                .map_err(plot_err)?
+                .label(label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+        }
+        c.configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .label_font(("sans-serif", 15))
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(plot_err)?;
+
+        // 2
+        let mut c = ChartBuilder::on(&panels[1])
+            .caption("Force–velocity at l_CE = l_CEopt", ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x_fv.0..x_fv.1, 0.0..y_fv_max)
+            .map_err(plot_err)?;
+        c.configure_mesh()
+            .x_desc("CE velocity l̇_CE / l_CEopt [1/s]  (< 0 shortening, > 0 lengthening)")
+            .y_desc("CE force F_CE [N]")
+            .y_label_formatter(&|v| format!("{v:.0}"))
+            .axis_desc_style(label_font)
+            .draw()
+            .map_err(plot_err)?;
+        c.draw_series(LineSeries::new(
+            [(0.0, 0.0), (0.0, y_fv_max)],
+            BLACK.mix(0.4),
+        ))
+        .map_err(plot_err)?;
+        for ((pts, a), color) in fv.iter().zip(activities).zip(SERIES) {
+            c.draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
+                .map_err(plot_err)?
+                .label(format!("a = {a}"))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+        }
+        c.configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .label_font(("sans-serif", 15))
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(plot_err)?;
+
+        // 3
+        let y_see_max = see.iter().map(|p| p.1).fold(0.0, f64::max) * 1.05;
+        let mut c = ChartBuilder::on(&panels[2])
+            .caption("Serial elastic element", ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d(1e3 * -0.1 * dl_max..1e3 * dl_max, 0.0..y_see_max)
+            .map_err(plot_err)?;
+        c.configure_mesh()
+            .x_desc("SEE elongation l_SEE − l_SEE0 [mm]")
+            .y_desc("SEE force F_SEE [N]")
+            .y_label_formatter(&|v| format!("{v:.0}"))
+            .axis_desc_style(label_font)
+            .draw()
+            .map_err(plot_err)?;
+        c.draw_series(LineSeries::new(
+            see.iter().copied(),
+            SERIES[0].stroke_width(2),
+        ))
+        .map_err(plot_err)?
+        .label("F_SEE (nonlinear, then linear)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], SERIES[0]));
+        c.draw_series(std::iter::once(Circle::new(nll, 5, SERIES[1].filled())))
+            .map_err(plot_err)?
+            .label("transition l_SEEnll, ΔF_SEE0")
+            .legend(|(x, y)| Circle::new((x + 10, y), 5, SERIES[1].filled()));
+        c.configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .label_font(("sans-serif", 15))
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(plot_err)?;
+
+        // 4
+        let mut c = ChartBuilder::on(&panels[3])
+            .caption(
+                format!(
+                    "Steady-state activity (ϖ_opt = {}, ν = {})",
+                    act.varpi_opt, act.nu
+                ),
+                ("sans-serif", 20),
+            )
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..1.0, 0.0..1.0)
+            .map_err(plot_err)?;
+        c.configure_mesh()
+            .x_desc("stimulation u [–]")
+            .y_desc("activity a_ss [–]")
+            .axis_desc_style(label_font)
+            .draw()
+            .map_err(plot_err)?;
+        for ((pts, x), color) in ass.iter().zip(lengths).zip(SERIES) {
+            c.draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
+                .map_err(plot_err)?
+                .label(format!("l_CE = {x} l_CEopt"))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+        }
+        c.configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .label_font(("sans-serif", 15))
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(plot_err)?;
+
+        root.present().map_err(plot_err)?;
+    }
+    Ok(svg)
+}
+
+/// Renders the figure ([`render_curves_svg`]) and writes it to `path` atomically.
+///
+/// # Errors
+/// See [`CurvesError`].
+pub fn write_curves_svg(
+    set: &MuscleSet,
+    name: Option<&str>,
+    path: &Path,
+) -> Result<(), CurvesError> {
+    let svg = render_curves_svg(set, name)?;
+    write_atomic(path, svg.as_bytes())?;
+    Ok(())
+}
