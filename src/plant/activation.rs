@@ -81,7 +81,7 @@ impl ActivationParams {
     pub fn activity(&self, gamma: f64, l_ce: f64, l_ce_opt: f64) -> Activity {
         let gamma = gamma.max(0.0);
         let varpi = self.varpi_opt * l_ce / l_ce_opt;
-        let theta = (gamma * varpi).powf(self.nu);
+        let theta = pow_real(gamma * varpi, self.nu);
         let one_theta = 1.0 + theta;
         let a = (self.a0 + theta) / one_theta;
         let da_dtheta = (1.0 - self.a0) / (one_theta * one_theta);
@@ -128,6 +128,23 @@ impl ActivationParams {
     }
 }
 
+/// x^ν for x ≥ 0, through multiplications and one square root when 2ν is a small
+/// non-negative integer (the exponents 1.5, 2.5 and 3 of the default parameters), otherwise
+/// `powf`. The MTU and activation laws are evaluated 36 times per right-hand side; this
+/// removes their four `powf` calls in the default model.
+#[inline]
+pub(crate) fn pow_real(x: f64, nu: f64) -> f64 {
+    let twice = nu * 2.0;
+    // Truncation towards zero; the comparison rejects non-integers, NaN and out-of-range.
+    let k = twice as i32;
+    if f64::from(k) == twice && (0..=16).contains(&k) {
+        let int = x.powi(k / 2);
+        if k % 2 == 0 { int } else { int * x.sqrt() }
+    } else {
+        x.powf(nu)
+    }
+}
+
 /// The length–stimulation Jacobian entry j^uλ = −u / l_CE [1/m] (27, 81): the change of the
 /// stimulation that keeps the steady-state activity constant when the CE length changes.
 #[must_use]
@@ -164,6 +181,19 @@ mod tests {
         }
         assert_eq!(p.stimulation_for_activity(p.a0 / 2.0, 0.1, 0.1), None);
         assert_eq!(p.stimulation_for_activity(1.0, 0.1, 0.1), None);
+    }
+
+    #[test]
+    fn pow_real_matches_powf() {
+        for &nu in &[0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 7.5, 8.0, 2.9, 0.3, 9.0] {
+            for &x in &[0.0, 1e-8, 0.3, 1.0, 2.7, 40.0] {
+                let (a, b) = (pow_real(x, nu), f64::powf(x, nu));
+                assert!(
+                    (a - b).abs() <= 4.0 * f64::EPSILON * b.abs(),
+                    "{x}^{nu}: {a} vs {b}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -96,7 +96,7 @@
 // `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use crate::plant::activation::{ActivationParams, Activity};
+use crate::plant::activation::{ActivationParams, Activity, pow_real};
 
 /// Which Hill parameters enter D_max = D_SDE F A_rel/(L B_rel) of the SDE (55).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
@@ -692,7 +692,7 @@ impl MtuParams {
         } else {
             (self.set.delta_w_des, self.set.nu_des)
         };
-        let p = (y.abs() / dw).powf(nu);
+        let p = pow_real(y.abs() / dw, nu);
         let f = (-p).exp();
         let df = if y != 0.0 {
             -nu * f * p / (y * self.l_ce_opt)
@@ -708,7 +708,7 @@ impl MtuParams {
     pub fn pee(&self, l_ce: f64) -> (f64, f64) {
         let dl = l_ce - self.l_pee0;
         if dl > 0.0 {
-            let f = self.k_pee * dl.powf(self.set.nu_pee);
+            let f = self.k_pee * pow_real(dl, self.set.nu_pee);
             (f, self.set.nu_pee * f / dl)
         } else {
             (0.0, 0.0)
@@ -726,7 +726,7 @@ impl MtuParams {
             )
         } else if l_see > self.l_see0 {
             let dl = l_see - self.l_see0;
-            let f = self.k_see_nl * dl.powf(self.nu_see);
+            let f = self.k_see_nl * pow_real(dl, self.nu_see);
             (f, self.nu_see * f / dl)
         } else {
             (0.0, 0.0)
