@@ -1285,6 +1285,27 @@ mod tests {
     }
 
     #[test]
+    fn d_max_uses_the_chosen_hill_parameters() {
+        let base = mtu();
+        let e = base.elements(0.055, 0.4, 0.2).expect("valid");
+        assert_eq!(e.d_max, base.d_max_base());
+        let current = MtuParams::new(
+            MuscleParameterSet {
+                sde_hill: SdeHill::Current,
+                ..MuscleParameterSet::STANDARD
+            },
+            3000.0,
+            0.05,
+            0.34,
+        )
+        .expect("valid");
+        let e = current.elements(0.055, 0.4, 0.2).expect("valid");
+        let (a_rel, b_rel) = current.hill(0.055, current.isometric(0.055).0, 0.2);
+        assert!((e.d_max - 0.3 * 3000.0 * a_rel / (0.05 * b_rel)).abs() < 1e-9);
+        assert!(e.d_max < base.d_max_base());
+    }
+
+    #[test]
     fn invalid_parameters_are_named() {
         let err = MtuParams::new(MuscleParameterSet::STANDARD, -1.0, 0.05, 0.3).unwrap_err();
         assert_eq!(err.name, "f_max");
