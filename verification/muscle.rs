@@ -265,6 +265,44 @@ proptest! {
         prop_assert!(imbalance.abs() <= 1e-7 * scale, "imbalance {imbalance} W (scale {scale})");
     }
 
+    /// Far outside the working range every state either fails with an error or returns
+    /// finite values that satisfy (4): no silently wrong number.
+    #[test]
+    fn extreme_states_give_an_error_or_a_true_root(
+        x in 0.01f64..4.0, strain in -0.5f64..0.5, w_rel in -200.0f64..200.0,
+        gamma in -0.1f64..1.2, set in 0usize..3,
+    ) {
+        let m = mtu(sets()[set]);
+        let act = ActivationParams::default();
+        let l = x * L_OPT;
+        let l_mtu = l + L_SEE0 * (1.0 + strain);
+        let w = w_rel * L_OPT;
+        if let Ok(ev) = m.evaluate(&act, l, l_mtu, w, gamma) {
+            let c = ev.contraction;
+            prop_assert!(c.l_ce_dot.is_finite() && c.f_mtu.is_finite() && c.f_ce.is_finite());
+            let scale = F_MAX + c.elements.f_see.abs() + c.elements.f_pee.abs() + c.f_sde.abs()
+                + c.f_ce.abs();
+            let residual = c.elements.f_see + c.f_sde - c.f_ce - c.elements.f_pee;
+            prop_assert!(residual.abs() <= 1e-9 * scale, "residual {residual} ({:?})", c.branch);
+            let f_ce = m.ce_force(l, c.l_ce_dot, ev.activity.a).expect("valid").f_ce;
+            prop_assert!((f_ce - c.f_ce).abs() <= 1e-9 * scale);
+        }
+    }
+
+    /// The static solver and the velocity solver agree: at the static equilibrium with
+    /// l̇_MTU = 0 the CE does not move.
+    #[test]
+    fn ce_is_at_rest_at_the_static_equilibrium(
+        strain in 0.0f64..0.12, x_off in 0.5f64..1.6, gamma in 0.0f64..1.0, set in 0usize..3,
+    ) {
+        let m = mtu(sets()[set]);
+        let act = ActivationParams::default();
+        let l_mtu = L_SEE0 * (1.0 + strain) + x_off * L_OPT;
+        let l = m.static_equilibrium(&act, l_mtu, gamma).expect("equilibrium exists");
+        let v = m.evaluate(&act, l, l_mtu, 0.0, gamma).expect("valid").contraction.l_ce_dot;
+        prop_assert!(v.abs() <= 1e-9 * L_OPT, "l̇_CE = {v} m/s at the static equilibrium");
+    }
+
     #[test]
     fn static_equilibrium_residual_is_below_1e_minus_9_f_max(
         strain in 0.0f64..0.12, x_off in 0.3f64..1.7, gamma in 0.0f64..1.0, set in 0usize..2,

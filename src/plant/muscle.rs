@@ -80,8 +80,10 @@
 //!   solved instead ([`Branch::Passive`]). The concentric branch stays regular (B_rel > 0).
 //! - Negative discriminant on the concentric branch: no concentric root exists, the eccentric
 //!   branch is tried. The reference code returns l̇_CE = 0 here; this module does not.
-//! - No root on the physical side of either branch (only at SEE velocities far beyond
-//!   physiology, |l̇_SEE| ≳ F/(d(1 − R)) ≈ 30 L/s): [`MtuError::NoVelocityRoot`].
+//! - No root on the physical side of either branch: [`MtuError::NoVelocityRoot`]. With
+//!   D_SDE > 0 this was not met in 200 000 random states with l_CE = 0.01–4 L, SEE strain
+//!   ±50 % and |l̇_MTU| ≤ 200 L/s (`verification/muscle.rs` checks that every state there is
+//!   either an error or a true root); with D_SDE = 0 it is the slack-tendon case above.
 //!
 //! # Quasi-static derivatives (Appendix B.1, D)
 //!
