@@ -419,6 +419,8 @@ pub struct MtuParams {
     k_see_l: f64,
     delta_f_see0: f64,
     d_max_base: f64,
+    inv_f_max: f64,
+    inv_l_ce_opt: f64,
 }
 
 /// Which branch of the force–velocity relation the CE velocity lies on.
@@ -620,6 +622,8 @@ impl MtuParams {
             k_see_l: delta_f_see0 / (set.delta_u_see_l * l_see0),
             delta_f_see0,
             d_max_base: set.d_sde * f_max * set.a_rel0 / (l_ce_opt * set.b_rel0),
+            inv_f_max: 1.0 / f_max,
+            inv_l_ce_opt: 1.0 / l_ce_opt,
         })
     }
 
@@ -688,7 +692,7 @@ impl MtuParams {
     #[must_use]
     #[inline]
     pub fn isometric(&self, l_ce: f64) -> (f64, f64) {
-        let y = l_ce / self.l_ce_opt - 1.0;
+        let y = l_ce * self.inv_l_ce_opt - 1.0;
         let (dw, nu) = if y < 0.0 {
             (self.set.delta_w_asc, self.set.nu_asc)
         } else {
@@ -912,7 +916,7 @@ impl MtuParams {
         let s = e.f_see;
         let w = l_mtu_dot;
         let af = a * e.f_isom;
-        let p_rel = p / f;
+        let p_rel = p * self.inv_f_max;
         let no_root = MtuError::NoVelocityRoot {
             l_ce,
             l_mtu,
@@ -977,8 +981,9 @@ impl MtuParams {
                 }
             }
         };
-        let f_ce = f * ((af + a_h) / (1.0 - v / (b_h * l_opt)) - a_h);
-        let f_sde = d * ((1.0 - r) * (f_ce + p) / f + r) * (w - v);
+        let bl = b_h * l_opt;
+        let f_ce = f * ((af + a_h) * bl / (bl - v) - a_h);
+        let f_sde = d * ((1.0 - r) * (f_ce + p) * self.inv_f_max + r) * (w - v);
         Ok(Contraction {
             l_ce_dot: v,
             f_ce,
