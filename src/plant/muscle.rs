@@ -57,14 +57,19 @@
 //! (the sign convention of the reference code). Root selection, as in the reference code:
 //! the concentric root v_c = (−C1 − √Δ)/(2 C2) with the concentric A_rel, B_rel; if v_c > 0
 //! (or the concentric discriminant Δ is negative), the equation is re-solved with A_rel,e,
-//! B_rel,e and the eccentric root v_e = (−C1 + √Δ)/(2 C2) is taken. On each branch the
-//! residual (4) as a function of v tends to +∞ at both ends of the physical interval
-//! (v < B L concentric) or changes sign once (v > B_e L eccentric); the chosen root is the
-//! larger of the two roots where both lie on the physical side, i.e. the one with a positive
-//! CE force, and the smaller one otherwise. Both roots are evaluated in the cancellation-free
-//! form (2 C0/(−C1 ± √Δ) or (−C1 ∓ √Δ)/(2 C2), whichever has no subtraction), so the root
-//! stays accurate when C2 → 0 (the linear limit, e.g. D_SDE = 0). Both branches give v = 0 at
-//! the same state, so l̇_CE is continuous in l̇_MTU across v = 0.
+//! B_rel,e and the eccentric root v_e = (−C1 + √Δ)/(2 C2) is taken.
+//!
+//! Why these roots: the physical interval of the concentric hyperbola is v < B L, that of the
+//! eccentric one v > B_e L (B_e < 0). Concentric, usually C2 < 0 (A_rel > F_PEE/F): the
+//! residual F_CE + F_PEE − F_SEE − F_SDE tends to +∞ at both ends of v < B L, both roots lie
+//! there, and the smaller one sits beyond the maximum shortening velocity, where F_CE < 0 and
+//! the SDE's damping factor turns negative; v_c is the larger, physical one. When C2 > 0 (a
+//! stretched PEE), the residual changes sign once on v < B L and v_c is the smaller root, the
+//! one below the pole. Eccentric, C2 > 0 always (A_rel,e < 0) and v_e is the larger root, the
+//! one above the pole. Both roots are evaluated in the cancellation-free form
+//! (2 C0/(−C1 ± √Δ) or (−C1 ∓ √Δ)/(2 C2), whichever has no subtraction), so the root stays
+//! accurate when C2 → 0 (the linear limit, e.g. D_SDE = 0). Both branches give v = 0 at the
+//! same state, so l̇_CE is continuous in l̇_MTU across v = 0.
 //!
 //! # Degenerate cases (each returns a value that is right, or an error)
 //!
