@@ -19,6 +19,9 @@ use std::path::Path;
 use serde::de::DeserializeOwned;
 use toml::de::{DeTable, DeValue};
 
+pub mod contacts;
+pub mod passive;
+
 /// The text of a model or scenario file and the name it is reported under.
 #[derive(Debug, Clone)]
 pub struct ModelSource {

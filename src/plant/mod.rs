@@ -1,1 +1,3 @@
 //! Plant.
+pub mod contact;
+pub mod passive;
