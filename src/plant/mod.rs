@@ -1,3 +1,4 @@
 //! Plant.
 pub mod contact;
 pub mod passive;
+pub mod routing;

@@ -1,0 +1,652 @@
+//! Muscle–tendon paths: lengths l_MTU(q), rates l̇_MTU, moment arms R = ∂l_MTU/∂θ (8) and their
+//! derivatives ∂R/∂θ, all in closed form from the tree's joint axes.
+//!
+//! Each MTU is a polyline origin → via points → insertion, every point fixed to a body. Its
+//! length is the sum of the segment lengths L = ‖p_b − p_a‖.
+//!
+//! # Closed forms
+//! For a revolute joint j with world axis a_j through o_j, a point p on a body below j moves as
+//! ∂p/∂q_j = c_j(p) = a_j × (p − o_j); points not below j do not move. For a segment s = p_b − p_a
+//! with unit vector e:
+//!
+//! - ∂L/∂q_j = e·∂s_j with ∂s_j = [j ⊒ b]·c_j(p_b) − [j ⊒ a]·c_j(p_a), where [j ⊒ x] says that
+//!   joint j is an ancestor of x's body;
+//! - ∂²L/∂q_j∂q_k = (∂s_j·∂s_k − (e·∂s_j)(e·∂s_k))/L + e·∂²s_jk, with
+//!   ∂²p/∂q_j∂q_k = a_m × (a_n × (p − o_n)) for m the joint nearer the root and n the other
+//!   (rotating about m carries a_n, o_n and p rigidly; the Jacobi identity folds the terms).
+//!
+//! A joint above both of a segment's bodies moves the segment rigidly and changes no length, to
+//! any order, so only the joints on the tree path between consecutive bodies enter; the base
+//! DoFs are therefore never involved, and the base columns of R are zero (as in the paper).
+//! Summing over segments gives R's row for the MTU and its Hessian ∂R/∂θ. The sparsity is
+//! precomputed: a mono-articular MTU touches one or two DoFs, a bi-articular one more; nothing
+//! in the code assumes mono-articular paths.
+//!
+//! `(body poses, joint axes) => (l_MTU, R, ∂R/∂θ)`; `(…, q̇) => l̇_MTU`. Evaluation allocates
+//! nothing; the workspace is [`RoutingData`].
+
+use nalgebra::{DMatrix, Matrix3, Vector3};
+
+/// One path point: a body index and the point's coordinates in that body's frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathPoint {
+    /// Index of the body the point is fixed to.
+    pub body: usize,
+    /// Coordinates in the body frame [m].
+    pub local: Vector3<f64>,
+}
+
+/// The tree structure routing needs: for each body, the q indices of the revolute joints from
+/// the root down to it, in root-to-leaf order. Base (floating) DoFs may be listed; they cancel
+/// and are skipped.
+#[derive(Debug, Clone)]
+pub struct RoutingTopology {
+    /// Per body, the rotational joint DoFs on its root path, root first.
+    pub ancestors: Vec<Vec<usize>>,
+    /// Number of generalised coordinates n_q.
+    pub n_q: usize,
+}
+
+/// The kinematic state routing reads, for one configuration (world coordinates).
+#[derive(Debug, Clone, Copy)]
+pub struct TreeFrames<'a> {
+    /// Per body: rotation body → world.
+    pub body_rotation: &'a [Matrix3<f64>],
+    /// Per body: the body frame's origin in the world [m].
+    pub body_origin: &'a [Vector3<f64>],
+    /// Per DoF (q index): the joint axis in the world (unit); read only for revolute DoFs on a
+    /// path.
+    pub joint_axis: &'a [Vector3<f64>],
+    /// Per DoF (q index): a point on the joint axis in the world [m].
+    pub joint_origin: &'a [Vector3<f64>],
+}
+
+/// Per segment and DoF: which end the DoF moves (+1: the segment's end point b, −1: its start a).
+#[derive(Debug, Clone, Copy)]
+struct SegTerm {
+    dof_local: usize,
+    dof: usize,
+    /// +1: joint above b only, −1: above a only.
+    side: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Segment {
+    a: usize, // index into the flat point list
+    b: usize,
+    terms: (usize, usize), // range in `terms`
+}
+
+/// All MTU paths of a model with their precomputed sparsity.
+#[derive(Debug, Clone)]
+pub struct Routing {
+    points: Vec<PathPoint>,
+    segments: Vec<Segment>,
+    terms: Vec<SegTerm>,
+    /// Per MTU: range in `segments`.
+    mtu_segments: Vec<(usize, usize)>,
+    /// Per MTU: range in `dofs` (the DoFs it spans, ascending).
+    mtu_dofs: Vec<(usize, usize)>,
+    dofs: Vec<usize>,
+    n_q: usize,
+    /// Per MTU: for each pair of its spanned DoFs (row-major), which one is nearer the root.
+    /// Derived from the ancestor lists; stored as a flat list of booleans per MTU block.
+    ancestor_of: Vec<Vec<usize>>,
+}
+
+/// Workspace and results of one routing evaluation.
+#[derive(Debug, Clone)]
+pub struct RoutingData {
+    /// World positions of all path points (flat, in path order).
+    pub points_world: Vec<Vector3<f64>>,
+    /// MTU lengths l_MTU [m].
+    pub l_mtu: Vec<f64>,
+    /// MTU length rates l̇_MTU [m/s] (after [`Routing::rates`]).
+    pub ld_mtu: Vec<f64>,
+    /// Nonzero moment arms: `r_vals[k]` belongs to MTU m and DoF `dofs[k]` for k in the MTU's
+    /// range (see [`Routing::spanned_dofs`]) [m].
+    pub r_vals: Vec<f64>,
+    /// Nonzero ∂R/∂θ blocks: per MTU, its spanned DoFs squared, row-major [m/rad].
+    pub dr_vals: Vec<f64>,
+    dr_offsets: Vec<usize>,
+    ds: Vec<Vector3<f64>>,
+    unit: Vec<Vector3<f64>>,
+    len: Vec<f64>,
+}
+
+/// Errors in building paths.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RoutingError {
+    /// A path needs at least two points.
+    #[error("MTU {mtu}: a path needs at least an origin and an insertion")]
+    TooFewPoints {
+        /// MTU index.
+        mtu: usize,
+    },
+    /// A path point refers to a body that does not exist.
+    #[error("MTU {mtu}, point {point}: body index {body} does not exist")]
+    UnknownBody {
+        /// MTU index.
+        mtu: usize,
+        /// Point index within the path.
+        point: usize,
+        /// The body index.
+        body: usize,
+    },
+}
+
+impl Routing {
+    /// Precomputes the paths' sparsity from the tree topology.
+    ///
+    /// # Errors
+    /// A path with fewer than two points or a point on an unknown body.
+    pub fn new(paths: &[Vec<PathPoint>], topo: &RoutingTopology) -> Result<Self, RoutingError> {
+        let mut points = Vec::new();
+        let mut segments = Vec::new();
+        let mut terms = Vec::new();
+        let mut mtu_segments = Vec::new();
+        let mut mtu_dofs = Vec::new();
+        let mut dofs = Vec::new();
+        let mut ancestor_of = Vec::new();
+        for (m, path) in paths.iter().enumerate() {
+            if path.len() < 2 {
+                return Err(RoutingError::TooFewPoints { mtu: m });
+            }
+            for (i, p) in path.iter().enumerate() {
+                if p.body >= topo.ancestors.len() {
+                    return Err(RoutingError::UnknownBody {
+                        mtu: m,
+                        point: i,
+                        body: p.body,
+                    });
+                }
+            }
+            // The DoFs this MTU spans: those on the tree path between consecutive bodies.
+            let mut spanned: Vec<usize> = Vec::new();
+            for w in path.windows(2) {
+                let (aa, ab) = (&topo.ancestors[w[0].body], &topo.ancestors[w[1].body]);
+                for d in aa.iter().filter(|d| !ab.contains(d)) {
+                    spanned.push(*d);
+                }
+                for d in ab.iter().filter(|d| !aa.contains(d)) {
+                    spanned.push(*d);
+                }
+            }
+            spanned.sort_unstable();
+            spanned.dedup();
+            let seg_start = segments.len();
+            let p0 = points.len();
+            points.extend_from_slice(path);
+            for (i, w) in path.windows(2).enumerate() {
+                let (aa, ab) = (&topo.ancestors[w[0].body], &topo.ancestors[w[1].body]);
+                let t0 = terms.len();
+                for (dl, &d) in spanned.iter().enumerate() {
+                    let in_a = aa.contains(&d);
+                    let in_b = ab.contains(&d);
+                    if in_a != in_b {
+                        terms.push(SegTerm {
+                            dof_local: dl,
+                            dof: d,
+                            side: if in_b { 1.0 } else { -1.0 },
+                        });
+                    }
+                }
+                segments.push(Segment {
+                    a: p0 + i,
+                    b: p0 + i + 1,
+                    terms: (t0, terms.len()),
+                });
+            }
+            mtu_segments.push((seg_start, segments.len()));
+            // For the Hessian: for a pair (j, k) on one root path, the one nearer the root
+            // appears earlier in any ancestor list that holds both.
+            let n = spanned.len();
+            let mut anc = vec![usize::MAX; n * n];
+            for (x, &j) in spanned.iter().enumerate() {
+                for (y, &k) in spanned.iter().enumerate() {
+                    if let Some(list) = topo
+                        .ancestors
+                        .iter()
+                        .find(|l| l.contains(&j) && l.contains(&k))
+                    {
+                        let pj = list.iter().position(|&d| d == j).unwrap_or(0);
+                        let pk = list.iter().position(|&d| d == k).unwrap_or(0);
+                        anc[x * n + y] = if pj <= pk { j } else { k };
+                    }
+                }
+            }
+            ancestor_of.push(anc);
+            let d0 = dofs.len();
+            dofs.extend_from_slice(&spanned);
+            mtu_dofs.push((d0, dofs.len()));
+        }
+        Ok(Self {
+            points,
+            segments,
+            terms,
+            mtu_segments,
+            mtu_dofs,
+            dofs,
+            n_q: topo.n_q,
+            ancestor_of,
+        })
+    }
+
+    /// Number of MTUs.
+    #[must_use]
+    pub fn n_mtu(&self) -> usize {
+        self.mtu_segments.len()
+    }
+
+    /// The DoFs (q indices, ascending) that MTU `m` spans; its nonzero moment arms are
+    /// `data.r_vals[range]` in the same order, with `range` from [`Routing::r_range`].
+    #[must_use]
+    pub fn spanned_dofs(&self, m: usize) -> &[usize] {
+        let (a, b) = self.mtu_dofs[m];
+        &self.dofs[a..b]
+    }
+
+    /// The range of MTU `m`'s entries in [`RoutingData::r_vals`].
+    #[must_use]
+    pub fn r_range(&self, m: usize) -> std::ops::Range<usize> {
+        let (a, b) = self.mtu_dofs[m];
+        a..b
+    }
+
+    /// A workspace sized for these paths.
+    #[must_use]
+    pub fn data(&self) -> RoutingData {
+        let mut dr_offsets = Vec::with_capacity(self.n_mtu() + 1);
+        let mut off = 0;
+        for &(a, b) in &self.mtu_dofs {
+            dr_offsets.push(off);
+            off += (b - a) * (b - a);
+        }
+        dr_offsets.push(off);
+        let max_terms = self
+            .segments
+            .iter()
+            .map(|s| s.terms.1 - s.terms.0)
+            .max()
+            .unwrap_or(0);
+        RoutingData {
+            points_world: vec![Vector3::zeros(); self.points.len()],
+            l_mtu: vec![0.0; self.n_mtu()],
+            ld_mtu: vec![0.0; self.n_mtu()],
+            r_vals: vec![0.0; self.dofs.len()],
+            dr_vals: vec![0.0; off],
+            dr_offsets,
+            ds: vec![Vector3::zeros(); max_terms.max(1)],
+            unit: vec![Vector3::zeros(); self.segments.len()],
+            len: vec![0.0; self.segments.len()],
+        }
+    }
+
+    /// Lengths l_MTU and moment arms R (8) at the configuration `frames`.
+    ///
+    /// `(frames) => data.{points_world, l_mtu, r_vals}`.
+    pub fn evaluate(&self, frames: &TreeFrames<'_>, data: &mut RoutingData) {
+        self.place_points(frames, data);
+        for (m, &(s0, s1)) in self.mtu_segments.iter().enumerate() {
+            let (d0, d1) = self.mtu_dofs[m];
+            data.r_vals[d0..d1].fill(0.0);
+            let mut l = 0.0;
+            for si in s0..s1 {
+                let seg = self.segments[si];
+                let (pa, pb) = (data.points_world[seg.a], data.points_world[seg.b]);
+                let s = pb - pa;
+                let len = s.norm();
+                let e = if len > 0.0 { s / len } else { Vector3::zeros() };
+                data.len[si] = len;
+                data.unit[si] = e;
+                l += len;
+                for t in &self.terms[seg.terms.0..seg.terms.1] {
+                    let p = if t.side > 0.0 { pb } else { pa };
+                    let c = frames.joint_axis[t.dof].cross(&(p - frames.joint_origin[t.dof]));
+                    data.r_vals[d0 + t.dof_local] += t.side * e.dot(&c);
+                }
+            }
+            data.l_mtu[m] = l;
+        }
+    }
+
+    /// Length rates l̇_MTU from the world velocities of the path points' bodies: needs
+    /// [`Routing::evaluate`] first. `point_velocity(body, p_world)` returns the velocity of the
+    /// world point `p_world` moving with `body`.
+    ///
+    /// `(data.unit, v) => data.ld_mtu`.
+    pub fn rates(
+        &self,
+        data: &mut RoutingData,
+        mut point_velocity: impl FnMut(usize, &Vector3<f64>) -> Vector3<f64>,
+    ) {
+        for (m, &(s0, s1)) in self.mtu_segments.iter().enumerate() {
+            let mut ld = 0.0;
+            for si in s0..s1 {
+                let seg = self.segments[si];
+                let va = point_velocity(self.points[seg.a].body, &data.points_world[seg.a]);
+                let vb = point_velocity(self.points[seg.b].body, &data.points_world[seg.b]);
+                ld += data.unit[si].dot(&(vb - va));
+            }
+            data.ld_mtu[m] = ld;
+        }
+    }
+
+    /// Length rates as l̇_MTU = R·q̇ (needs [`Routing::evaluate`] first). Equal to
+    /// [`Routing::rates`] for revolute paths; cheaper, as R is already known.
+    pub fn rates_from_moment_arms(&self, qd: &[f64], data: &mut RoutingData) {
+        for m in 0..self.n_mtu() {
+            let (d0, d1) = self.mtu_dofs[m];
+            data.ld_mtu[m] = (d0..d1).map(|k| data.r_vals[k] * qd[self.dofs[k]]).sum();
+        }
+    }
+
+    /// The Hessians ∂R/∂θ of all MTUs (closed form, module docs); needs
+    /// [`Routing::evaluate`] first. The block of MTU m is `dr_block(data, m)`.
+    pub fn moment_arm_derivatives(&self, frames: &TreeFrames<'_>, data: &mut RoutingData) {
+        for (m, &(s0, s1)) in self.mtu_segments.iter().enumerate() {
+            let (d0, d1) = self.mtu_dofs[m];
+            let n = d1 - d0;
+            let off = data.dr_offsets[m];
+            data.dr_vals[off..off + n * n].fill(0.0);
+            let anc = &self.ancestor_of[m];
+            for si in s0..s1 {
+                let seg = self.segments[si];
+                let (pa, pb) = (data.points_world[seg.a], data.points_world[seg.b]);
+                let (e, len) = (data.unit[si], data.len[si]);
+                if len <= 0.0 {
+                    continue;
+                }
+                let terms = &self.terms[seg.terms.0..seg.terms.1];
+                for (ti, t) in terms.iter().enumerate() {
+                    let p = if t.side > 0.0 { pb } else { pa };
+                    data.ds[ti] =
+                        frames.joint_axis[t.dof].cross(&(p - frames.joint_origin[t.dof])) * t.side;
+                }
+                for (ti, tj) in terms.iter().enumerate() {
+                    for (tk_i, tk) in terms.iter().enumerate() {
+                        let (dj, dk) = (data.ds[ti], data.ds[tk_i]);
+                        let mut h = (dj.dot(&dk) - e.dot(&dj) * e.dot(&dk)) / len;
+                        if tj.side == tk.side {
+                            let p = if tj.side > 0.0 { pb } else { pa };
+                            let root = anc[tj.dof_local * n + tk.dof_local];
+                            if root != usize::MAX {
+                                let (mj, nj) = if root == tj.dof {
+                                    (tj.dof, tk.dof)
+                                } else {
+                                    (tk.dof, tj.dof)
+                                };
+                                let inner =
+                                    frames.joint_axis[nj].cross(&(p - frames.joint_origin[nj]));
+                                h += tj.side * e.dot(&frames.joint_axis[mj].cross(&inner));
+                            }
+                        }
+                        data.dr_vals[off + tj.dof_local * n + tk.dof_local] += h;
+                    }
+                }
+            }
+        }
+    }
+
+    /// MTU m's ∂R/∂θ block (spanned DoFs squared, row-major, symmetric).
+    #[must_use]
+    pub fn dr_block<'d>(&self, data: &'d RoutingData, m: usize) -> &'d [f64] {
+        let (a, b) = (data.dr_offsets[m], data.dr_offsets[m + 1]);
+        &data.dr_vals[a..b]
+    }
+
+    /// The dense moment-arm matrix R ∈ ℝ^{n_q × n_MTU} (8), base rows zero.
+    #[must_use]
+    pub fn dense_moment_arms(&self, data: &RoutingData) -> DMatrix<f64> {
+        let mut r = DMatrix::zeros(self.n_q, self.n_mtu());
+        for m in 0..self.n_mtu() {
+            for k in self.r_range(m) {
+                r[(self.dofs[k], m)] = data.r_vals[k];
+            }
+        }
+        r
+    }
+
+    /// Adds the MTU generalised forces τ_MTU = −Rᵀ·f_MTU (9) to `tau` (length n_q).
+    pub fn add_generalised_forces(&self, data: &RoutingData, f_mtu: &[f64], tau: &mut [f64]) {
+        for (m, &f) in f_mtu.iter().enumerate() {
+            for k in self.r_range(m) {
+                tau[self.dofs[k]] -= data.r_vals[k] * f;
+            }
+        }
+    }
+
+    fn place_points(&self, frames: &TreeFrames<'_>, data: &mut RoutingData) {
+        for (w, p) in data.points_world.iter_mut().zip(&self.points) {
+            *w = frames.body_rotation[p.body] * p.local + frames.body_origin[p.body];
+        }
+    }
+
+    /// The path points (flat, all MTUs in order) and, per MTU, its range in that list.
+    #[must_use]
+    pub fn points(&self) -> &[PathPoint] {
+        &self.points
+    }
+
+    /// The range of MTU `m`'s points in [`Routing::points`] and
+    /// [`RoutingData::points_world`].
+    #[must_use]
+    pub fn point_range(&self, m: usize) -> std::ops::Range<usize> {
+        let (s0, s1) = self.mtu_segments[m];
+        self.segments[s0].a..self.segments[s1 - 1].b + 1
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Rotation3, Unit};
+
+    /// A small test tree: a chain root → 1 → 2 → 3 plus a branch 1 → 4, each joint revolute with
+    /// its own (non-parallel) axis. Forward kinematics written out here so that routing is
+    /// checked against an independent computation.
+    struct Chain {
+        parent: Vec<Option<usize>>,
+        axis: Vec<Vector3<f64>>,
+        offset: Vec<Vector3<f64>>,
+    }
+
+    impl Chain {
+        fn new() -> Self {
+            Self {
+                parent: vec![None, Some(0), Some(1), Some(2), Some(1)],
+                axis: vec![
+                    Vector3::zeros(),
+                    Vector3::new(0.0, 1.0, 0.0),
+                    Vector3::new(0.3, 1.0, 0.1).normalize(),
+                    Vector3::new(1.0, 0.0, 0.2).normalize(),
+                    Vector3::new(0.0, 0.2, 1.0).normalize(),
+                ],
+                offset: vec![
+                    Vector3::zeros(),
+                    Vector3::new(0.0, 0.1, -0.1),
+                    Vector3::new(0.02, 0.0, -0.4),
+                    Vector3::new(0.0, 0.01, -0.42),
+                    Vector3::new(0.0, -0.2, 0.0),
+                ],
+            }
+        }
+
+        /// q[b] is the angle of body b's joint (q[0] unused: the root is fixed).
+        fn fk(
+            &self,
+            q: &[f64],
+        ) -> (
+            Vec<Matrix3<f64>>,
+            Vec<Vector3<f64>>,
+            Vec<Vector3<f64>>,
+            Vec<Vector3<f64>>,
+        ) {
+            let n = self.parent.len();
+            let mut rot = vec![Matrix3::identity(); n];
+            let mut org = vec![Vector3::zeros(); n];
+            let mut ax = vec![Vector3::zeros(); n];
+            let mut jo = vec![Vector3::zeros(); n];
+            for b in 1..n {
+                let p = self.parent[b].expect("non-root");
+                let a = rot[p] * self.axis[b];
+                org[b] = org[p] + rot[p] * self.offset[b];
+                let r = Rotation3::from_axis_angle(&Unit::new_normalize(self.axis[b]), q[b]);
+                rot[b] = rot[p] * r.matrix();
+                ax[b] = a;
+                jo[b] = org[b];
+            }
+            (rot, org, ax, jo)
+        }
+
+        fn topology(&self) -> RoutingTopology {
+            let n = self.parent.len();
+            let mut ancestors = vec![Vec::new(); n];
+            for b in 1..n {
+                let mut list = Vec::new();
+                let mut x = b;
+                while let Some(p) = self.parent[x] {
+                    list.push(x);
+                    x = p;
+                }
+                list.reverse();
+                ancestors[b] = list;
+            }
+            RoutingTopology { ancestors, n_q: n }
+        }
+    }
+
+    fn paths() -> Vec<Vec<PathPoint>> {
+        let pt = |body, x: f64, y: f64, z: f64| PathPoint {
+            body,
+            local: Vector3::new(x, y, z),
+        };
+        vec![
+            // Mono-articular over joint 2, with a via point on each side.
+            vec![
+                pt(1, 0.05, 0.0, -0.1),
+                pt(1, 0.04, 0.0, -0.38),
+                pt(2, 0.04, 0.0, -0.03),
+                pt(2, 0.03, 0.01, -0.2),
+            ],
+            // Bi-articular over joints 2 and 3.
+            vec![
+                pt(1, -0.05, 0.0, -0.2),
+                pt(2, -0.04, 0.0, -0.3),
+                pt(3, -0.05, 0.02, -0.1),
+            ],
+            // Across the branch: from body 4 over joint 4 and joint 2 (via the common parent).
+            vec![
+                pt(4, 0.0, 0.05, 0.0),
+                pt(1, 0.0, 0.0, -0.2),
+                pt(2, 0.0, 0.05, -0.2),
+            ],
+        ]
+    }
+
+    fn eval(chain: &Chain, routing: &Routing, q: &[f64]) -> RoutingData {
+        let (rot, org, ax, jo) = chain.fk(q);
+        let frames = TreeFrames {
+            body_rotation: &rot,
+            body_origin: &org,
+            joint_axis: &ax,
+            joint_origin: &jo,
+        };
+        let mut data = routing.data();
+        routing.evaluate(&frames, &mut data);
+        routing.moment_arm_derivatives(&frames, &mut data);
+        data
+    }
+
+    #[test]
+    fn sparsity_follows_the_tree() {
+        let chain = Chain::new();
+        let routing = Routing::new(&paths(), &chain.topology()).expect("valid paths");
+        assert_eq!(routing.spanned_dofs(0), &[2]);
+        assert_eq!(routing.spanned_dofs(1), &[2, 3]);
+        assert_eq!(routing.spanned_dofs(2), &[2, 4]);
+    }
+
+    #[test]
+    fn moment_arms_and_their_derivatives_match_finite_differences() {
+        let chain = Chain::new();
+        let routing = Routing::new(&paths(), &chain.topology()).expect("valid paths");
+        // Central differences with h = 1e-6: truncation ~h²·|l'''| ≈ 1e-13 m, rounding
+        // ~eps·l/h ≈ 1e-10 m/rad; 1e-8 leaves two orders of margin and would catch any
+        // missing term (those are ≥ 1e-3).
+        let h = 1e-6;
+        for q in [
+            [0.0, 0.0, 0.0, 0.0, 0.0],
+            [0.0, 0.3, -0.5, 0.4, 0.2],
+            [0.0, -0.7, 1.1, -0.9, -0.6],
+        ] {
+            let d = eval(&chain, &routing, &q);
+            for m in 0..routing.n_mtu() {
+                let dofs = routing.spanned_dofs(m).to_vec();
+                let n = dofs.len();
+                for j in 0..5 {
+                    let mut qp = q;
+                    let mut qm = q;
+                    qp[j] += h;
+                    qm[j] -= h;
+                    let (dp, dm) = (eval(&chain, &routing, &qp), eval(&chain, &routing, &qm));
+                    let fd = (dp.l_mtu[m] - dm.l_mtu[m]) / (2.0 * h);
+                    let an = dofs
+                        .iter()
+                        .position(|&x| x == j)
+                        .map_or(0.0, |k| d.r_vals[routing.r_range(m).start + k]);
+                    assert!((fd - an).abs() < 1e-8, "R[{m},{j}]: {an} vs fd {fd}");
+                    // ∂R/∂q_j for every spanned DoF k, against a difference of R.
+                    if let Some(jl) = dofs.iter().position(|&x| x == j) {
+                        for kl in 0..n {
+                            let r0 = routing.r_range(m).start + kl;
+                            let fd2 = (dp.r_vals[r0] - dm.r_vals[r0]) / (2.0 * h);
+                            let an2 = routing.dr_block(&d, m)[kl * n + jl];
+                            assert!(
+                                (fd2 - an2).abs() < 1e-7,
+                                "dR[{m}][{kl},{jl}]: {an2} vs {fd2}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rates_equal_moment_arms_times_velocities_and_work_balances() {
+        let chain = Chain::new();
+        let routing = Routing::new(&paths(), &chain.topology()).expect("valid paths");
+        let q = [0.0, 0.2, -0.4, 0.3, 0.5];
+        let qd = [0.0, 0.7, -1.3, 0.4, 0.9];
+        let (rot, org, ax, jo) = chain.fk(&q);
+        let frames = TreeFrames {
+            body_rotation: &rot,
+            body_origin: &org,
+            joint_axis: &ax,
+            joint_origin: &jo,
+        };
+        let mut data = routing.data();
+        routing.evaluate(&frames, &mut data);
+        // Point velocities from the chain's own kinematics: v = Σ_{j ⊒ body} q̇_j a_j × (p − o_j).
+        let topo = chain.topology();
+        routing.rates(&mut data, |body, p| {
+            topo.ancestors[body]
+                .iter()
+                .map(|&j| ax[j].cross(&(p - jo[j])) * qd[j])
+                .sum()
+        });
+        let from_points = data.ld_mtu.clone();
+        routing.rates_from_moment_arms(&qd, &mut data);
+        for m in 0..routing.n_mtu() {
+            assert!((from_points[m] - data.ld_mtu[m]).abs() < 1e-12);
+        }
+        // Virtual work: q̇ᵀ τ_MTU = −Σ f l̇ (9).
+        let f = [300.0, 150.0, 80.0];
+        let mut tau = [0.0; 5];
+        routing.add_generalised_forces(&data, &f, &mut tau);
+        let power: f64 = tau.iter().zip(&qd).map(|(t, v)| t * v).sum();
+        let muscle: f64 = f.iter().zip(&data.ld_mtu).map(|(f, l)| f * l).sum();
+        assert!((power + muscle).abs() < 1e-9 * muscle.abs().max(1.0));
+    }
+}
