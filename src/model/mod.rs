@@ -21,6 +21,7 @@ use toml::de::{DeTable, DeValue};
 
 pub mod contacts;
 pub mod passive;
+pub mod paths;
 
 /// The text of a model or scenario file and the name it is reported under.
 #[derive(Debug, Clone)]
