@@ -13,7 +13,10 @@
 //! and a `validate(&self, &mut Validator)` method; the line numbers are looked up here from the
 //! field paths, so validation code never deals with byte offsets.
 
+pub mod contacts;
 pub mod muscles;
+pub mod passive;
+pub mod paths;
 
 use std::fmt;
 use std::path::Path;
