@@ -445,6 +445,14 @@ mod tests {
     /// A small test tree: a chain root → 1 → 2 → 3 plus a branch 1 → 4, each joint revolute with
     /// its own (non-parallel) axis. Forward kinematics written out here so that routing is
     /// checked against an independent computation.
+    /// Body rotations, body origins, joint axes and joint origins, all in the world.
+    type Frames = (
+        Vec<Matrix3<f64>>,
+        Vec<Vector3<f64>>,
+        Vec<Vector3<f64>>,
+        Vec<Vector3<f64>>,
+    );
+
     struct Chain {
         parent: Vec<Option<usize>>,
         axis: Vec<Vector3<f64>>,
@@ -473,15 +481,7 @@ mod tests {
         }
 
         /// q[b] is the angle of body b's joint (q[0] unused: the root is fixed).
-        fn fk(
-            &self,
-            q: &[f64],
-        ) -> (
-            Vec<Matrix3<f64>>,
-            Vec<Vector3<f64>>,
-            Vec<Vector3<f64>>,
-            Vec<Vector3<f64>>,
-        ) {
+        fn fk(&self, q: &[f64]) -> Frames {
             let n = self.parent.len();
             let mut rot = vec![Matrix3::identity(); n];
             let mut org = vec![Vector3::zeros(); n];
@@ -501,17 +501,18 @@ mod tests {
 
         fn topology(&self) -> RoutingTopology {
             let n = self.parent.len();
-            let mut ancestors = vec![Vec::new(); n];
-            for b in 1..n {
-                let mut list = Vec::new();
-                let mut x = b;
-                while let Some(p) = self.parent[x] {
-                    list.push(x);
-                    x = p;
-                }
-                list.reverse();
-                ancestors[b] = list;
-            }
+            let ancestors = (0..n)
+                .map(|b| {
+                    let mut list = Vec::new();
+                    let mut x = b;
+                    while let Some(p) = self.parent[x] {
+                        list.push(x);
+                        x = p;
+                    }
+                    list.reverse();
+                    list
+                })
+                .collect();
             RoutingTopology { ancestors, n_q: n }
         }
     }
@@ -638,8 +639,8 @@ mod tests {
         });
         let from_points = data.ld_mtu.clone();
         routing.rates_from_moment_arms(&qd, &mut data);
-        for m in 0..routing.n_mtu() {
-            assert!((from_points[m] - data.ld_mtu[m]).abs() < 1e-12);
+        for (a, b) in from_points.iter().zip(&data.ld_mtu) {
+            assert!((a - b).abs() < 1e-12);
         }
         // Virtual work: q̇ᵀ τ_MTU = −Σ f l̇ (9).
         let f = [300.0, 150.0, 80.0];
