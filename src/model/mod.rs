@@ -13,6 +13,12 @@
 //! and a `validate(&self, &mut Validator)` method; the line numbers are looked up here from the
 //! field paths, so validation code never deals with byte offsets.
 
+pub mod contact;
+pub mod file;
+pub mod skeleton;
+
+pub use file::{DEFAULT_DHM, ModelFile};
+
 use std::fmt;
 use std::path::Path;
 

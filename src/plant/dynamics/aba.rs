@@ -1,0 +1,87 @@
+//! The articulated body algorithm (Featherstone 2008, Table 7.1), in the world frame (as
+//! Pinocchio's `aba`): articulated inertias are accumulated without frame transforms.
+
+use nalgebra::DVector;
+
+use super::check_fext;
+use crate::plant::kinematics::position_pass;
+use crate::plant::skeleton::{Data, Skeleton, SkeletonError};
+use crate::plant::spatial::{ArticulatedInertia, Force, Motion};
+
+/// Forward dynamics of Eq. (1): `q̈ = M(q)⁻¹ (τ − c(q, q̇) + Σ Jᵀ f_ext)` in O(n). Result in
+/// `data.ddq` (returned).
+///
+/// - `q`, `qd`: coordinates and velocities (each dim `skel.nv()`);
+/// - `tau`: generalised forces T (dim `skel.nv()`), [N m] or [N];
+/// - `fext`: optional external spatial forces (world frame), one per joint.
+///
+/// Also leaves the position and velocity kinematics and the accelerations in `data`.
+///
+/// # Errors
+/// [`SkeletonError::Dimension`] when a slice has the wrong length.
+pub fn aba<'a>(
+    skel: &Skeleton,
+    data: &'a mut Data,
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+    fext: Option<&[Force]>,
+) -> Result<&'a DVector<f64>, SkeletonError> {
+    skel.check_nv("q", q.len())?;
+    skel.check_nv("qd", qd.len())?;
+    skel.check_nv("tau", tau.len())?;
+    check_fext(skel, fext)?;
+    let n = skel.nv();
+    position_pass(skel, data, q);
+    // Pass 1: velocities, velocity-product accelerations, rigid inertias and bias forces.
+    for (i, j) in skel.joints().iter().enumerate() {
+        let vj = data.s[i] * qd[i];
+        let v = match j.parent {
+            Some(p) => data.v[p] + vj,
+            None => vj,
+        };
+        data.v[i] = v;
+        data.c[i] = v.cross_motion(&vj);
+        let inertia = &data.o_inertia[i];
+        if inertia.is_massless() {
+            data.ia[i] = ArticulatedInertia::default();
+            data.f[i] = Force::ZERO;
+        } else {
+            data.ia[i] = ArticulatedInertia::from_inertia(inertia);
+            data.f[i] = v.cross_force(&inertia.mul_motion(&v));
+        }
+        if let Some(fe) = fext {
+            data.f[i] -= fe[i];
+        }
+    }
+    // Pass 2: articulated inertias and bias forces, leaves to root.
+    for i in (0..n).rev() {
+        let s = data.s[i].to_vector();
+        let u = data.ia[i].0 * s;
+        let d = s.dot(&u);
+        let uu = tau[i] - data.s[i].dot(&data.f[i]);
+        data.u_aba[i] = u;
+        data.d_aba[i] = d;
+        data.uu_aba[i] = uu;
+        if let Some(p) = skel.joint(i).parent {
+            let mut ia = data.ia[i];
+            ia.sub_rank_one(&u, d);
+            let pa = data.f[i] + ia.mul_motion(&data.c[i]) + Force::from_vector(&(u * (uu / d)));
+            data.ia[p].0 += ia.0;
+            data.f[p] += pa;
+        }
+    }
+    // Pass 3: accelerations, root to leaves.
+    let a0 = Motion::new(nalgebra::Vector3::zeros(), -skel.gravity());
+    for (i, j) in skel.joints().iter().enumerate() {
+        let ap = match j.parent {
+            Some(p) => data.a[p],
+            None => a0,
+        };
+        let a = ap + data.c[i];
+        let qdd = (data.uu_aba[i] - data.u_aba[i].dot(&a.to_vector())) / data.d_aba[i];
+        data.ddq[i] = qdd;
+        data.a[i] = a + data.s[i] * qdd;
+    }
+    Ok(&data.ddq)
+}
