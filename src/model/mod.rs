@@ -385,7 +385,9 @@ fn find_in_table(t: &DeTable<'_>, offset: usize, path: &mut FieldPath) -> bool {
 
 fn find_in_value(v: &toml::Spanned<DeValue<'_>>, offset: usize, path: &mut FieldPath) -> bool {
     match v.get_ref() {
-        DeValue::Table(t) => find_in_table(t, offset, path),
+        // A table's own span covers its header (`[[body]]`), where serde reports a missing
+        // field: the path then names the table.
+        DeValue::Table(t) => find_in_table(t, offset, path) || v.span().contains(&offset),
         DeValue::Array(a) => {
             for (i, item) in a.iter().enumerate() {
                 path.0.push(PathSeg::Index(i));

@@ -19,7 +19,7 @@
 
 use std::ops::{Add, AddAssign, Mul, Neg, Sub, SubAssign};
 
-use nalgebra::{Matrix3, Matrix6, Rotation3, Unit, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix6, Unit, Vector3, Vector6};
 
 /// The skew-symmetric matrix `[a]×` with `[a]× b = a × b`.
 #[inline]
@@ -373,10 +373,36 @@ pub fn rotation_about(axis: &Unit<Vector3<f64>>, angle: f64) -> Matrix3<f64> {
 }
 
 /// The rotation vector (axis × angle, [rad]) of a rotation matrix; the inverse of
-/// [`rotation_about`] for angles below π.
+/// [`rotation_about`] for angles up to π. The angle is atan2(|vee(R − Rᵀ)|/2, (tr R − 1)/2),
+/// accurate to the last bits also for tiny angles (an `acos` of the trace would lose half the
+/// digits there); beyond a quarter turn the axis comes from the symmetric part of R.
 #[must_use]
 pub fn rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
-    Rotation3::from_matrix_unchecked(*r).scaled_axis()
+    let vee = Vector3::new(
+        r[(2, 1)] - r[(1, 2)],
+        r[(0, 2)] - r[(2, 0)],
+        r[(1, 0)] - r[(0, 1)],
+    ) * 0.5;
+    let s = vee.norm();
+    let c = 0.5 * (r.trace() - 1.0);
+    let angle = s.atan2(c);
+    if c >= 0.0 {
+        if s < 1e-300 {
+            return Vector3::zeros();
+        }
+        return vee * (angle / s);
+    }
+    // Beyond a quarter turn vee(R − Rᵀ) shrinks towards a half turn; take the axis from the
+    // symmetric part instead, (R + Rᵀ)/2 − c·1 = (1 − c) a aᵀ, and its sign from vee.
+    let b = (r + r.transpose()) * 0.5 - Matrix3::identity() * c;
+    let k = (0..3)
+        .max_by(|&i, &j| b[(i, i)].total_cmp(&b[(j, j)]))
+        .unwrap_or(0);
+    let mut a = b.column(k).normalize();
+    if a.dot(&vee) < 0.0 {
+        a = -a;
+    }
+    a * angle
 }
 
 /// The spatial inertia of a rigid body: `mass` [kg], centre of mass `com` [m] and rotational
@@ -626,5 +652,22 @@ mod tests {
         let r = rotation_about(&axis, 1.1);
         assert_relative_eq!(rotation_log(&r), axis.into_inner() * 1.1, epsilon = 1e-12);
         assert_relative_eq!(r * r.transpose(), Matrix3::identity(), epsilon = 1e-14);
+        // Tiny angles keep their relative accuracy; half turns find their axis.
+        let tiny = rotation_about(&axis, 2e-6);
+        assert_relative_eq!(
+            rotation_log(&tiny),
+            axis.into_inner() * 2e-6,
+            max_relative = 1e-9
+        );
+        let wide = rotation_about(&axis, 2.5);
+        assert_relative_eq!(
+            rotation_log(&wide),
+            axis.into_inner() * 2.5,
+            epsilon = 1e-12
+        );
+        let half = rotation_about(&axis, std::f64::consts::PI);
+        let log = rotation_log(&half);
+        assert_relative_eq!(log.norm(), std::f64::consts::PI, epsilon = 1e-12);
+        assert_relative_eq!(log.cross(&axis).norm(), 0.0, epsilon = 1e-7);
     }
 }
