@@ -1,2 +1,226 @@
+//! The `synmove` command line, run as a user would: outputs, keys, determinism, and clear
+//! failures (non-zero exit, a message naming the file, line, field or DoF, no panic).
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+use synmove::model::file::DEFAULT_DHM;
+
+fn synmove(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_synmove"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("synmove-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir.join(name)
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn assert_clean_failure(o: &Output, words: &[&str]) {
+    assert!(!o.status.success(), "must fail");
+    let e = stderr(o);
+    assert!(!e.contains("panicked"), "{e}");
+    for w in words {
+        assert!(e.contains(w), "`{w}` not in: {e}");
+    }
+}
+
 #[test]
-fn placeholder() {}
+fn model_show_json_has_the_documented_keys() {
+    let o = synmove(&["model", "show", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    for key in [
+        "bodies",
+        "dofs",
+        "actuated_dofs",
+        "passive_dofs",
+        "mass_kg",
+        "com_height_m",
+        "critical_stiffness_nm_per_rad",
+    ] {
+        assert!(v.get(key).is_some(), "missing key {key}");
+    }
+    assert_eq!(v["bodies"].as_array().map(Vec::len), Some(15));
+    assert_eq!(v["dofs"].as_array().map(Vec::len), Some(26));
+    assert_eq!(v["actuated_dofs"].as_array().map(Vec::len), Some(18));
+    assert_eq!(v["passive_dofs"], serde_json::json!(["Wr_FE_l", "Wr_FE_r"]));
+    let mass = v["mass_kg"].as_f64().expect("number");
+    assert!((mass - 86.0).abs() < 0.01);
+    let k = &v["critical_stiffness_nm_per_rad"];
+    for (joint, paper) in [("hip", 172.0), ("knee", 467.0), ("ankle", 784.0)] {
+        let x = k[joint].as_f64().expect("number");
+        assert!((x / paper - 1.0).abs() < 0.1, "{joint}: {x}");
+    }
+    assert_eq!(v["dofs"][20]["name"], "Kn_FE_l");
+    assert_eq!(v["dofs"][20]["limit_upper"], 130.0);
+    assert_eq!(v["dofs"][20]["role"], "actuated");
+}
+
+#[test]
+fn model_show_prints_the_stiffness_table() {
+    let o = synmove(&["model", "show"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    for w in [
+        "15 bodies, 26 DoFs",
+        "Hp_FE_l",
+        "passive",
+        "total mass 86.003 kg",
+        "ankle",
+        "784",
+    ] {
+        assert!(out.contains(w), "`{w}` not in:\n{out}");
+    }
+}
+
+#[test]
+fn model_dump_prints_the_default_model_which_loads_again() {
+    let o = synmove(&["model", "dump"]);
+    assert!(o.status.success());
+    assert_eq!(String::from_utf8_lossy(&o.stdout), DEFAULT_DHM);
+    let path = tmp("dumped.toml");
+    std::fs::write(&path, &o.stdout).expect("write");
+    let o = synmove(&["model", "show", "--model", path.to_str().expect("utf-8")]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn export_urdf_writes_a_tree_rooted_at_the_pelvis() {
+    let path = tmp("dhm.urdf");
+    let o = synmove(&["model", "export-urdf", "-o", path.to_str().expect("utf-8")]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&path).expect("written");
+    let attr = |line: &str, key: &str| -> Option<String> {
+        let start = line.find(&format!("{key}=\""))? + key.len() + 2;
+        Some(line[start..].split('"').next()?.to_string())
+    };
+    let links: Vec<String> = text
+        .lines()
+        .filter(|l| l.trim_start().starts_with("<link "))
+        .filter_map(|l| attr(l, "name"))
+        .collect();
+    let children: Vec<String> = text
+        .lines()
+        .filter(|l| l.trim_start().starts_with("<child "))
+        .filter_map(|l| attr(l, "link"))
+        .collect();
+    let parents: Vec<String> = text
+        .lines()
+        .filter(|l| l.trim_start().starts_with("<parent "))
+        .filter_map(|l| attr(l, "link"))
+        .collect();
+    // 15 bodies + 6 massless frames (Lu, Ce, Sh ×2, Hp ×2); 20 joints (the base is free).
+    assert_eq!(links.len(), 21);
+    assert_eq!(children.len(), 20);
+    assert_eq!(text.matches("<inertial>").count(), 15);
+    for l in &links {
+        let n = children.iter().filter(|c| *c == l).count();
+        assert_eq!(
+            n,
+            usize::from(l != "pelvis"),
+            "link {l} is a child {n} times"
+        );
+    }
+    for p in &parents {
+        assert!(links.contains(p), "unknown parent link {p}");
+    }
+    assert_eq!(
+        text.matches("<joint ").count(),
+        text.matches("</joint>").count()
+    );
+    assert!(text.contains("<joint name=\"Kn_FE_l\" type=\"revolute\">"));
+}
+
+#[test]
+fn draw_shows_the_initial_posture_with_the_com_ahead_of_the_ankles() {
+    let path = tmp("initial.svg");
+    let p = path.to_str().expect("utf-8");
+    let args = [
+        "draw",
+        "--angle",
+        "An_FE_l=-5",
+        "--angle",
+        "Kn_FE_l=5",
+        "--angle",
+        "An_FE_r=-5",
+        "--angle",
+        "Kn_FE_r=5",
+        "-o",
+        p,
+    ];
+    let o = synmove(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let first = std::fs::read_to_string(&path).expect("written");
+    assert!(first.starts_with("<svg"));
+    assert!(first.trim_end().ends_with("</svg>"));
+    assert!(
+        first.contains("ahead of the ankles"),
+        "COM ahead of the ankles"
+    );
+    assert!(first.contains("front view") && first.contains("side view"));
+    // Deterministic: the same posture gives the same bytes.
+    assert!(synmove(&args).status.success());
+    assert_eq!(std::fs::read_to_string(&path).expect("written"), first);
+}
+
+#[test]
+fn bad_model_file_fails_naming_file_line_and_field() {
+    let path = tmp("bad.toml");
+    std::fs::write(
+        &path,
+        DEFAULT_DHM.replacen("mass = 27.769", "mass = -1.0", 1),
+    )
+    .expect("write");
+    let p = path.to_str().expect("utf-8");
+    let line = DEFAULT_DHM[..DEFAULT_DHM.find("mass = 27.769").expect("torso")]
+        .matches('\n')
+        .count()
+        + 1;
+    let o = synmove(&["model", "show", "--model", p]);
+    assert_clean_failure(&o, &[&format!("bad.toml:{line}:"), "field `body[1].mass`"]);
+    let o = synmove(&[
+        "draw",
+        "--model",
+        p,
+        "-o",
+        tmp("x.svg").to_str().expect("utf-8"),
+    ]);
+    assert_clean_failure(&o, &["field `body[1].mass`"]);
+    let o = synmove(&["model", "show", "--model", "/nonexistent.toml"]);
+    assert_clean_failure(&o, &["/nonexistent.toml", "cannot read"]);
+}
+
+#[test]
+fn bad_arguments_fail_cleanly() {
+    let out = tmp("y.svg");
+    let out = out.to_str().expect("utf-8");
+    assert_clean_failure(
+        &synmove(&["draw", "--angle", "Kn_FE=5", "-o", out]),
+        &["unknown DoF `Kn_FE`", "Kn_FE_l"],
+    );
+    assert_clean_failure(
+        &synmove(&["draw", "--angle", "Kn_FE_l", "-o", out]),
+        &["NAME=DEG"],
+    );
+    assert_clean_failure(
+        &synmove(&["draw", "--angle", "Kn_FE_l=abc", "-o", out]),
+        &["not a number"],
+    );
+    assert_clean_failure(
+        &synmove(&["draw", "--stand-on", "foot_x", "-o", out]),
+        &["foot_x"],
+    );
+    assert_clean_failure(
+        &synmove(&["model", "export-urdf", "-o", "/proc/synmove/x.urdf"]),
+        &["cannot write"],
+    );
+    assert_clean_failure(&synmove(&["model", "frobnicate"]), &["frobnicate"]);
+}

@@ -101,7 +101,8 @@ impl ModelSource {
         let (line, column, field) = match e.span() {
             Some(span) => {
                 let (l, c) = line_col(&self.text, span.start);
-                let path = path_at(&self.text, span.start);
+                let path =
+                    table_with_span(&self.text, &span).or_else(|| path_at(&self.text, span.start));
                 (
                     Some(l),
                     Some(c),
@@ -359,6 +360,54 @@ pub fn locate(text: &str, path: &FieldPath) -> Option<(usize, usize)> {
     span.map(|s| line_col(text, s.start))
 }
 
+/// The path of the (array-of-)table whose span is exactly `span`: serde reports a missing
+/// field with the span of the table that lacks it (for the root: none matches, and the error
+/// names no field).
+fn table_with_span(text: &str, span: &std::ops::Range<usize>) -> Option<FieldPath> {
+    fn walk(
+        v: &toml::Spanned<DeValue<'_>>,
+        span: &std::ops::Range<usize>,
+        path: &mut FieldPath,
+    ) -> bool {
+        match v.get_ref() {
+            DeValue::Table(t) => {
+                if v.span() == *span {
+                    return true;
+                }
+                for (k, item) in t.iter() {
+                    path.0.push(PathSeg::Key(k.get_ref().to_string()));
+                    if walk(item, span, path) {
+                        return true;
+                    }
+                    path.0.pop();
+                }
+                false
+            }
+            DeValue::Array(a) => {
+                for (i, item) in a.iter().enumerate() {
+                    path.0.push(PathSeg::Index(i));
+                    if walk(item, span, path) {
+                        return true;
+                    }
+                    path.0.pop();
+                }
+                false
+            }
+            _ => false,
+        }
+    }
+    let doc = DeTable::parse(text).ok()?;
+    let mut path = FieldPath::root();
+    for (k, item) in doc.get_ref().iter() {
+        path.0.push(PathSeg::Key(k.get_ref().to_string()));
+        if walk(item, span, &mut path) {
+            return Some(path);
+        }
+        path.0.pop();
+    }
+    None
+}
+
 /// The deepest field path whose key or value contains the byte offset.
 fn path_at(text: &str, offset: usize) -> Option<FieldPath> {
     let doc = DeTable::parse(text).ok()?;
@@ -385,9 +434,7 @@ fn find_in_table(t: &DeTable<'_>, offset: usize, path: &mut FieldPath) -> bool {
 
 fn find_in_value(v: &toml::Spanned<DeValue<'_>>, offset: usize, path: &mut FieldPath) -> bool {
     match v.get_ref() {
-        // A table's own span covers its header (`[[body]]`), where serde reports a missing
-        // field: the path then names the table.
-        DeValue::Table(t) => find_in_table(t, offset, path) || v.span().contains(&offset),
+        DeValue::Table(t) => find_in_table(t, offset, path),
         DeValue::Array(a) => {
             for (i, item) in a.iter().enumerate() {
                 path.0.push(PathSeg::Index(i));

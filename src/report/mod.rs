@@ -4,6 +4,9 @@
 //! beside the target, which is then renamed over it, so a crash or an error never leaves a
 //! half-written figure or trace behind.
 
+pub mod draw;
+pub mod urdf;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
