@@ -1,6 +1,6 @@
 //! The `[[contact]]` section: named contact points fixed on bodies.
 //!
-//! For now a contact is only a point (`name`, `body`, `point` in the body's frame [m]); the
+//! For now a contact is only a point (`name`, `body`, `point` in the body's frame \[m\]); the
 //! contact model's parameters (stiffness, damping, friction) join this section later.
 
 use std::collections::HashMap;
@@ -20,7 +20,7 @@ pub struct ContactSection {
     pub name: String,
     /// The body carrying the point.
     pub body: String,
-    /// The point in the body's frame [m].
+    /// The point in the body's frame \[m\].
     pub point: [f64; 3],
 }
 
@@ -31,7 +31,7 @@ pub struct ContactPoint {
     pub name: String,
     /// Index of the body carrying it.
     pub body: usize,
-    /// The point in the body's frame [m].
+    /// The point in the body's frame \[m\].
     pub point: Vector3<f64>,
 }
 

@@ -46,15 +46,15 @@ pub struct BodySection {
     pub name: String,
     /// The parent body's name, or `"world"` for the floating base.
     pub parent: String,
-    /// Joint centre, world coordinates at neutral [m]. For the root: where its frame sits at
+    /// Joint centre, world coordinates at neutral \[m\]. For the root: where its frame sits at
     /// q = 0.
     pub joint_centre: [f64; 3],
-    /// Origin of the body's frame, world coordinates at neutral [m]; default the joint centre.
+    /// Origin of the body's frame, world coordinates at neutral \[m\]; default the joint centre.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub origin: Option<[f64; 3]>,
-    /// Mass [kg], > 0.
+    /// Mass \[kg\], > 0.
     pub mass: f64,
-    /// Centre of mass, world coordinates at neutral [m].
+    /// Centre of mass, world coordinates at neutral \[m\].
     pub com: [f64; 3],
     /// Principal moments I_xx, I_yy, I_zz about the centre of mass [kg m²].
     pub inertia: [f64; 3],
@@ -80,10 +80,10 @@ pub struct DofSection {
     /// Muscle-actuated (`true`) or passive (`false`); absent for the floating base.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub actuated: Option<bool>,
-    /// Lower limit [deg] (revolute) or [m] (prismatic); absent: unlimited.
+    /// Lower limit \[deg\] (revolute) or \[m\] (prismatic); absent: unlimited.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub limit_lower: Option<f64>,
-    /// Upper limit [deg] (revolute) or [m] (prismatic); absent: unlimited.
+    /// Upper limit \[deg\] (revolute) or \[m\] (prismatic); absent: unlimited.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub limit_upper: Option<f64>,
 }

@@ -13,11 +13,11 @@
 use nalgebra::{Dyn, Matrix3, Matrix3xX, Matrix6xX, OMatrix, U6, Vector3};
 
 use super::skeleton::{Data, Skeleton, SkeletonError};
-use super::spatial::{Force, Motion, Pose};
+use super::spatial::{Force, Inertia, Motion, Pose};
 
 /// Forward kinematics of positions: `q => data.{li_m_i, o_m_i, s, o_inertia}`.
 ///
-/// - `q`: generalised coordinates (dim `skel.nv()`), [rad] for revolute and [m] for prismatic
+/// - `q`: generalised coordinates (dim `skel.nv()`), \[rad\] for revolute and \[m\] for prismatic
 ///   DoFs.
 ///
 /// # Errors
@@ -70,7 +70,11 @@ pub(crate) fn position_pass(skel: &Skeleton, data: &mut Data, q: &[f64]) {
         };
         data.o_m_i[i] = oi;
         data.s[i] = oi.act_motion(&j.subspace_local());
-        data.o_inertia[i] = j.inertia.transformed(&oi);
+        data.o_inertia[i] = if j.inertia.is_massless() {
+            Inertia::ZERO
+        } else {
+            j.inertia.transformed(&oi)
+        };
     }
 }
 
@@ -82,7 +86,7 @@ pub fn body_pose_at(skel: &Skeleton, data: &Data, body: usize) -> Pose {
     data.o_m_i[b.joint].compose(&b.placement)
 }
 
-/// The world position [m] of the point `p` [m] given in body `body`'s frame, from the last
+/// The world position \[m\] of the point `p` \[m\] given in body `body`'s frame, from the last
 /// [`forward_kinematics`].
 #[inline]
 #[must_use]
@@ -95,7 +99,7 @@ pub fn point_position_at(
     body_pose_at(skel, data, body).act_point(p)
 }
 
-/// The world velocity [m/s] of the body-fixed point `p` (body frame, [m]), from the last
+/// The world velocity [m/s] of the body-fixed point `p` (body frame, \[m\]), from the last
 /// [`forward_kinematics_velocity`].
 #[inline]
 #[must_use]
@@ -141,7 +145,7 @@ fn express(m: &Motion, body: &Pose, frame: JacobianFrame) -> Motion {
 /// The 3 × nv Jacobian of the world position of a body-fixed point: `J q̇` is the point's
 /// velocity [m/s]. From the last [`forward_kinematics`].
 ///
-/// - `body`, `p`: the body and the point in its frame [m];
+/// - `body`, `p`: the body and the point in its frame \[m\];
 /// - `out`: 3 × `skel.nv()`, overwritten (columns of DoFs that do not move the body are zero).
 ///
 /// # Errors
@@ -183,8 +187,8 @@ pub fn body_jacobian_at(
     Ok(())
 }
 
-/// Adds the generalised force `Jᵀ f` [N m, N] of a force `f` [N] (world frame) applied at the
-/// body-fixed point `p` (body frame, [m]) to `tau` (dim `skel.nv()`). Computed without forming
+/// Adds the generalised force `Jᵀ f` [N m, N] of a force `f` \[N\] (world frame) applied at the
+/// body-fixed point `p` (body frame, \[m\]) to `tau` (dim `skel.nv()`). Computed without forming
 /// J: each supporting DoF receives `Sᵀ [x × f; f]`. From the last [`forward_kinematics`].
 ///
 /// # Errors
@@ -206,7 +210,7 @@ pub fn add_point_force_at(
     Ok(())
 }
 
-/// The whole-body centre of mass: `q => data.com` [m] (runs the position pass).
+/// The whole-body centre of mass: `q => data.com` \[m\] (runs the position pass).
 ///
 /// # Errors
 /// [`SkeletonError::Dimension`] when `q` has the wrong length.
@@ -295,13 +299,13 @@ pub fn com_jacobian(
 }
 
 /// The critical stiffness `k = m g h` of a set of joints taken together (e.g. both ankles):
-/// `m` [kg] is the mass above them (everything outside their subtrees), `h` [m] the height of
+/// `m` \[kg\] is the mass above them (everything outside their subtrees), `h` \[m\] the height of
 /// that mass's centre of mass above the mean position of the joint centres, along −g.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CriticalStiffness {
-    /// Mass above the joints [kg].
+    /// Mass above the joints \[kg\].
     pub mass: f64,
-    /// Height of its centre of mass above the joint centres [m].
+    /// Height of its centre of mass above the joint centres \[m\].
     pub height: f64,
     /// `m |g| h` [N m/rad].
     pub stiffness: f64,
@@ -383,7 +387,7 @@ pub fn place_base(
     Ok(())
 }
 
-/// The intrinsic z–y–x Cardan angles `[a, b, c]` [rad] of a rotation R = Rz(a)·Ry(b)·Rx(c),
+/// The intrinsic z–y–x Cardan angles `[a, b, c]` \[rad\] of a rotation R = Rz(a)·Ry(b)·Rx(c),
 /// with b ∈ [−π/2, π/2] (singular at b = ±π/2).
 #[must_use]
 pub fn cardan_zyx(r: &Matrix3<f64>) -> [f64; 3] {

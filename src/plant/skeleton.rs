@@ -12,8 +12,8 @@
 //! are stored in topological order: a joint's parent always has a smaller index.
 //!
 //! A joint `i` places its frame relative to its parent joint's frame (or the world) by
-//! `placement_i ∘ X_J(q_i)`, where `placement_i` is fixed and `X_J` rotates by `q_i` [rad]
-//! about, or translates by `q_i` [m] along, the axis. Multi-DoF joints are chains of such
+//! `placement_i ∘ X_J(q_i)`, where `placement_i` is fixed and `X_J` rotates by `q_i` \[rad\]
+//! about, or translates by `q_i` \[m\] along, the axis. Multi-DoF joints are chains of such
 //! joints through massless intermediate frames:
 //!
 //! - the **free base** is prismatic x, y, z along the world axes, then revolute z, y, x
@@ -43,9 +43,9 @@ use super::spatial::{ArticulatedInertia, Force, Inertia, Motion, Pose};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum JointKind {
-    /// Rotation by q [rad] about the axis (right-handed).
+    /// Rotation by q \[rad\] about the axis (right-handed).
     Revolute,
-    /// Translation by q [m] along the axis.
+    /// Translation by q \[m\] along the axis.
     Prismatic,
 }
 
@@ -76,7 +76,7 @@ pub struct JointDef {
     pub axis: Vector3<f64>,
     /// Base, actuated or passive.
     pub role: DofRole,
-    /// Lower and upper limit [rad] or [m]; `±∞` when unlimited.
+    /// Lower and upper limit \[rad\] or \[m\]; `±∞` when unlimited.
     pub limits: [f64; 2],
 }
 
@@ -95,7 +95,7 @@ pub struct Joint {
     pub axis: Unit<Vector3<f64>>,
     /// Base, actuated or passive.
     pub role: DofRole,
-    /// Lower and upper limit [rad] or [m].
+    /// Lower and upper limit \[rad\] or \[m\].
     pub limits: [f64; 2],
     /// The inertia carried by this joint's frame (zero for massless intermediate frames).
     pub inertia: Inertia,
@@ -140,7 +140,7 @@ pub struct BodyDef {
     pub joint: usize,
     /// Pose of the body's frame in the joint's frame.
     pub placement: Pose,
-    /// Mass [kg] (> 0), centre of mass [m] and inertia about it [kg m²], in the body's frame.
+    /// Mass \[kg\] (> 0), centre of mass \[m\] and inertia about it [kg m²], in the body's frame.
     pub inertia: Inertia,
 }
 
@@ -226,7 +226,7 @@ pub enum SkeletonError {
 pub struct FreeBase {
     /// DoF indices of x, y, z, rz, ry, rx.
     pub dofs: [usize; 6],
-    /// World position of the root body's joint frame at q = 0 [m].
+    /// World position of the root body's joint frame at q = 0 \[m\].
     pub origin: Vector3<f64>,
 }
 
@@ -563,7 +563,7 @@ impl Skeleton {
         self.free_base
     }
 
-    /// The total mass [kg].
+    /// The total mass \[kg\].
     #[must_use]
     pub fn total_mass(&self) -> f64 {
         self.bodies.iter().map(|b| b.inertia.mass).sum()
@@ -620,7 +620,7 @@ pub struct Data {
     pub d_aba: Vec<f64>,
     /// ABA: u = τ − Sᵀ pᴬ.
     pub uu_aba: Vec<f64>,
-    /// Subtree masses [kg] (COM Jacobian).
+    /// Subtree masses \[kg\] (COM Jacobian).
     pub subtree_mass: Vec<f64>,
     /// Subtree first moments Σ m c [kg m] (COM Jacobian).
     pub subtree_mc: Vec<Vector3<f64>>,
@@ -634,7 +634,7 @@ pub struct Data {
     pub tau: DVector<f64>,
     /// Bias forces c(q, q̇) of Eq. (1) (forward dynamics by CRBA).
     pub bias: DVector<f64>,
-    /// Whole-body centre of mass [m] (centre of mass).
+    /// Whole-body centre of mass \[m\] (centre of mass).
     pub com: Vector3<f64>,
     /// Whole-body centre-of-mass velocity [m/s] (centre of mass with q̇).
     pub vcom: Vector3<f64>,

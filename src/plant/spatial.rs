@@ -6,7 +6,7 @@
 //!
 //! - [`Motion`]: a spatial motion vector (angular part ω [rad/s], linear part v [m/s]), e.g. a
 //!   body's spatial velocity or acceleration, or a joint's motion subspace.
-//! - [`Force`]: a spatial force vector (moment n [N m], force f [N]).
+//! - [`Force`]: a spatial force vector (moment n [N m], force f \[N\]).
 //! - [`Pose`]: a rigid transform (rotation R, translation p), acting on points, motions and
 //!   forces as the Plücker transform of Featherstone's Eq. (2.24).
 //! - [`Inertia`]: a rigid body's spatial inertia (mass, centre of mass, rotational inertia about
@@ -38,7 +38,7 @@ pub struct Motion {
     pub v: Vector3<f64>,
 }
 
-/// A spatial force vector: moment `n` [N m] about the frame origin and force `f` [N].
+/// A spatial force vector: moment `n` [N m] about the frame origin and force `f` \[N\].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Force {
     /// Moment about the frame origin.
@@ -99,7 +99,7 @@ impl Motion {
         }
     }
 
-    /// The scalar product with a force: the power `ω·n + v·f` [W].
+    /// The scalar product with a force: the power `ω·n + v·f` \[W\].
     #[inline]
     #[must_use]
     pub fn dot(&self, f: &Force) -> f64 {
@@ -128,8 +128,8 @@ impl Force {
         Self { n, f }
     }
 
-    /// The spatial force of a pure force `f` [N] whose line of action passes through the point
-    /// `p` [m] (both in the frame the result is expressed in).
+    /// The spatial force of a pure force `f` \[N\] whose line of action passes through the point
+    /// `p` \[m\] (both in the frame the result is expressed in).
     #[inline]
     #[must_use]
     pub fn at_point(p: &Vector3<f64>, f: &Vector3<f64>) -> Self {
@@ -219,7 +219,7 @@ impl_linear_ops!(Motion, w, v);
 impl_linear_ops!(Force, n, f);
 
 /// A rigid transform: the pose of a frame B in a frame A, with `rot` the rotation matrix whose
-/// columns are B's axes in A's coordinates and `pos` [m] B's origin in A's coordinates.
+/// columns are B's axes in A's coordinates and `pos` \[m\] B's origin in A's coordinates.
 ///
 /// Acting on a point, motion or force expressed in B ([`Pose::act_point`],
 /// [`Pose::act_motion`], [`Pose::act_force`]) gives it in A; the `inv_act_*` methods go from A
@@ -228,7 +228,7 @@ impl_linear_ops!(Force, n, f);
 pub struct Pose {
     /// Rotation from B coordinates to A coordinates.
     pub rot: Matrix3<f64>,
-    /// Origin of B in A [m].
+    /// Origin of B in A \[m\].
     pub pos: Vector3<f64>,
 }
 
@@ -252,7 +252,7 @@ impl Pose {
         Self { rot, pos }
     }
 
-    /// A pure translation by `pos` [m].
+    /// A pure translation by `pos` \[m\].
     #[inline]
     #[must_use]
     pub fn translation(pos: Vector3<f64>) -> Self {
@@ -262,7 +262,7 @@ impl Pose {
         }
     }
 
-    /// A pure rotation by `angle` [rad] about the unit `axis` (right-handed).
+    /// A pure rotation by `angle` \[rad\] about the unit `axis` (right-handed).
     #[inline]
     #[must_use]
     pub fn rotation(axis: &Unit<Vector3<f64>>, angle: f64) -> Self {
@@ -294,14 +294,14 @@ impl Pose {
         }
     }
 
-    /// A point given in B, expressed in A [m].
+    /// A point given in B, expressed in A \[m\].
     #[inline]
     #[must_use]
     pub fn act_point(&self, p: &Vector3<f64>) -> Vector3<f64> {
         self.rot * p + self.pos
     }
 
-    /// A point given in A, expressed in B [m].
+    /// A point given in A, expressed in B \[m\].
     #[inline]
     #[must_use]
     pub fn inv_act_point(&self, p: &Vector3<f64>) -> Vector3<f64> {
@@ -362,17 +362,28 @@ impl Pose {
     }
 }
 
-/// The rotation matrix for `angle` [rad] about the unit `axis` (Rodrigues' formula).
+/// The rotation matrix for `angle` \[rad\] about the unit `axis` (Rodrigues' formula).
 #[inline]
 #[must_use]
 pub fn rotation_about(axis: &Unit<Vector3<f64>>, angle: f64) -> Matrix3<f64> {
     let (s, c) = angle.sin_cos();
-    let a = axis.as_ref();
-    let k = skew(a);
-    Matrix3::identity() + k * s + (a * a.transpose() - Matrix3::identity()) * (1.0 - c)
+    let (x, y, z) = (axis.x, axis.y, axis.z);
+    let t = 1.0 - c;
+    // R = c 1 + s [a]× + (1 − c) a aᵀ, entry by entry.
+    Matrix3::new(
+        c + t * x * x,
+        t * x * y - s * z,
+        t * x * z + s * y,
+        t * x * y + s * z,
+        c + t * y * y,
+        t * y * z - s * x,
+        t * x * z - s * y,
+        t * y * z + s * x,
+        c + t * z * z,
+    )
 }
 
-/// The rotation vector (axis × angle, [rad]) of a rotation matrix; the inverse of
+/// The rotation vector (axis × angle, \[rad\]) of a rotation matrix; the inverse of
 /// [`rotation_about`] for angles up to π. The angle is atan2(|vee(R − Rᵀ)|/2, (tr R − 1)/2),
 /// accurate to the last bits also for tiny angles (an `acos` of the trace would lose half the
 /// digits there); beyond a quarter turn the axis comes from the symmetric part of R.
@@ -405,13 +416,13 @@ pub fn rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
     a * angle
 }
 
-/// The spatial inertia of a rigid body: `mass` [kg], centre of mass `com` [m] and rotational
+/// The spatial inertia of a rigid body: `mass` \[kg\], centre of mass `com` \[m\] and rotational
 /// inertia `inertia_com` [kg m²] about the centre of mass, all in one frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Inertia {
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass: f64,
-    /// Centre of mass in the frame [m].
+    /// Centre of mass in the frame \[m\].
     pub com: Vector3<f64>,
     /// Rotational inertia about the centre of mass, frame axes [kg m²].
     pub inertia_com: Matrix3<f64>,
@@ -431,7 +442,7 @@ impl Inertia {
         inertia_com: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
     };
 
-    /// A spatial inertia from mass [kg], centre of mass [m] and inertia about it [kg m²].
+    /// A spatial inertia from mass \[kg\], centre of mass \[m\] and inertia about it [kg m²].
     #[must_use]
     pub fn new(mass: f64, com: Vector3<f64>, inertia_com: Matrix3<f64>) -> Self {
         Self {
@@ -459,7 +470,7 @@ impl Inertia {
         }
     }
 
-    /// The kinetic energy ½ vᵀ I v [J] of the body moving at `v`.
+    /// The kinetic energy ½ vᵀ I v \[J\] of the body moving at `v`.
     #[inline]
     #[must_use]
     pub fn kinetic_energy(&self, v: &Motion) -> f64 {

@@ -17,7 +17,7 @@ const WIDTH: f64 = 900.0;
 const HEIGHT: f64 = 800.0;
 /// Pixels per metre.
 const SCALE: f64 = 300.0;
-/// Top of the drawing area in world z [m] and its pixel row.
+/// Top of the drawing area in world z \[m\] and its pixel row.
 const Z_TOP: f64 = 1.95;
 const TOP_PX: f64 = 108.0;
 const PANEL_W: f64 = 420.0;
@@ -37,7 +37,7 @@ struct Panel {
     view: View,
     /// Left pixel column of the panel.
     x0: f64,
-    /// World coordinate (y or x) drawn at the panel's centre [m].
+    /// World coordinate (y or x) drawn at the panel's centre \[m\].
     centre: f64,
 }
 
@@ -352,7 +352,7 @@ fn draw_body(
     }
 }
 
-/// Labels the joints of the centre and left bodies with their DoF values [deg].
+/// Labels the joints of the centre and left bodies with their DoF values \[deg\].
 fn label_joints(s: &mut String, skel: &Skeleton, data: &Data, panel: &Panel, q: &[f64]) {
     for body in skel.bodies() {
         if colour(&body.name) == RIGHT_COLOUR {

@@ -12,7 +12,7 @@ use crate::plant::spatial::{ArticulatedInertia, Force, Motion};
 /// `data.ddq` (returned).
 ///
 /// - `q`, `qd`: coordinates and velocities (each dim `skel.nv()`);
-/// - `tau`: generalised forces T (dim `skel.nv()`), [N m] or [N];
+/// - `tau`: generalised forces T (dim `skel.nv()`), [N m] or \[N\];
 /// - `fext`: optional external spatial forces (world frame), one per joint.
 ///
 /// Also leaves the position and velocity kinematics and the accelerations in `data`.

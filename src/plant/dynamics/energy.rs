@@ -4,7 +4,7 @@ use crate::plant::kinematics::{forward_kinematics, forward_kinematics_velocity};
 use crate::plant::skeleton::{Data, Skeleton, SkeletonError};
 use crate::plant::spatial::Force;
 
-/// The kinetic energy T = ½ q̇ᵀ M(q) q̇ [J], summed body by body as ½ vᵀ I v.
+/// The kinetic energy T = ½ q̇ᵀ M(q) q̇ \[J\], summed body by body as ½ vᵀ I v.
 ///
 /// - `q`, `qd`: coordinates and velocities (each dim `skel.nv()`).
 ///
@@ -26,7 +26,7 @@ pub fn kinetic_energy(
         .sum())
 }
 
-/// The gravitational potential energy V = −Σ m g·c [J], zero at the world origin's height.
+/// The gravitational potential energy V = −Σ m g·c \[J\], zero at the world origin's height.
 ///
 /// # Errors
 /// [`SkeletonError::Dimension`] when `q` has the wrong length.

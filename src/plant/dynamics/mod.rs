@@ -5,7 +5,7 @@
 //! - [`aba`]: forward dynamics (articulated body), `(q, q̇, τ, f_ext) => q̈`;
 //! - [`forward_dynamics_crba`]: forward dynamics by a Cholesky solve of the CRBA matrix, the
 //!   independent twin of ABA;
-//! - [`energy`]: kinetic and potential energy, momentum.
+//! - [`kinetic_energy`], [`potential_energy`], [`momentum`]: energies and spatial momentum.
 //!
 //! External forces `f_ext` are spatial forces in the world frame (moment about the world
 //! origin), one per joint: the force acting on the body carried by that joint (zero for a
