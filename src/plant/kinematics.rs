@@ -69,7 +69,7 @@ pub(crate) fn position_pass(skel: &Skeleton, data: &mut Data, q: &[f64]) {
             None => li,
         };
         data.o_m_i[i] = oi;
-        data.s[i] = oi.act_motion(&j.subspace_local());
+        data.s[i] = j.subspace_world(&oi);
         data.o_inertia[i] = if j.inertia.is_massless() {
             Inertia::ZERO
         } else {

@@ -101,9 +101,22 @@ pub struct Joint {
     pub inertia: Inertia,
     /// The body this joint carries, if any.
     pub body: Option<usize>,
+    /// Whether `placement` is a pure translation (lets forward kinematics skip a product).
+    pub placement_is_translation: bool,
 }
 
 impl Joint {
+    /// The motion subspace S in the world frame, for this joint's world pose `o_m_i`.
+    #[inline]
+    #[must_use]
+    pub fn subspace_world(&self, o_m_i: &Pose) -> Motion {
+        let a = o_m_i.rot * self.axis.as_ref();
+        match self.kind {
+            JointKind::Revolute => Motion::new(a, o_m_i.pos.cross(&a)),
+            JointKind::Prismatic => Motion::new(Vector3::zeros(), a),
+        }
+    }
+
     /// The motion subspace S in the joint's own frame: `[axis; 0]` or `[0; axis]`.
     #[inline]
     #[must_use]
@@ -119,6 +132,10 @@ impl Joint {
     #[must_use]
     pub fn pose_in_parent(&self, q: f64) -> Pose {
         match self.kind {
+            JointKind::Revolute if self.placement_is_translation => Pose::new(
+                super::spatial::rotation_about(&self.axis, q),
+                self.placement.pos,
+            ),
             JointKind::Revolute => Pose::new(
                 self.placement.rot * super::spatial::rotation_about(&self.axis, q),
                 self.placement.pos,
@@ -274,7 +291,9 @@ impl SkeletonBuilder {
         if !n.is_finite() || n < 1e-12 {
             return Err(SkeletonError::BadAxis { name: def.name });
         }
+        let placement_is_translation = def.placement.rot == Matrix3::identity();
         self.joints.push(Joint {
+            placement_is_translation,
             name: def.name,
             parent: def.parent,
             placement: def.placement,
@@ -321,13 +340,13 @@ impl SkeletonBuilder {
     #[must_use]
     pub fn build(self) -> Skeleton {
         let nv = self.joints.len();
-        let mut support = Vec::with_capacity(nv);
+        let mut support: Vec<Vec<usize>> = Vec::with_capacity(nv);
         let mut children = vec![Vec::new(); nv];
         for (i, j) in self.joints.iter().enumerate() {
             let mut s: Vec<usize> = match j.parent {
                 Some(p) => {
                     children[p].push(i);
-                    support_of(&support, p)
+                    support[p].clone()
                 }
                 None => Vec::new(),
             };
@@ -367,10 +386,6 @@ impl SkeletonBuilder {
         skel.free_base = detect_free_base(&skel);
         skel
     }
-}
-
-fn support_of(support: &[Vec<usize>], p: usize) -> Vec<usize> {
-    support[p].clone()
 }
 
 fn detect_free_base(s: &Skeleton) -> Option<FreeBase> {
