@@ -1,7 +1,11 @@
 //! Verification of the muscle sections of the model file (`synmove::model::muscles`) and of
 //! the default model's 36 MTUs (`src/model/dhm_muscles.toml`).
 
-use synmove::model::muscles::{DHM_MUSCLES_TOML, MuscleSections};
+use synmove::model::muscles::MuscleSections;
+
+/// A muscles-only model file (the default model's muscle sections without paths, with
+/// l_see0 computed from stated path lengths), for the loader and validation tests.
+const DHM_MUSCLES_TOML: &str = include_str!("fixtures/muscles_standalone.toml");
 use synmove::model::{ModelError, ModelSource};
 use synmove::plant::muscle::{MuscleParameterSet, SdeHill, l_see0_for_optimal_length};
 
@@ -52,12 +56,12 @@ fn default_fragment_has_the_36_mtus_of_model_md() {
     }
 }
 
-/// The fragment's l_see0 values are the rule applied to the provisional path length written
-/// in each value's comment (6 decimals), and with them the static equilibrium at u_ref = 0.1
-/// puts every CE at l_CEopt within MODEL.md's ±1 %.
+/// The fixture's l_see0 values are the rule applied to the path length written in each
+/// value's comment (6 decimals), and with them the static equilibrium at u_ref = 0.1 puts every
+/// CE at l_CEopt within MODEL.md's ±1 %.
 #[test]
-fn default_l_see0_values_follow_the_rule_from_the_stated_path_lengths() {
-    let set = MuscleSections::load_default().expect("valid");
+fn fixture_l_see0_values_follow_the_rule_from_the_stated_path_lengths() {
+    let set = MuscleSections::load(&ModelSource::new("fixture", DHM_MUSCLES_TOML)).expect("valid");
     let mut seen = 0;
     let mut name = String::new();
     for line in DHM_MUSCLES_TOML.lines() {

@@ -5,6 +5,11 @@
 //! [world]      # gravity                        (skeleton.rs)
 //! [[body]]     # segments, joints, DoFs         (skeleton.rs)
 //! [[contact]]  # contact points on bodies       (contact.rs)
+//! [contact_model]  # contact force law, Table 2  (contacts.rs)
+//! [passive]    # joint limits and bushings      (passive.rs)
+//! [muscle_model]   # shared MTU parameters       (muscles.rs)
+//! [[mtu]]      # MTUs with their paths          (muscles.rs, paths.rs)
+//! [initial_posture]  # DoF angles [deg] of the initial posture
 //! ```
 //!
 //! [`ModelFile::load`] parses (unknown keys, missing fields, wrong types and syntax errors are
@@ -15,7 +20,13 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use std::collections::BTreeMap;
+
 use super::contact::{ContactPoint, ContactSection, resolve_contacts, validate_contacts};
+use super::contacts::ContactModelSpec;
+use super::muscles::{MtuSpec, MuscleModelSpec, validate_mtus};
+use super::passive::PassiveSpec;
+use super::paths::validate_path;
 use super::skeleton::{BodySection, WorldSection, build_skeleton, validate_bodies, validate_world};
 use super::{FieldPath, ModelError, ModelSource, Validator};
 use crate::plant::{Skeleton, SkeletonError};
@@ -50,6 +61,23 @@ pub struct ModelFile {
     /// `[[contact]]`.
     #[serde(default)]
     pub contact: Vec<ContactSection>,
+    /// `[contact_model]`: required when there are contacts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contact_model: Option<ContactModelSpec>,
+    /// `[passive]`: joint-limit and bushing constants (none: no passive joint torques).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub passive: Option<PassiveSpec>,
+    /// `[muscle_model]`: the shared MTU parameter set and activation dynamics.
+    #[serde(default)]
+    pub muscle_model: MuscleModelSpec,
+    /// `[[mtu]]`: the muscle–tendon units, each with its path.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub mtu: Vec<MtuSpec>,
+    /// `[initial_posture]`: DoF name → angle \[deg\] (metres for prismatic DoFs); DoFs not
+    /// listed start at 0. The posture at which tendon slack lengths are fitted and simulations
+    /// start.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub initial_posture: BTreeMap<String, f64>,
 }
 
 impl ModelFile {
@@ -109,6 +137,51 @@ impl ModelFile {
         validate_world(&self.world, v);
         validate_bodies(&self.body, v);
         validate_contacts(&self.contact, &self.body, v);
+        match &self.contact_model {
+            Some(c) => c.validate(&FieldPath::root().key("contact_model"), v),
+            None if !self.contact.is_empty() => v.error(
+                FieldPath::root().key("contact"),
+                "contacts need a [contact_model] section with the force-law parameters",
+            ),
+            None => {}
+        }
+        let dof_names: Vec<&str> = self
+            .body
+            .iter()
+            .flat_map(|b| b.dof.iter().map(|d| d.name.as_str()))
+            .collect();
+        if let Some(p) = &self.passive {
+            p.validate(&FieldPath::root().key("passive"), &dof_names, v);
+        }
+        for (name, value) in &self.initial_posture {
+            let path = FieldPath::root().key("initial_posture").key(name);
+            if !dof_names.contains(&name.as_str()) {
+                v.error(path, format!("unknown DoF `{name}`"));
+            } else {
+                v.finite(*value, path, "the initial angle");
+            }
+        }
+        if !self.mtu.is_empty() {
+            self.muscle_model
+                .validate(&FieldPath::root().key("muscle_model"), v);
+            let base = FieldPath::root().key("mtu");
+            validate_mtus(&self.mtu, &base, v);
+            let body_names: Vec<&str> = self.body.iter().map(|b| b.name.as_str()).collect();
+            let body_parent: Vec<Option<usize>> = self
+                .body
+                .iter()
+                .map(|b| body_names.iter().position(|n| *n == b.parent))
+                .collect();
+            for (k, m) in self.mtu.iter().enumerate() {
+                validate_path(
+                    &m.path,
+                    &base.index(k).key("path"),
+                    &body_names,
+                    &body_parent,
+                    v,
+                );
+            }
+        }
     }
 
     /// The rigid-body tree.

@@ -33,9 +33,6 @@ use crate::plant::muscle::{
     InvalidParameter, Mtu, MtuParams, MuscleParameterSet, MuscleSet, SdeHill,
 };
 
-/// The default model's 36 MTUs and their shared parameters, as a model-file fragment.
-pub const DHM_MUSCLES_TOML: &str = include_str!("dhm_muscles.toml");
-
 /// The name of a built-in MTU parameter set.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -255,6 +252,10 @@ pub struct MtuSpec {
     pub l_ce_opt: f64,
     /// l_SEE0 \[m\], the tendon slack length.
     pub l_see0: f64,
+    /// The path origin → via points → insertion (checked against the skeleton by the
+    /// top-level model file; a muscles-only file may leave it out).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub path: Vec<crate::model::paths::PathPointSpec>,
 }
 
 impl MtuSpec {
@@ -346,14 +347,11 @@ impl MuscleSections {
             .map_err(|e| ModelError::single(src.origin.clone(), None, String::new(), e.to_string()))
     }
 
-    /// The default model's muscles ([`DHM_MUSCLES_TOML`]).
+    /// The default model's muscles (from [`crate::model::DEFAULT_DHM`]).
     ///
     /// # Errors
     /// Only if the embedded fragment is broken (a test guards against that).
     pub fn load_default() -> Result<MuscleSet, ModelError> {
-        Self::load(&ModelSource::new(
-            "<embedded dhm_muscles.toml>",
-            DHM_MUSCLES_TOML,
-        ))
+        Self::load(&crate::model::ModelFile::default_source())
     }
 }

@@ -7,12 +7,14 @@
 //! - [`muscle`], [`activation`]: the Haeufle et al. (2014) MTU and Hatze's activation dynamics;
 //! - [`routing`]: MTU paths, lengths and moment arms (8, 9);
 //! - [`passive`]: joint limits (61) and bushings (62);
-//! - [`contact`]: stick–slip foot–ground contacts (63–67).
+//! - [`contact`]: stick–slip foot–ground contacts (63–67);
+//! - [`assembly`]: the whole plant built from a model file ([`assembly::Plant`]).
 //!
 //! Models are immutable; every algorithm takes `(&model, &mut workspace, …)` and allocates
 //! nothing.
 
 pub mod activation;
+pub mod assembly;
 pub mod contact;
 pub mod dynamics;
 pub mod kinematics;

@@ -1,0 +1,284 @@
+//! The assembled plant: skeleton, muscles, their paths, passive joint torques and contacts, built
+//! from one validated model file, with a workspace for evaluating them.
+//!
+//! This module owns the glue between the subsystems: it resolves names to indices, turns the
+//! model file's neutral-posture path coordinates into body-frame coordinates, derives the tree
+//! topology the routing needs, and feeds the routing from forward kinematics. The physics of
+//! each part stays in its own module.
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::contact::ContactParams;
+use super::kinematics::{body_pose_at, forward_kinematics};
+use super::muscle::{InvalidParameter, MuscleSet, MtuError, l_see0_for_optimal_length};
+use super::passive::{DofLimits, PassiveParams};
+use super::routing::{PathPoint, Routing, RoutingData, RoutingError, RoutingTopology, TreeFrames};
+use super::skeleton::{Data, DofRole, JointKind, Skeleton, SkeletonError};
+use crate::model::ModelFile;
+use crate::model::contact::ContactPoint;
+
+/// What can go wrong assembling a plant from a (validated) model file.
+#[derive(Debug, thiserror::Error)]
+pub enum PlantError {
+    /// The skeleton could not be built or evaluated.
+    #[error(transparent)]
+    Skeleton(#[from] SkeletonError),
+    /// A muscle parameter is out of range.
+    #[error(transparent)]
+    Muscle(#[from] InvalidParameter),
+    /// A path could not be set up.
+    #[error(transparent)]
+    Routing(#[from] RoutingError),
+    /// An MTU computation failed.
+    #[error("MTU `{mtu}`: {source}")]
+    Mtu {
+        /// The MTU's name.
+        mtu: String,
+        /// What failed.
+        source: MtuError,
+    },
+    /// A name in the model file does not resolve.
+    #[error("{0}")]
+    Name(String),
+}
+
+/// The musculo-skeletal model, immutable.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    /// The rigid-body tree.
+    pub skeleton: Skeleton,
+    /// The MTUs (index k everywhere: model-file order).
+    pub muscles: MuscleSet,
+    /// The MTU paths, in the same order.
+    pub routing: Routing,
+    /// Joint limits and bushings.
+    pub passive: PassiveParams,
+    /// The foot–ground contact points.
+    pub contacts: Vec<ContactPoint>,
+    /// The contact force law (present whenever there are contacts).
+    pub contact_params: Option<ContactParams>,
+    /// The initial posture as generalised coordinates (base coordinates zero) [rad, m].
+    pub q_initial: Vec<f64>,
+}
+
+/// The workspace of a [`Plant`]: every buffer its evaluations need, allocated once.
+#[derive(Debug, Clone)]
+pub struct PlantData {
+    /// Rigid-body workspace.
+    pub skel: Data,
+    /// Routing workspace and results (l_MTU, R, l̇_MTU, ∂R/∂θ).
+    pub routing: RoutingData,
+    body_rot: Vec<Matrix3<f64>>,
+    body_pos: Vec<Vector3<f64>>,
+    joint_axis: Vec<Vector3<f64>>,
+    joint_origin: Vec<Vector3<f64>>,
+}
+
+impl Plant {
+    /// Builds the plant of a model file (which [`ModelFile::load`] has validated).
+    ///
+    /// # Errors
+    /// A [`PlantError`] if the file is inconsistent in a way validation does not catch.
+    pub fn from_model(file: &ModelFile) -> Result<Self, PlantError> {
+        let skeleton = file.skeleton()?;
+        let muscles = MuscleSet::from_specs(&file.muscle_model, &file.mtu)?;
+        let mut data = Data::new(&skeleton);
+
+        // Neutral posture: body frames and path points in world coordinates.
+        let q0 = vec![0.0; skeleton.nv()];
+        forward_kinematics(&skeleton, &mut data, &q0)?;
+        let mut paths = Vec::with_capacity(file.mtu.len());
+        for m in &file.mtu {
+            let mut path = Vec::with_capacity(m.path.len());
+            for p in &m.path {
+                let body = skeleton.body_by_name(&p.body)?;
+                let pose = body_pose_at(&skeleton, &data, body);
+                let at = Vector3::from(p.at);
+                path.push(PathPoint {
+                    body,
+                    local: pose.rot.transpose() * (at - pose.pos),
+                });
+            }
+            paths.push(path);
+        }
+        let routing = Routing::new(&paths, &topology(&skeleton))?;
+
+        let passive = match &file.passive {
+            Some(spec) => {
+                let dofs: Vec<DofLimits<'_>> = skeleton
+                    .joints()
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, j)| j.role != DofRole::Base)
+                    .map(|(i, j)| DofLimits {
+                        name: &j.name,
+                        q_index: i,
+                        lower: j.limits[0].is_finite().then_some(j.limits[0]),
+                        upper: j.limits[1].is_finite().then_some(j.limits[1]),
+                        bushing: j.kind == JointKind::Revolute,
+                    })
+                    .collect();
+                PassiveParams::new(spec, &dofs)
+            }
+            None => PassiveParams::default(),
+        };
+
+        let mut q_initial = q0;
+        for (name, deg) in &file.initial_posture {
+            let i = skeleton.dof(name)?;
+            q_initial[i] = match skeleton.joints()[i].kind {
+                JointKind::Revolute => deg.to_radians(),
+                JointKind::Prismatic => *deg,
+            };
+        }
+        Ok(Self {
+            contacts: file.contacts(&skeleton),
+            contact_params: file.contact_model.as_ref().map(ContactParams::from),
+            skeleton,
+            muscles,
+            routing,
+            passive,
+            q_initial,
+        })
+    }
+
+    /// A workspace for this plant.
+    #[must_use]
+    pub fn data(&self) -> PlantData {
+        let nb = self.skeleton.bodies().len();
+        let nv = self.skeleton.nv();
+        PlantData {
+            skel: Data::new(&self.skeleton),
+            routing: self.routing.data(),
+            body_rot: vec![Matrix3::identity(); nb],
+            body_pos: vec![Vector3::zeros(); nb],
+            joint_axis: vec![Vector3::zeros(); nv],
+            joint_origin: vec![Vector3::zeros(); nv],
+        }
+    }
+
+    /// Forward kinematics and the MTU paths at `q`: `(q) => data.{skel poses, routing.{l_mtu,
+    /// r_vals}}`; with `with_derivatives`, also ∂R/∂θ. Allocates nothing.
+    ///
+    /// # Errors
+    /// A dimension error for a `q` of the wrong length.
+    pub fn update_paths(
+        &self,
+        data: &mut PlantData,
+        q: &[f64],
+        with_derivatives: bool,
+    ) -> Result<(), SkeletonError> {
+        forward_kinematics(&self.skeleton, &mut data.skel, q)?;
+        self.refresh_frames(data);
+        let frames = TreeFrames {
+            body_rotation: &data.body_rot,
+            body_origin: &data.body_pos,
+            joint_axis: &data.joint_axis,
+            joint_origin: &data.joint_origin,
+        };
+        self.routing.evaluate(&frames, &mut data.routing);
+        if with_derivatives {
+            self.routing
+                .moment_arm_derivatives(&frames, &mut data.routing);
+        }
+        Ok(())
+    }
+
+    /// Copies body poses and joint axes from the last forward kinematics into the routing's
+    /// frame buffers.
+    fn refresh_frames(&self, data: &mut PlantData) {
+        for (b, (rot, pos)) in data
+            .body_rot
+            .iter_mut()
+            .zip(data.body_pos.iter_mut())
+            .enumerate()
+        {
+            let pose = body_pose_at(&self.skeleton, &data.skel, b);
+            *rot = pose.rot;
+            *pos = pose.pos;
+        }
+        for (i, j) in self.skeleton.joints().iter().enumerate() {
+            let pose = data.skel.o_m_i[i];
+            data.joint_axis[i] = pose.rot * j.axis.into_inner();
+            data.joint_origin[i] = pose.pos;
+        }
+    }
+
+    /// MODEL.md's tendon-slack-length rule for every MTU: the l_SEE0 at which, at the initial
+    /// posture with stimulation `u_ref` in steady state, the static force equilibrium puts l_CE at
+    /// l_CEopt. Returns one value per MTU, in MTU order [m].
+    ///
+    /// # Errors
+    /// An MTU whose path is too short for the rule (shorter than l_CEopt).
+    pub fn fit_tendon_slack_lengths(&self, u_ref: f64) -> Result<Vec<f64>, PlantError> {
+        let mut data = self.data();
+        self.update_paths(&mut data, &self.q_initial, false)?;
+        self.muscles
+            .mtus
+            .iter()
+            .zip(&data.routing.l_mtu)
+            .map(|(m, &l_mtu)| {
+                l_see0_for_optimal_length(
+                    &self.muscles.set,
+                    &self.muscles.activation,
+                    m.params.f_max(),
+                    m.params.l_ce_opt(),
+                    l_mtu,
+                    u_ref,
+                )
+                .map_err(|source| PlantError::Mtu {
+                    mtu: m.name.clone(),
+                    source,
+                })
+            })
+            .collect()
+    }
+
+    /// The DoF each MTU belongs to: the one with its largest moment arm magnitude at neutral
+    /// (for the DHM's mono-articular MTUs, the DoF it was routed over). `None` for an MTU
+    /// that spans no DoF.
+    #[must_use]
+    pub fn mtu_primary_dofs(&self) -> Vec<Option<usize>> {
+        let mut data = self.data();
+        let q0 = vec![0.0; self.skeleton.nv()];
+        if self.update_paths(&mut data, &q0, false).is_err() {
+            return vec![None; self.routing.n_mtu()];
+        }
+        (0..self.routing.n_mtu())
+            .map(|m| {
+                let dofs = self.routing.spanned_dofs(m);
+                let r = &data.routing.r_vals[self.routing.r_range(m)];
+                dofs.iter()
+                    .zip(r)
+                    .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+                    .map(|(d, _)| *d)
+            })
+            .collect()
+    }
+}
+
+/// The tree topology for routing: per body, the rotational non-base DoFs from the root down.
+#[must_use]
+pub fn topology(skel: &Skeleton) -> RoutingTopology {
+    let joints = skel.joints();
+    let ancestors = skel
+        .bodies()
+        .iter()
+        .map(|b| {
+            let mut list = Vec::new();
+            let mut j = Some(b.joint);
+            while let Some(i) = j {
+                if joints[i].role != DofRole::Base && joints[i].kind == JointKind::Revolute {
+                    list.push(i);
+                }
+                j = joints[i].parent;
+            }
+            list.reverse();
+            list
+        })
+        .collect();
+    RoutingTopology {
+        ancestors,
+        n_q: skel.nv(),
+    }
+}
