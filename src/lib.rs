@@ -8,6 +8,8 @@
 //!
 //! - [`plant`]: the musculo-skeletal model of Sect. 2.1 (rigid bodies, MTUs, activation,
 //!   routing, passive joint torques, foot–ground contacts).
+//! - [`control`]: the hierarchical control architecture of Sect. 2.2 (Fig. 4): conceptional,
+//!   transformational and structural layers, movement concepts.
 //! - [`ode`]: the integrators (Shampine–Gordon variable-order Adams, Dormand–Prince 5(4)) with
 //!   dense output and event location.
 //! - [`model`]: model files (TOML), their validation, and the embedded default model.
@@ -17,6 +19,7 @@
 
 #![deny(missing_docs)]
 
+pub mod control;
 pub mod model;
 pub mod ode;
 pub mod plant;

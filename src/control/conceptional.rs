@@ -1,0 +1,159 @@
+//! The conceptional layer's torque controller (Sect. 2.2.3, Appendix D): from desired torques
+//! τ^des of a torque concept to the postural plan θ^des_τ.
+//!
+//! ```text
+//! τ^err = τ_MTU(t, δ_τ) − τ^des                                           (38)
+//! τ^PID = P_τ τ^err + D_τ τ̇^err + I_τ ∫ τ^err dt                          (39)
+//! K_θ   = −∂Rᵀ/∂θ •₂ f_MTU − Rᵀ (∂f_MTU/∂l_CE) J^λθ                        (85)
+//! K_θ  ≈ −Rᵀ (∂f_MTU/∂l_CE) J^λθ    (moment arms taken as constant)        (86)
+//! J^θτ  = K_θ⁻¹                                                           (40, 41)
+//! θ^des_τ = θ(t, δ_τ) − J^θτ τ^PID                                        (42)
+//! ```
+//!
+//! # Which inverse: of the owned block
+//! The τ-controller acts only on the DoFs a torque concept owns (c of them, Hp/Kn/An FE on
+//! both sides for stance). J^θτ is taken as the inverse of K_θ's c × c block of those DoFs,
+//! not as the block of the inverse of the whole n_θ × n_θ K_θ. The other DoFs are held by their
+//! own θ-controllers at their θ^des (0 in Sect. 3.1): the question J^θτ answers is "how far must
+//! the owned DoFs move, the others staying put, to change the owned torques by ∂τ", which is
+//! (K_cc)⁻¹. The block of the inverse would instead answer it for the other DoFs free and
+//! torque-less, which they are not. The block is also smaller (6 × 6 instead of 18 × 18) and
+//! stays invertible when a non-owned DoF has no stiffness. With mono-articular MTUs the two
+//! differ only through the hips, where the FE MTUs' small AA moment arms couple Hp FE to Hp AA.
+//!
+//! # The derivative part
+//! The paper differentiates τ^err discretely over the integration step, with d_τ = 0 in its
+//! runs. A discrete difference has no place in an ODE right-hand side, so τ̇^err is the output
+//! of a first-order derivative filter with time constant T_f, a state x of the ODE:
+//! ẋ = (τ^err − x)/T_f, τ̇^err ≈ (τ^err − x)/T_f, exact for slow signals and bounded by
+//! |τ^err|/T_f for fast ones. The filter states exist only for owned DoFs with d_τ ≠ 0.
+//!
+//! `(R, ∂R/∂θ, f, ∂f/∂l_CE, J^λθ) => K_θ block => J^θτ`; allocation-free.
+
+use super::SparsePattern;
+
+/// Marks a DoF that is not in the block (see [`joint_stiffness`]).
+pub const NOT_IN_BLOCK: usize = usize::MAX;
+
+/// The joint stiffness K_θ = ∂τ_MTU/∂θ [N m/rad] restricted to a block of DoFs, (86), or (85)
+/// when `dr` is given.
+///
+/// `block[dof]` is the DoF's row/column in the block or [`NOT_IN_BLOCK`]; `k` is the
+/// `n × n` block, row-major. `r` and `j_lt` are R and J^λθ in `pattern`'s order, `df` the
+/// per-MTU ∂f_MTU/∂l_CE [N/m], `f` the MTU forces [N] and `dr` the per-MTU blocks
+/// ∂R_{·k}/∂θ (the Hessian of l_MTU,k over its spanned DoFs, row-major, [`SparsePattern::dr_range`]).
+#[allow(clippy::too_many_arguments)]
+pub fn joint_stiffness(
+    pattern: &SparsePattern,
+    block: &[usize],
+    n: usize,
+    r: &[f64],
+    df: &[f64],
+    j_lt: &[f64],
+    f: &[f64],
+    dr: Option<&[f64]>,
+    k: &mut [f64],
+) {
+    k[..n * n].fill(0.0);
+    for m in 0..pattern.n_mtu() {
+        let range = pattern.range(m);
+        let nm = range.len();
+        let e0 = range.start;
+        for a in 0..nm {
+            let i = block[pattern.dof(e0 + a)];
+            if i == NOT_IN_BLOCK {
+                continue;
+            }
+            let ri = r[e0 + a] * df[m];
+            for b in 0..nm {
+                let j = block[pattern.dof(e0 + b)];
+                if j == NOT_IN_BLOCK {
+                    continue;
+                }
+                let mut v = -ri * j_lt[e0 + b];
+                if let Some(dr) = dr {
+                    v -= f[m] * dr[pattern.dr_range(m).start + a * nm + b];
+                }
+                k[i * n + j] += v;
+            }
+        }
+    }
+}
+
+/// Inverts the `n × n` row-major matrix `a` into `inv` by Gauss–Jordan elimination with
+/// partial pivoting; `a` is overwritten.
+///
+/// # Errors
+/// `(column, relative pivot)` when a pivot falls below `tol` times the largest absolute entry
+/// of the original matrix (singular or nearly so).
+pub fn invert(n: usize, a: &mut [f64], inv: &mut [f64], tol: f64) -> Result<(), (usize, f64)> {
+    let scale = a[..n * n].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    inv[..n * n].fill(0.0);
+    for i in 0..n {
+        inv[i * n + i] = 1.0;
+    }
+    if n == 0 {
+        return Ok(());
+    }
+    if !(scale > 0.0 && scale.is_finite()) {
+        return Err((0, 0.0));
+    }
+    for c in 0..n {
+        let mut p = c;
+        for row in c + 1..n {
+            if a[row * n + c].abs() > a[p * n + c].abs() {
+                p = row;
+            }
+        }
+        let piv = a[p * n + c];
+        if !(piv.abs() > tol * scale) {
+            return Err((c, piv.abs() / scale));
+        }
+        if p != c {
+            for col in 0..n {
+                a.swap(p * n + col, c * n + col);
+                inv.swap(p * n + col, c * n + col);
+            }
+        }
+        let s = 1.0 / piv;
+        for col in 0..n {
+            a[c * n + col] *= s;
+            inv[c * n + col] *= s;
+        }
+        for row in 0..n {
+            if row == c {
+                continue;
+            }
+            let fct = a[row * n + c];
+            if fct != 0.0 {
+                for col in 0..n {
+                    a[row * n + col] -= fct * a[c * n + col];
+                    inv[row * n + col] -= fct * inv[c * n + col];
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gauss_jordan_inverts_and_rejects_singular() {
+        let mut a = [4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0];
+        let orig = a;
+        let mut inv = [0.0; 9];
+        invert(3, &mut a, &mut inv, 1e-12).expect("regular");
+        for i in 0..3 {
+            for j in 0..3 {
+                let s: f64 = (0..3).map(|k| orig[i * 3 + k] * inv[k * 3 + j]).sum();
+                assert!((s - f64::from(u8::from(i == j))).abs() < 1e-14);
+            }
+        }
+        let mut s = [1.0, 2.0, 2.0, 4.0];
+        let mut inv = [0.0; 4];
+        assert_eq!(invert(2, &mut s, &mut inv, 1e-12).map_err(|e| e.0), Err(1));
+    }
+}

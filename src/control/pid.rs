@@ -1,0 +1,117 @@
+//! Vector PID laws (16), (24), (39) with their integral parts as ODE states and optional
+//! anti-windup by clamping.
+//!
+//! The paper integrates its PID integrals by Euler's method once per integration step
+//! (Appendix E). Here each integral is a state of the closed loop's ODE, integrated by the same
+//! error-controlled method as the body: the accurate form of those per-step sums. The state of
+//! DoF i is the integral *contribution* z_i = I_i ∫ e_i dt, in the output's own unit (rad for the
+//! θ controllers, N m for the τ controller), so that
+//!
+//! ```text
+//! output_i = p_i e_i + d_i ė_i + clamp(z_i, −z_max,i, z_max,i),
+//! ż_i      = I_i e_i, or 0 while z_i sits at a limit and I_i e_i pushes it further out.
+//! ```
+//!
+//! With I_i = 0 the state stays at its initial value 0. The limit z_max,i is +∞ (no
+//! anti-windup) unless a model file sets it. Stopping the integration at the limit (rather
+//! than resetting the state) keeps the right-hand side continuous in the state, as an
+//! error-controlled integrator needs.
+//!
+//! This module owns only the arithmetic; [`crate::control`] decides which error enters which
+//! law.
+
+/// The gains of one vector PID law, one entry per DoF.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PidGains {
+    /// Proportional gains p_i [output unit / error unit].
+    pub p: Vec<f64>,
+    /// Integral gains I_i [output unit / (error unit · s)].
+    pub i: Vec<f64>,
+    /// Derivative gains d_i [output unit · s / error unit].
+    pub d: Vec<f64>,
+    /// Anti-windup limits on |z_i| [output unit]; `f64::INFINITY` = off (the default).
+    pub integral_limit: Vec<f64>,
+}
+
+impl PidGains {
+    /// The same gains for `n` DoFs, without anti-windup.
+    #[must_use]
+    pub fn uniform(n: usize, p: f64, i: f64, d: f64) -> Self {
+        Self {
+            p: vec![p; n],
+            i: vec![i; n],
+            d: vec![d; n],
+            integral_limit: vec![f64::INFINITY; n],
+        }
+    }
+
+    /// All gains zero for `n` DoFs.
+    #[must_use]
+    pub fn zeros(n: usize) -> Self {
+        Self::uniform(n, 0.0, 0.0, 0.0)
+    }
+
+    /// The number of DoFs these gains are for (the length of `p`).
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.p.len()
+    }
+
+    /// Whether there are no DoFs.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.p.is_empty()
+    }
+
+    /// Whether all four vectors have length `n` and every gain is finite (limits may be +∞
+    /// and must be > 0).
+    #[must_use]
+    pub fn is_valid(&self, n: usize) -> bool {
+        self.p.len() == n
+            && self.i.len() == n
+            && self.d.len() == n
+            && self.integral_limit.len() == n
+            && self
+                .p
+                .iter()
+                .chain(&self.i)
+                .chain(&self.d)
+                .all(|x| x.is_finite())
+            && self.integral_limit.iter().all(|&l| l > 0.0)
+    }
+}
+
+/// One PID output `p e + d ė + clamp(z)` (the clamped integral contribution).
+#[inline]
+#[must_use]
+pub fn output(p: f64, d: f64, limit: f64, e: f64, e_dot: f64, z: f64) -> f64 {
+    p * e + d * e_dot + z.clamp(-limit, limit)
+}
+
+/// The rate ż = I e of one integral contribution, or 0 while z is at its limit and I e pushes
+/// it further out (conditional integration).
+#[inline]
+#[must_use]
+pub fn integral_rate(i: f64, limit: f64, e: f64, z: f64) -> f64 {
+    let r = i * e;
+    if (z >= limit && r > 0.0) || (z <= -limit && r < 0.0) {
+        0.0
+    } else {
+        r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clamping_stops_the_integral_only_outwards() {
+        let lim = 0.5;
+        assert_eq!(integral_rate(2.0, lim, 1.0, 0.5), 0.0);
+        assert_eq!(integral_rate(2.0, lim, -1.0, 0.5), -2.0);
+        assert_eq!(integral_rate(2.0, lim, -1.0, -0.5), 0.0);
+        assert_eq!(integral_rate(2.0, f64::INFINITY, 1.0, 1e9), 2.0);
+        assert_eq!(output(1.0, 0.0, lim, 0.0, 0.0, 0.7), 0.5);
+    }
+}

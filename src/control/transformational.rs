@@ -1,0 +1,109 @@
+//! The transformational layer (Sect. 2.2.2): the θλ- and θ-controllers' layer transformations,
+//! i.e. the Jacobians that resolve the muscle redundancy.
+//!
+//! ```text
+//! J^λθ = (I + ∂l_SEE/∂l_CE)⁻¹ R(θ)ᵀ,  J^λθ_kj = R_jk / (1 + s_k)     (18, 71)
+//! s_k  = c ∂f_k/∂l_CE / (∂f_SEE,k/∂l_SEE),  c = 1 (74) or 1 − D_SDE (76)
+//! λ^θ  = l_CE(t, δ_θ) − J^λθ θ^PID_θλ                                 (21)
+//! J^uλ = diag(−u_ref,k / l_CE,k)   at u = u_ref^coc                  (27, 81)
+//! J^uθ = J^uλ J^λθ                                                   (25)
+//! u^θ  = −J^uθ θ^PID_θ                                               (30)
+//! u_ref^coc = Σ ζ^u_k e^u_k = ζ^u                                    (33)
+//! ```
+//!
+//! The paper's R is n_DoF × n_MTU (8); J^λθ is n_MTU × n_θ, hence the transpose. Every matrix
+//! here has R's sparsity: MTU k has entries only in the DoFs it spans ([`SparsePattern`]), one
+//! or two for a mono-articular MTU, more for a bi-articular one. The diagonal factor is written
+//! 1/(1 + s_k) = k_SEE/(k_SEE + c ∂f/∂l_CE), which stays defined (= 0) for a slack tendon. The
+//! co-contraction null space (34–36) is in [`crate::control::nullspace`].
+//!
+//! `(R, stiffnesses, u_ref, l_CE) => (J^λθ, J^uλ, J^uθ)`; `(…, θ^PID) => (λ^θ, u^θ)`; all
+//! functions write into caller-provided buffers and allocate nothing.
+
+use super::{ControlError, SeeCeRatio, SparsePattern};
+
+/// The diagonal entry 1/(1 + ∂l_SEE/∂l_CE) = ∂l_CE/∂l_MTU of (18) for one MTU, from the
+/// quasi-static stiffnesses ∂f_MTU/∂l_CE [N/m] and ∂f_SEE/∂l_SEE [N/m], with ∂l_SEE/∂l_CE from
+/// (74) or (76).
+///
+/// # Errors
+/// [`ControlError::SingularStiffness`] when k_SEE + c ∂f/∂l_CE is zero or not finite (an index
+/// the caller turns into a name).
+#[inline]
+pub fn length_ratio(
+    form: SeeCeRatio,
+    d_sde: f64,
+    df_mtu_dl_ce: f64,
+    df_see_dl_see: f64,
+    mtu: usize,
+) -> Result<f64, ControlError> {
+    let c = match form {
+        SeeCeRatio::QuasiStatic => 1.0,
+        SeeCeRatio::SdeCorrected => 1.0 - d_sde,
+    };
+    let den = df_see_dl_see + c * df_mtu_dl_ce;
+    if den != 0.0 && den.is_finite() && df_see_dl_see.is_finite() {
+        Ok(df_see_dl_see / den)
+    } else {
+        Err(ControlError::SingularStiffness {
+            mtu: format!("#{mtu}"),
+            value: den,
+        })
+    }
+}
+
+/// J^λθ (18): `j[e] = ratio[k] · r[e]` for every structural entry e of MTU k.
+///
+/// `r` are the moment arms R_jk [m] in `pattern`'s order, `ratio` the per-MTU factors from
+/// [`length_ratio`]; `j` [m/rad] has the same pattern.
+pub fn j_lambda_theta(pattern: &SparsePattern, ratio: &[f64], r: &[f64], j: &mut [f64]) {
+    for (k, &g) in ratio.iter().enumerate() {
+        for e in pattern.range(k) {
+            j[e] = g * r[e];
+        }
+    }
+}
+
+/// J^uλ = diag(−u_k / l_CE,k) (27, 81) [1/m] at the stimulations `u` (here u_ref^coc).
+pub fn j_u_lambda(u: &[f64], l_ce: &[f64], out: &mut [f64]) {
+    for k in 0..out.len() {
+        out[k] = -u[k] / l_ce[k];
+    }
+}
+
+/// J^uθ = J^uλ J^λθ (25) [1/rad], in J^λθ's pattern.
+pub fn j_u_theta(pattern: &SparsePattern, j_u_lambda: &[f64], j_lt: &[f64], out: &mut [f64]) {
+    for (k, &a) in j_u_lambda.iter().enumerate() {
+        for e in pattern.range(k) {
+            out[e] = a * j_lt[e];
+        }
+    }
+}
+
+/// λ^θ = l_CE(t, δ_θ) − J^λθ θ^PID_θλ (21) [m].
+pub fn lambda_theta(
+    pattern: &SparsePattern,
+    l_ce: &[f64],
+    j_lt: &[f64],
+    theta_pid: &[f64],
+    out: &mut [f64],
+) {
+    for k in 0..out.len() {
+        let mut s = 0.0;
+        for e in pattern.range(k) {
+            s += j_lt[e] * theta_pid[pattern.dof(e)];
+        }
+        out[k] = l_ce[k] - s;
+    }
+}
+
+/// u^θ = −J^uθ θ^PID_θ (30) [–].
+pub fn u_theta(pattern: &SparsePattern, j_ut: &[f64], theta_pid: &[f64], out: &mut [f64]) {
+    for k in 0..out.len() {
+        let mut s = 0.0;
+        for e in pattern.range(k) {
+            s += j_ut[e] * theta_pid[pattern.dof(e)];
+        }
+        out[k] = -s;
+    }
+}
