@@ -13,17 +13,16 @@
 //! and a `validate(&self, &mut Validator)` method; the line numbers are looked up here from the
 //! field paths, so validation code never deals with byte offsets.
 
+pub mod contacts;
 pub mod muscles;
+pub mod passive;
+pub mod paths;
 
 use std::fmt;
 use std::path::Path;
 
 use serde::de::DeserializeOwned;
 use toml::de::{DeTable, DeValue};
-
-pub mod contacts;
-pub mod passive;
-pub mod paths;
 
 /// The text of a model or scenario file and the name it is reported under.
 #[derive(Debug, Clone)]

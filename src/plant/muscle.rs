@@ -57,14 +57,19 @@
 //! (the sign convention of the reference code). Root selection, as in the reference code:
 //! the concentric root v_c = (−C1 − √Δ)/(2 C2) with the concentric A_rel, B_rel; if v_c > 0
 //! (or the concentric discriminant Δ is negative), the equation is re-solved with A_rel,e,
-//! B_rel,e and the eccentric root v_e = (−C1 + √Δ)/(2 C2) is taken. On each branch the
-//! residual (4) as a function of v tends to +∞ at both ends of the physical interval
-//! (v < B L concentric) or changes sign once (v > B_e L eccentric); the chosen root is the
-//! larger of the two roots where both lie on the physical side, i.e. the one with a positive
-//! CE force, and the smaller one otherwise. Both roots are evaluated in the cancellation-free
-//! form (2 C0/(−C1 ± √Δ) or (−C1 ∓ √Δ)/(2 C2), whichever has no subtraction), so the root
-//! stays accurate when C2 → 0 (the linear limit, e.g. D_SDE = 0). Both branches give v = 0 at
-//! the same state, so l̇_CE is continuous in l̇_MTU across v = 0.
+//! B_rel,e and the eccentric root v_e = (−C1 + √Δ)/(2 C2) is taken.
+//!
+//! Why these roots: the physical interval of the concentric hyperbola is v < B L, that of the
+//! eccentric one v > B_e L (B_e < 0). Concentric, usually C2 < 0 (A_rel > F_PEE/F): the
+//! residual F_CE + F_PEE − F_SEE − F_SDE tends to +∞ at both ends of v < B L, both roots lie
+//! there, and the smaller one sits beyond the maximum shortening velocity, where F_CE < 0 and
+//! the SDE's damping factor turns negative; v_c is the larger, physical one. When C2 > 0 (a
+//! stretched PEE), the residual changes sign once on v < B L and v_c is the smaller root, the
+//! one below the pole. Eccentric, C2 > 0 always (A_rel,e < 0) and v_e is the larger root, the
+//! one above the pole. Both roots are evaluated in the cancellation-free form
+//! (2 C0/(−C1 ± √Δ) or (−C1 ∓ √Δ)/(2 C2), whichever has no subtraction), so the root stays
+//! accurate when C2 → 0 (the linear limit, e.g. D_SDE = 0). Both branches give v = 0 at the
+//! same state, so l̇_CE is continuous in l̇_MTU across v = 0.
 //!
 //! # Degenerate cases (each returns a value that is right, or an error)
 //!
@@ -80,8 +85,10 @@
 //!   solved instead ([`Branch::Passive`]). The concentric branch stays regular (B_rel > 0).
 //! - Negative discriminant on the concentric branch: no concentric root exists, the eccentric
 //!   branch is tried. The reference code returns l̇_CE = 0 here; this module does not.
-//! - No root on the physical side of either branch (only at SEE velocities far beyond
-//!   physiology, |l̇_SEE| ≳ F/(d(1 − R)) ≈ 30 L/s): [`MtuError::NoVelocityRoot`].
+//! - No root on the physical side of either branch: [`MtuError::NoVelocityRoot`]. With
+//!   D_SDE > 0 this was not met in 200 000 random states with l_CE = 0.01–4 L, SEE strain
+//!   ±50 % and |l̇_MTU| ≤ 200 L/s (`verification/muscle.rs` checks that every state there is
+//!   either an error or a true root); with D_SDE = 0 it is the slack-tendon case above.
 //!
 //! # Quasi-static derivatives (Appendix B.1, D)
 //!
@@ -96,222 +103,13 @@
 // `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use crate::plant::activation::{ActivationParams, Activity};
+mod equilibrium;
+mod parameters;
 
-/// Which Hill parameters enter D_max = D_SDE F A_rel/(L B_rel) of the SDE (55).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum SdeHill {
-    /// The base constants A_rel0, B_rel0 (the reference code; D_max constant per MTU).
-    #[default]
-    Base,
-    /// The concentric A_rel(l_CE, a), B_rel(a) of the current state (the paper's notation).
-    Current,
-}
+pub use equilibrium::l_see0_for_optimal_length;
+pub use parameters::{InvalidParameter, MuscleParameterSet, SdeHill};
 
-/// The MTU parameters shared by all MTUs of a model (dimensionless, relative to each MTU's
-/// F_max, l_CEopt and l_SEE0).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MuscleParameterSet {
-    /// ΔW_asc [–], width of the ascending limb of (49).
-    pub delta_w_asc: f64,
-    /// ΔW_des [–], width of the descending limb of (49).
-    pub delta_w_des: f64,
-    /// ν_asc [–], exponent of the ascending limb.
-    pub nu_asc: f64,
-    /// ν_des [–], exponent of the descending limb.
-    pub nu_des: f64,
-    /// A_rel0 [–], the Hill constant A_rel at a = 1, l_CE ≤ l_CEopt.
-    pub a_rel0: f64,
-    /// B_rel0 [1/s], the Hill constant B_rel at a = 1.
-    pub b_rel0: f64,
-    /// S_ecc [–], ratio of the eccentric to the concentric slope of F_CE(l̇_CE) at 0.
-    pub s_ecc: f64,
-    /// F_ecc [–], the eccentric force asymptote relative to a F_isom F_max.
-    pub f_ecc: f64,
-    /// L_PEE0 [–], the PEE slack length relative to l_CEopt.
-    pub l_pee0_rel: f64,
-    /// ν_PEE [–], exponent of (51).
-    pub nu_pee: f64,
-    /// F_PEE [–], the PEE force at l_CE = (1 + ΔW_des) l_CEopt relative to F_max.
-    pub f_pee_rel: f64,
-    /// ΔU_SEEnll [–], SEE strain at the nonlinear–linear transition.
-    pub delta_u_see_nll: f64,
-    /// ΔU_SEEl [–], additional strain of the linear part that adds ΔF_SEE0.
-    pub delta_u_see_l: f64,
-    /// ΔF_SEE0 [–], SEE force at the transition relative to F_max.
-    pub delta_f_see0_rel: f64,
-    /// D_SDE [–], the dimensionless SDE damping.
-    pub d_sde: f64,
-    /// R_SDE [–], the minimum SDE damping relative to D_max.
-    pub r_sde: f64,
-    /// Which A_rel, B_rel enter D_max.
-    pub sde_hill: SdeHill,
-}
-
-impl MuscleParameterSet {
-    /// The "standard" set of the authors' reference code (`MODEL.md` §2), consistent with the
-    /// paper's A_rel = 0.2, B_rel = 2 1/s. The default.
-    pub const STANDARD: Self = Self {
-        delta_w_asc: 0.45,
-        delta_w_des: 0.45,
-        nu_asc: 3.0,
-        nu_des: 1.5,
-        a_rel0: 0.2,
-        b_rel0: 2.0,
-        s_ecc: 2.0,
-        f_ecc: 1.5,
-        l_pee0_rel: 0.95,
-        nu_pee: 2.5,
-        f_pee_rel: 2.0,
-        delta_u_see_nll: 0.0425,
-        delta_u_see_l: 0.017,
-        delta_f_see0_rel: 0.4,
-        d_sde: 0.3,
-        r_sde: 0.01,
-        sde_hill: SdeHill::Base,
-    };
-
-    /// The set of Haeufle et al. (2014) (their supplementary parameter file): ΔW = 0.35,
-    /// A_rel0 = 0.25, B_rel0 = 2.25 1/s, L_PEE0 = 0.9; ΔF_SEE0 = 568 N for F_max = 1420 N,
-    /// i.e. 0.4 F_max; the rest as in [`STANDARD`](Self::STANDARD).
-    pub const HAEUFLE2014: Self = Self {
-        delta_w_asc: 0.35,
-        delta_w_des: 0.35,
-        nu_asc: 3.0,
-        nu_des: 1.5,
-        a_rel0: 0.25,
-        b_rel0: 2.25,
-        s_ecc: 2.0,
-        f_ecc: 1.5,
-        l_pee0_rel: 0.9,
-        nu_pee: 2.5,
-        f_pee_rel: 2.0,
-        delta_u_see_nll: 0.0425,
-        delta_u_see_l: 0.017,
-        delta_f_see0_rel: 0.4,
-        d_sde: 0.3,
-        r_sde: 0.01,
-        sde_hill: SdeHill::Base,
-    };
-
-    /// The set of a given name: `"standard"` or `"haeufle2014"`.
-    #[must_use]
-    pub fn by_name(name: &str) -> Option<Self> {
-        match name {
-            "standard" => Some(Self::STANDARD),
-            "haeufle2014" => Some(Self::HAEUFLE2014),
-            _ => None,
-        }
-    }
-
-    /// ν_SEE = ΔU_SEEnll / ΔU_SEEl, which makes F_SEE C¹ at l_SEEnll.
-    #[must_use]
-    pub fn nu_see(&self) -> f64 {
-        self.delta_u_see_nll / self.delta_u_see_l
-    }
-
-    /// Every non-physical value, as (parameter name, message naming it). Empty when the set is
-    /// usable. A problem that involves two parameters is listed under one of them; see
-    /// [`related_parameters`](Self::related_parameters).
-    #[must_use]
-    pub fn problems(&self) -> Vec<(&'static str, String)> {
-        let mut p = Vec::new();
-        let mut positive = |name: &'static str, v: f64| {
-            if !(v.is_finite() && v > 0.0) {
-                p.push((name, format!("{name} must be finite and > 0 (got {v})")));
-            }
-        };
-        positive("delta_w_asc", self.delta_w_asc);
-        positive("delta_w_des", self.delta_w_des);
-        positive("nu_asc", self.nu_asc);
-        positive("nu_des", self.nu_des);
-        positive("a_rel0", self.a_rel0);
-        positive("b_rel0", self.b_rel0);
-        positive("s_ecc", self.s_ecc);
-        positive("l_pee0", self.l_pee0_rel);
-        positive("delta_u_see_nll", self.delta_u_see_nll);
-        positive("delta_u_see_l", self.delta_u_see_l);
-        positive("delta_f_see0", self.delta_f_see0_rel);
-        if !(self.f_ecc.is_finite() && self.f_ecc > 1.0) {
-            p.push((
-                "f_ecc",
-                format!(
-                    "f_ecc must be finite and > 1 (the eccentric force exceeds the isometric one; got {})",
-                    self.f_ecc
-                ),
-            ));
-        }
-        if !(self.nu_pee.is_finite() && self.nu_pee >= 1.0) {
-            p.push((
-                "nu_pee",
-                format!(
-                    "nu_pee must be finite and >= 1 (finite PEE stiffness at slack; got {})",
-                    self.nu_pee
-                ),
-            ));
-        }
-        if !(self.f_pee_rel.is_finite() && self.f_pee_rel >= 0.0) {
-            p.push((
-                "f_pee",
-                format!("f_pee must be finite and >= 0 (got {})", self.f_pee_rel),
-            ));
-        }
-        if self.l_pee0_rel.is_finite()
-            && self.delta_w_des.is_finite()
-            && self.l_pee0_rel >= 1.0 + self.delta_w_des
-        {
-            p.push((
-                "l_pee0",
-                format!(
-                    "l_pee0 must be < 1 + delta_w_des = {} (K_PEE is defined by the force at that length; got {})",
-                    1.0 + self.delta_w_des,
-                    self.l_pee0_rel
-                ),
-            ));
-        }
-        let nu_see = self.nu_see();
-        if self.delta_u_see_nll > 0.0 && self.delta_u_see_l > 0.0 && !(nu_see >= 1.0) {
-            p.push((
-                "delta_u_see_nll",
-                format!(
-                    "delta_u_see_nll / delta_u_see_l = nu_SEE must be >= 1 (finite SEE stiffness at slack; got {nu_see})"
-                ),
-            ));
-        }
-        if !(self.d_sde.is_finite() && self.d_sde >= 0.0) {
-            p.push((
-                "d_sde",
-                format!("d_sde must be finite and >= 0 (got {})", self.d_sde),
-            ));
-        }
-        if !(self.r_sde.is_finite() && (0.0..=1.0).contains(&self.r_sde)) {
-            p.push((
-                "r_sde",
-                format!("r_sde must be in [0, 1] (got {})", self.r_sde),
-            ));
-        }
-        p
-    }
-}
-
-impl MuscleParameterSet {
-    /// The parameters that a problem listed under `name` also depends on.
-    #[must_use]
-    pub fn related_parameters(name: &str) -> &'static [&'static str] {
-        match name {
-            "l_pee0" => &["delta_w_des"],
-            "delta_u_see_nll" => &["delta_u_see_l"],
-            _ => &[],
-        }
-    }
-}
-
-impl Default for MuscleParameterSet {
-    fn default() -> Self {
-        Self::STANDARD
-    }
-}
+use crate::plant::activation::{ActivationParams, Activity, pow_real};
 
 /// An MTU that cannot be evaluated at the given state, or a quantity that does not exist there.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
@@ -381,6 +179,12 @@ pub enum MtuError {
         /// γ [–].
         gamma: f64,
     },
+    /// A parameter is non-physical (see [`MuscleParameterSet::problems`]).
+    #[error("MTU parameter `{name}` is not physical")]
+    InvalidParameter {
+        /// The parameter's model-file name.
+        name: &'static str,
+    },
     /// The MTU is not longer than l_CEopt, so the l_SEE0 rule has no positive solution.
     #[error("MTU length {l_mtu} m is not longer than l_CEopt = {l_ce_opt} m")]
     MtuShorterThanOptimalCe {
@@ -389,16 +193,6 @@ pub enum MtuError {
         /// l_CEopt \[m\].
         l_ce_opt: f64,
     },
-}
-
-/// A parameter value that makes an MTU non-physical.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("invalid MTU parameter: {message}")]
-pub struct InvalidParameter {
-    /// The parameter's model-file name.
-    pub name: &'static str,
-    /// What is wrong (naming the parameter).
-    pub message: String,
 }
 
 /// One MTU's parameters with every derived constant precomputed (Model, immutable).
@@ -417,6 +211,8 @@ pub struct MtuParams {
     k_see_l: f64,
     delta_f_see0: f64,
     d_max_base: f64,
+    inv_f_max: f64,
+    inv_l_ce_opt: f64,
 }
 
 /// Which branch of the force–velocity relation the CE velocity lies on.
@@ -618,6 +414,8 @@ impl MtuParams {
             k_see_l: delta_f_see0 / (set.delta_u_see_l * l_see0),
             delta_f_see0,
             d_max_base: set.d_sde * f_max * set.a_rel0 / (l_ce_opt * set.b_rel0),
+            inv_f_max: 1.0 / f_max,
+            inv_l_ce_opt: 1.0 / l_ce_opt,
         })
     }
 
@@ -686,13 +484,13 @@ impl MtuParams {
     #[must_use]
     #[inline]
     pub fn isometric(&self, l_ce: f64) -> (f64, f64) {
-        let y = l_ce / self.l_ce_opt - 1.0;
+        let y = l_ce * self.inv_l_ce_opt - 1.0;
         let (dw, nu) = if y < 0.0 {
             (self.set.delta_w_asc, self.set.nu_asc)
         } else {
             (self.set.delta_w_des, self.set.nu_des)
         };
-        let p = (y.abs() / dw).powf(nu);
+        let p = pow_real(y.abs() / dw, nu);
         let f = (-p).exp();
         let df = if y != 0.0 {
             -nu * f * p / (y * self.l_ce_opt)
@@ -708,7 +506,7 @@ impl MtuParams {
     pub fn pee(&self, l_ce: f64) -> (f64, f64) {
         let dl = l_ce - self.l_pee0;
         if dl > 0.0 {
-            let f = self.k_pee * dl.powf(self.set.nu_pee);
+            let f = self.k_pee * pow_real(dl, self.set.nu_pee);
             (f, self.set.nu_pee * f / dl)
         } else {
             (0.0, 0.0)
@@ -726,7 +524,7 @@ impl MtuParams {
             )
         } else if l_see > self.l_see0 {
             let dl = l_see - self.l_see0;
-            let f = self.k_see_nl * dl.powf(self.nu_see);
+            let f = self.k_see_nl * pow_real(dl, self.nu_see);
             (f, self.nu_see * f / dl)
         } else {
             (0.0, 0.0)
@@ -910,7 +708,7 @@ impl MtuParams {
         let s = e.f_see;
         let w = l_mtu_dot;
         let af = a * e.f_isom;
-        let p_rel = p / f;
+        let p_rel = p * self.inv_f_max;
         let no_root = MtuError::NoVelocityRoot {
             l_ce,
             l_mtu,
@@ -975,8 +773,9 @@ impl MtuParams {
                 }
             }
         };
-        let f_ce = f * ((af + a_h) / (1.0 - v / (b_h * l_opt)) - a_h);
-        let f_sde = d * ((1.0 - r) * (f_ce + p) / f + r) * (w - v);
+        let bl = b_h * l_opt;
+        let f_ce = f * ((af + a_h) * bl / (bl - v) - a_h);
+        let f_sde = d * ((1.0 - r) * (f_ce + p) * self.inv_f_max + r) * (w - v);
         Ok(Contraction {
             l_ce_dot: v,
             f_ce,
@@ -1032,176 +831,6 @@ impl MtuParams {
             quasi_static,
         })
     }
-
-    /// The static residual F_SEE − F_CE − F_PEE \[N\] at l̇_CE = 0, a = a(γ, l_CE).
-    ///
-    /// # Errors
-    /// As [`elements`](Self::elements).
-    pub fn static_residual(
-        &self,
-        act: &ActivationParams,
-        l_ce: f64,
-        l_mtu: f64,
-        gamma: f64,
-    ) -> Result<f64, MtuError> {
-        if !(l_ce > 0.0) {
-            return Err(MtuError::NonPositiveCeLength { l_ce });
-        }
-        let a = act.activity(gamma, l_ce, self.l_ce_opt).a;
-        let e = self.elements(l_ce, l_mtu, a)?;
-        Ok(e.f_see - self.f_max * a * e.f_isom - e.f_pee)
-    }
-
-    /// The static equilibrium: the CE length at which F_SEE = F_CE + F_PEE with l̇_CE = 0 and
-    /// a = a(γ, l_CE), for a given l_MTU \[m\] and γ [–].
-    ///
-    /// The residual g(l_CE) = F_SEE − F_CE − F_PEE is negative at l_CE = l_MTU − l_SEE0 (slack
-    /// tendon, a ≥ a0 > 0 or a stretched PEE); the search walks from there towards shorter CE
-    /// lengths in steps of 1 % of l_CEopt until g > 0, then brackets the root to machine
-    /// precision (Illinois regula falsi with bisection fallback). The root found is the
-    /// longest-CE one, where ∂g/∂l_CE < 0: a stable quasi-static equilibrium even where the
-    /// descending limb allows several.
-    ///
-    /// # Errors
-    /// [`MtuError::MtuShorterThanSlack`] when l_MTU ≤ l_SEE0; [`MtuError::NoStaticEquilibrium`]
-    /// when g does not change sign in (0, l_MTU − l_SEE0]: the MTU is so close to its slack
-    /// length that the SEE cannot even balance the CE's residual force a F_isom(l_CE → 0) F_max.
-    pub fn static_equilibrium(
-        &self,
-        act: &ActivationParams,
-        l_mtu: f64,
-        gamma: f64,
-    ) -> Result<f64, MtuError> {
-        if !l_mtu.is_finite() {
-            return Err(MtuError::NonFinite {
-                what: "l_MTU",
-                value: l_mtu,
-            });
-        }
-        if !gamma.is_finite() {
-            return Err(MtuError::NonFinite {
-                what: "γ",
-                value: gamma,
-            });
-        }
-        if !(l_mtu > self.l_see0) {
-            return Err(MtuError::MtuShorterThanSlack {
-                l_mtu,
-                l_see0: self.l_see0,
-            });
-        }
-        let none = MtuError::NoStaticEquilibrium { l_mtu, gamma };
-        let g = |l: f64| self.static_residual(act, l, l_mtu, gamma);
-        let mut hi = l_mtu - self.l_see0;
-        let mut g_hi = g(hi)?;
-        if g_hi == 0.0 {
-            return Ok(hi);
-        }
-        if g_hi > 0.0 {
-            return Err(none);
-        }
-        let step = 0.01 * self.l_ce_opt;
-        let l_min = (1e-6 * self.l_ce_opt).min(0.5 * hi);
-        let (mut lo, mut g_lo) = loop {
-            let lo = (hi - step).max(l_min);
-            let g_lo = g(lo)?;
-            if g_lo >= 0.0 {
-                break (lo, g_lo);
-            }
-            if lo <= l_min {
-                return Err(none);
-            }
-            hi = lo;
-            g_hi = g_lo;
-        };
-        if g_lo == 0.0 {
-            return Ok(lo);
-        }
-        // Illinois: g(lo) > 0 > g(hi).
-        let mut side = 0i8;
-        for _ in 0..200 {
-            let width = hi - lo;
-            if width <= 4.0 * f64::EPSILON * hi {
-                break;
-            }
-            let mut x = hi - g_hi * (hi - lo) / (g_hi - g_lo);
-            if !(x > lo && x < hi) {
-                x = 0.5 * (lo + hi);
-            }
-            let gx = g(x)?;
-            if gx == 0.0 {
-                return Ok(x);
-            }
-            if gx > 0.0 {
-                lo = x;
-                g_lo = gx;
-                if side == -1 {
-                    g_hi *= 0.5;
-                }
-                side = -1;
-            } else {
-                hi = x;
-                g_hi = gx;
-                if side == 1 {
-                    g_lo *= 0.5;
-                }
-                side = 1;
-            }
-        }
-        // The end with the smaller residual.
-        let (glo, ghi) = (g(lo)?, g(hi)?);
-        Ok(if glo.abs() <= ghi.abs() { lo } else { hi })
-    }
-}
-
-/// The tendon slack length rule of `MODEL.md` §2: the l_SEE0 \[m\] for which, at MTU length
-/// `l_mtu` \[m\] and stimulation `u_ref` in steady state (γ = u_ref), the static equilibrium
-/// gives l_CE = l_CEopt exactly.
-///
-/// Closed form: at l_CE = l_CEopt the required SEE force is
-/// S* = F_max a_ss(u_ref, l_CEopt) + F_PEE(l_CEopt); with the SEE law (53) written in the
-/// strain ε = (l_SEE − l_SEE0)/l_SEE0, S*/ΔF_SEE0 = (ε/ΔU_SEEnll)^ν_SEE (nonlinear part) or
-/// 1 + (ε − ΔU_SEEnll)/ΔU_SEEl (linear part), which gives ε*, and then
-/// l_SEE0 = (l_MTU − l_CEopt)/(1 + ε*).
-///
-/// # Errors
-/// [`MtuError::MtuShorterThanOptimalCe`] when l_MTU ≤ l_CEopt; [`InvalidParameter`]-type
-/// problems are reported as [`MtuError::NonFinite`] on the offending input.
-pub fn l_see0_for_optimal_length(
-    set: &MuscleParameterSet,
-    act: &ActivationParams,
-    f_max: f64,
-    l_ce_opt: f64,
-    l_mtu: f64,
-    u_ref: f64,
-) -> Result<f64, MtuError> {
-    for (what, value) in [
-        ("F_max", f_max),
-        ("l_CEopt", l_ce_opt),
-        ("l_MTU", l_mtu),
-        ("u_ref", u_ref),
-    ] {
-        if !value.is_finite() {
-            return Err(MtuError::NonFinite { what, value });
-        }
-    }
-    if !(l_mtu > l_ce_opt) {
-        return Err(MtuError::MtuShorterThanOptimalCe { l_mtu, l_ce_opt });
-    }
-    // Any l_SEE0 will do to evaluate F_PEE(l_CEopt): it does not depend on the tendon.
-    let probe = MtuParams::new(*set, f_max, l_ce_opt, 1.0).map_err(|_| MtuError::NonFinite {
-        what: "parameter set",
-        value: f64::NAN,
-    })?;
-    let a = act.steady_state(u_ref, l_ce_opt, l_ce_opt).a;
-    let s_star = f_max * a + probe.pee(l_ce_opt).0;
-    let ratio = s_star / probe.delta_f_see0();
-    let eps = if ratio < 1.0 {
-        set.delta_u_see_nll * ratio.powf(1.0 / set.nu_see())
-    } else {
-        set.delta_u_see_nll + set.delta_u_see_l * (ratio - 1.0)
-    };
-    Ok((l_mtu - l_ce_opt) / (1.0 + eps))
 }
 
 /// A named MTU of a model.
@@ -1282,6 +911,27 @@ mod tests {
         // Linear limit.
         assert_eq!(root_minus(0.0, -2.0, 4.0, 2.0), Some(2.0));
         assert_eq!(root_plus(0.0, -2.0, 4.0, 2.0), None);
+    }
+
+    #[test]
+    fn d_max_uses_the_chosen_hill_parameters() {
+        let base = mtu();
+        let e = base.elements(0.055, 0.4, 0.2).expect("valid");
+        assert_eq!(e.d_max, base.d_max_base());
+        let current = MtuParams::new(
+            MuscleParameterSet {
+                sde_hill: SdeHill::Current,
+                ..MuscleParameterSet::STANDARD
+            },
+            3000.0,
+            0.05,
+            0.34,
+        )
+        .expect("valid");
+        let e = current.elements(0.055, 0.4, 0.2).expect("valid");
+        let (a_rel, b_rel) = current.hill(0.055, current.isometric(0.055).0, 0.2);
+        assert!((e.d_max - 0.3 * 3000.0 * a_rel / (0.05 * b_rel)).abs() < 1e-9);
+        assert!(e.d_max < base.d_max_base());
     }
 
     #[test]
