@@ -595,3 +595,95 @@ fn evaluation_does_not_allocate() {
     }
     assert_eq!(allocations() - before, 0, "the evaluation allocated");
 }
+
+// ---- the [controller] model-file section ----
+
+use synmove::model::ModelSource;
+use synmove::model::controller::{ControllerSection, DHM_CONTROLLER_TOML};
+
+#[test]
+fn the_default_controller_section_resolves_to_table_1() {
+    let spec = ControllerSection::load_default().expect("embedded fragment");
+    let s = synthetic(14, 1.0, false);
+    let d_sde = vec![0.3; s.layout.n_mtu()];
+    let cfg = spec.resolve(&s.layout, &s.l_opt, &d_sde).expect("resolve");
+    let d = |n: &str| s.layout.dof_index(n).expect("dof");
+    let (hp, kn, an, lu, hpaa) = (
+        d("Hp_FE_r"),
+        d("Kn_FE_l"),
+        d("An_FE_l"),
+        d("Lu_FE"),
+        d("Hp_AA_l"),
+    );
+    assert_eq!(
+        (
+            cfg.theta_lambda.p[hp],
+            cfg.theta_lambda.i[hp],
+            cfg.theta_lambda.d[hp]
+        ),
+        (1.5, 1.0, 0.1)
+    );
+    assert_eq!(
+        (cfg.tau.p[an], cfg.tau.i[an], cfg.tau.d[an]),
+        (3.0, 50.0, 0.0)
+    );
+    assert_eq!((cfg.theta.p[kn], cfg.theta.d[kn]), (0.25, 0.0035));
+    assert_eq!(
+        (cfg.theta.p[lu], cfg.theta.i[lu], cfg.theta.d[lu]),
+        (0.1, 0.1, 0.01)
+    );
+    assert_eq!(
+        (cfg.theta_lambda.i[hpaa], cfg.theta_lambda.d[hpaa]),
+        (0.0, 0.002)
+    );
+    for k in 0..s.layout.n_mtu() {
+        assert!((cfg.p_lambda[k] * s.l_opt[k] - 1.0).abs() < 1e-15);
+        assert_eq!(cfg.zeta_u[k], 0.1);
+    }
+    assert!(cfg.delays.all_zero() && cfg.zeta_theta.iter().all(|&z| z == 0.0));
+    assert!(
+        cfg.theta.integral_limit.iter().all(|l| l.is_infinite()),
+        "anti-windup off"
+    );
+    // x_COM,0 comes from the model when the file leaves it out.
+    assert!(spec.concepts(&s.layout, None).is_err());
+    let concepts = spec.concepts(&s.layout, Some(0.038)).expect("concepts");
+    assert_eq!(concepts.len(), 1);
+    assert_eq!(concepts[0].dofs().len(), 6);
+    let mut c = Controller::new(&cfg, &s.layout, concepts).expect("controller");
+    let x = sensed(&c, &s);
+    evaluate(&mut c, &s, &x).expect("evaluate");
+    // The squat variant builds from the same file.
+    let squat = DHM_CONTROLLER_TOML.replace("concepts = [\"tip\"]", "concepts = [\"squat\"]");
+    let spec = ControllerSection::load(&ModelSource::new("squat.toml", squat)).expect("squat");
+    let concepts = spec.concepts(&s.layout, Some(0.038)).expect("concepts");
+    assert_eq!(concepts[0].name(), "squat");
+}
+
+#[test]
+fn controller_section_errors_name_the_line_and_field() {
+    let bad = DHM_CONTROLLER_TOML.replacen("zeta_u = 0.1", "zeta_u = 0.1\nzeta_uu = 0.2", 1);
+    let err = ControllerSection::load(&ModelSource::new("c.toml", bad)).expect_err("unknown key");
+    assert!(err.to_string().contains("zeta_uu"), "{err}");
+    let bad = DHM_CONTROLLER_TOML.replacen("phase_duration = 5.0", "phase_duration = -5.0", 1);
+    let err = ControllerSection::load(&ModelSource::new("c.toml", bad)).expect_err("negative");
+    let msg = err.to_string();
+    assert!(
+        msg.contains("controller.squat.phase_duration") && msg.starts_with("c.toml:"),
+        "{msg}"
+    );
+    let both =
+        DHM_CONTROLLER_TOML.replace("concepts = [\"tip\"]", "concepts = [\"tip\", \"squat\"]");
+    assert!(ControllerSection::load(&ModelSource::new("c.toml", both)).is_err());
+    // A DoF of the layout without gains is an error at resolution.
+    let spec = ControllerSection::load_default().expect("default");
+    let mut s = synthetic(15, 1.0, false);
+    s.layout.dof_names[0] = "Xx_FE".into();
+    let err = spec
+        .resolve(&s.layout, &s.l_opt, &vec![0.3; s.layout.n_mtu()])
+        .expect_err("missing");
+    assert!(
+        err.to_string().contains("Lu_AA") || err.to_string().contains("Xx_FE"),
+        "{err}"
+    );
+}

@@ -14,6 +14,7 @@
 //! field paths, so validation code never deals with byte offsets.
 
 pub mod contacts;
+pub mod controller;
 pub mod muscles;
 pub mod passive;
 pub mod paths;
