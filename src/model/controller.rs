@@ -504,11 +504,11 @@ impl ControllerSpec {
                 layout.dof_names[j]
             )));
         }
-        for k in 0..m {
-            cfg.zeta_u[k] = self.zeta_u;
-            cfg.p_lambda[k] = self.p_lambda_times_l_ce_opt / l_ce_opt[k];
-            cfg.d_lambda[k] = self.d_lambda;
-            cfg.delays.lambda[k] = self.delay_lambda;
+        cfg.zeta_u.fill(self.zeta_u);
+        cfg.d_lambda.fill(self.d_lambda);
+        cfg.delays.lambda.fill(self.delay_lambda);
+        for (p, l) in cfg.p_lambda.iter_mut().zip(l_ce_opt) {
+            *p = self.p_lambda_times_l_ce_opt / l;
         }
         for o in &self.mtu {
             let k = layout.mtu_index(&o.name).ok_or_else(|| {
