@@ -35,12 +35,12 @@ use super::SparsePattern;
 /// Marks a DoF that is not in the block (see [`joint_stiffness`]).
 pub const NOT_IN_BLOCK: usize = usize::MAX;
 
-/// The joint stiffness K_θ = ∂τ_MTU/∂θ [N m/rad] restricted to a block of DoFs, (86), or (85)
+/// The joint stiffness K_θ = ∂τ_MTU/∂θ \[N m/rad\] restricted to a block of DoFs, (86), or (85)
 /// when `dr` is given.
 ///
-/// `block[dof]` is the DoF's row/column in the block or [`NOT_IN_BLOCK`]; `k` is the
+/// `block\[dof\]` is the DoF's row/column in the block or [`NOT_IN_BLOCK`]; `k` is the
 /// `n × n` block, row-major. `r` and `j_lt` are R and J^λθ in `pattern`'s order, `df` the
-/// per-MTU ∂f_MTU/∂l_CE [N/m], `f` the MTU forces [N] and `dr` the per-MTU blocks
+/// per-MTU ∂f_MTU/∂l_CE [N/m], `f` the MTU forces \[N\] and `dr` the per-MTU blocks
 /// ∂R_{·k}/∂θ (the Hessian of l_MTU,k over its spanned DoFs, row-major, [`SparsePattern::dr_range`]).
 #[allow(clippy::too_many_arguments)]
 pub fn joint_stiffness(

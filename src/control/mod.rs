@@ -151,7 +151,7 @@ pub struct SparsePattern {
 }
 
 impl SparsePattern {
-    /// The pattern of `spans[k]` = the DoFs MTU k spans.
+    /// The pattern of `spans\[k\]` = the DoFs MTU k spans.
     ///
     /// # Errors
     /// [`ControlError::Layout`] for a DoF index ≥ `n_dof` or a DoF listed twice for one MTU.
@@ -318,11 +318,11 @@ impl ControlLayout {
     }
 }
 
-/// Sensor delays (10), (15), (38) [s]; all 0 in the paper's runs.
+/// Sensor delays (10), (15), (38) \[s\]; all 0 in the paper's runs.
 ///
 /// The caller reads delayed signals from the integrator's history: l_CE and l̇_CE of MTU k at
 /// t − δ_λ,k; θ_j and θ̇_j at t − δ_θ,j; τ_MTU,j and θ_j (for (42) and the concepts) at
-/// t − δ_τ,j; and l_CE,k in (21) at t − δ_θ of its DoF (`mtu_dof[k]`).
+/// t − δ_τ,j; and l_CE,k in (21) at t − δ_θ of its DoF (`mtu_dof\[k\]`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Delays {
     /// δ_λ per MTU.
@@ -346,7 +346,7 @@ impl Delays {
 }
 
 /// The resolved controller parameters (per DoF and per MTU vectors, in the layout's order).
-/// The model file's `[controller]` section resolves to this ([`crate::model::controller`]).
+/// The model file's `\[controller\]` section resolves to this ([`crate::model::controller`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerConfig {
     /// θλ-PID (16) gains per DoF.
@@ -371,7 +371,7 @@ pub struct ControllerConfig {
     pub see_ce_ratio: SeeCeRatio,
     /// The form of K_θ.
     pub joint_stiffness: JointStiffness,
-    /// T_f [s] of the τ derivative filter ([`conceptional`]).
+    /// T_f \[s\] of the τ derivative filter ([`conceptional`]).
     pub tau_derivative_time_constant: f64,
     /// Relative rank tolerance of the Cholesky pivots, the co-contraction basis and K_θ.
     pub rank_tolerance: f64,
@@ -455,39 +455,39 @@ impl ControllerConfig {
 /// signals, the pattern's nnz for `moment_arms`, its `dr_len` for the derivatives.
 #[derive(Debug, Clone, Copy)]
 pub struct ControlInputs<'a> {
-    /// Time t [s].
+    /// Time t \[s\].
     pub t: f64,
     /// The controller's ODE states ([`StateLayout`]).
     pub states: &'a [f64],
-    /// θ(t, δ_θ) [rad] (15).
+    /// θ(t, δ_θ) \[rad\] (15).
     pub theta: &'a [f64],
     /// θ̇(t, δ_θ) [rad/s], the derivative of θ^err (θ̇^des is not fed, Sect. 2.2.3).
     pub theta_dot: &'a [f64],
-    /// θ(t, δ_τ) [rad], for (42) and the concepts.
+    /// θ(t, δ_τ) \[rad\], for (42) and the concepts.
     pub theta_tau: &'a [f64],
-    /// l_CE(t, δ_λ) [m] (10, 23).
+    /// l_CE(t, δ_λ) \[m\] (10, 23).
     pub l_ce: &'a [f64],
     /// l̇_CE(t, δ_λ) [m/s] (11, 23).
     pub l_ce_dot: &'a [f64],
-    /// l_CE(t, δ_θ) [m] (21), also the l_CE of J^uλ (27).
+    /// l_CE(t, δ_θ) \[m\] (21), also the l_CE of J^uλ (27).
     pub l_ce_theta: &'a [f64],
-    /// τ_MTU(t, δ_τ) [N m] on the muscle-actuated DoFs (38).
+    /// τ_MTU(t, δ_τ) \[N m\] on the muscle-actuated DoFs (38).
     pub tau_mtu: &'a [f64],
-    /// R [m] in the layout's pattern, at the current state (8).
+    /// R \[m\] in the layout's pattern, at the current state (8).
     pub moment_arms: &'a [f64],
-    /// ∂R/∂θ [m/rad] blocks in the pattern, needed only for (85).
+    /// ∂R/∂θ \[m/rad\] blocks in the pattern, needed only for (85).
     pub moment_arm_derivatives: Option<&'a [f64]>,
-    /// f_MTU [N] (used by (85)).
+    /// f_MTU \[N\] (used by (85)).
     pub f_mtu: &'a [f64],
     /// Quasi-static ∂f_MTU/∂l_CE [N/m] at fixed γ (74, 86).
     pub df_mtu_dl_ce: &'a [f64],
     /// ∂f_SEE/∂l_SEE [N/m] (74).
     pub df_see_dl_see: &'a [f64],
-    /// x_COM [m] for the concepts.
+    /// x_COM \[m\] for the concepts.
     pub x_com: f64,
-    /// The left ankle's x [m].
+    /// The left ankle's x \[m\].
     pub x_ankle_l: f64,
-    /// The right ankle's x [m].
+    /// The right ankle's x \[m\].
     pub x_ankle_r: f64,
 }
 
@@ -564,21 +564,21 @@ pub const SIGNALS: [(&str, SignalDomain); 14] = [
 /// Every intermediate signal of the last evaluation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Signals {
-    /// τ^des [N m] (37), per DoF.
+    /// τ^des \[N m\] (37), per DoF.
     pub tau_des: Vec<f64>,
-    /// τ^err [N m] (38).
+    /// τ^err \[N m\] (38).
     pub tau_err: Vec<f64>,
-    /// τ^PID [N m] (39).
+    /// τ^PID \[N m\] (39).
     pub tau_pid: Vec<f64>,
-    /// θ^des [rad] (42 or the trajectory, 0 elsewhere).
+    /// θ^des \[rad\] (42 or the trajectory, 0 elsewhere).
     pub theta_des: Vec<f64>,
-    /// θ^err [rad] (15).
+    /// θ^err \[rad\] (15).
     pub theta_err: Vec<f64>,
-    /// θ^PID_θλ [rad] (16).
+    /// θ^PID_θλ \[rad\] (16).
     pub theta_pid_theta_lambda: Vec<f64>,
-    /// θ^PID_θ [rad] (24).
+    /// θ^PID_θ \[rad\] (24).
     pub theta_pid_theta: Vec<f64>,
-    /// λ^θ [m] (21).
+    /// λ^θ \[m\] (21).
     pub lambda_theta: Vec<f64>,
     /// u^θλ (23).
     pub u_theta_lambda: Vec<f64>,
@@ -592,13 +592,13 @@ pub struct Signals {
     pub u_unclipped: Vec<f64>,
     /// u (14), clipped to [0, 1].
     pub u: Vec<f64>,
-    /// J^λθ [m/rad] (18) in the layout's pattern (n_MTU × n_θ).
+    /// J^λθ \[m/rad\] (18) in the layout's pattern (n_MTU × n_θ).
     pub j_lambda_theta: Vec<f64>,
     /// J^uλ [1/m] (27), its diagonal.
     pub j_u_lambda: Vec<f64>,
     /// J^uθ [1/rad] (25) in the pattern.
     pub j_u_theta: Vec<f64>,
-    /// K_θ [N m/rad] (85 or 86) on the torque-controlled DoFs, c × c row-major.
+    /// K_θ \[N m/rad\] (85 or 86) on the torque-controlled DoFs, c × c row-major.
     pub k_theta: Vec<f64>,
     /// J^θτ [rad/(N m)] (41) on the torque-controlled DoFs, c × c row-major.
     pub j_theta_tau: Vec<f64>,

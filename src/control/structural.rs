@@ -11,8 +11,8 @@
 
 /// u^λ = P_λ (l_CE − λ) + D_λ l̇_CE for every MTU (10, 11, 23).
 ///
-/// All slices have length n_MTU: `p_lambda` [1/m], `d_lambda` [s/m], `l_ce` [m] (delayed by
-/// δ_λ), `l_ce_dot` [m/s] (delayed by δ_λ), `lambda` [m]; the result goes to `u` [–].
+/// All slices have length n_MTU: `p_lambda` [1/m], `d_lambda` [s/m], `l_ce` \[m\] (delayed by
+/// δ_λ), `l_ce_dot` [m/s] (delayed by δ_λ), `lambda` \[m\]; the result goes to `u` \[–\].
 pub fn lambda_control(
     p_lambda: &[f64],
     d_lambda: &[f64],

@@ -52,10 +52,10 @@ pub fn length_ratio(
     }
 }
 
-/// J^λθ (18): `j[e] = ratio[k] · r[e]` for every structural entry e of MTU k.
+/// J^λθ (18): `j\[e\] = ratio\[k\] · r\[e\]` for every structural entry e of MTU k.
 ///
-/// `r` are the moment arms R_jk [m] in `pattern`'s order, `ratio` the per-MTU factors from
-/// [`length_ratio`]; `j` [m/rad] has the same pattern.
+/// `r` are the moment arms R_jk \[m\] in `pattern`'s order, `ratio` the per-MTU factors from
+/// [`length_ratio`]; `j` \[m/rad\] has the same pattern.
 pub fn j_lambda_theta(pattern: &SparsePattern, ratio: &[f64], r: &[f64], j: &mut [f64]) {
     for (k, &g) in ratio.iter().enumerate() {
         for e in pattern.range(k) {
@@ -80,7 +80,7 @@ pub fn j_u_theta(pattern: &SparsePattern, j_u_lambda: &[f64], j_lt: &[f64], out:
     }
 }
 
-/// λ^θ = l_CE(t, δ_θ) − J^λθ θ^PID_θλ (21) [m].
+/// λ^θ = l_CE(t, δ_θ) − J^λθ θ^PID_θλ (21) \[m\].
 pub fn lambda_theta(
     pattern: &SparsePattern,
     l_ce: &[f64],
@@ -97,7 +97,7 @@ pub fn lambda_theta(
     }
 }
 
-/// u^θ = −J^uθ θ^PID_θ (30) [–].
+/// u^θ = −J^uθ θ^PID_θ (30) \[–\].
 pub fn u_theta(pattern: &SparsePattern, j_ut: &[f64], theta_pid: &[f64], out: &mut [f64]) {
     for k in 0..out.len() {
         let mut s = 0.0;

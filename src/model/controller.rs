@@ -1,27 +1,27 @@
-//! The `[controller]` section of a model file: Table 1's gains per DoF, the λ-controllers, the
+//! The `\[controller\]` section of a model file: Table 1's gains per DoF, the λ-controllers, the
 //! co-contraction parameters, sensor delays, anti-windup limits, the forms of ∂l_SEE/∂l_CE and
 //! K_θ, and the movement concepts' parameters. It resolves into a runtime
 //! [`ControllerConfig`] and the concepts for a given [`ControlLayout`].
 //!
 //! ```toml
-//! [controller]
+//! \[controller\]
 //! see_ce_ratio = "quasi-static"             # (74); "sde-corrected" = (76)
 //! joint_stiffness = "constant-moment-arms"  # (86); "full" = (85)
 //! zeta_u = 0.1                  # ζ^u of every MTU (33), unless [[controller.mtu]] says otherwise
 //! p_lambda_times_l_ce_opt = 1.0 # p_λ,k = this / l_CEopt,k [1/m] (Table 1: 1)
 //! d_lambda = 0.0                # d_λ [s/m]
-//! delay_lambda = 0.0            # δ_λ [s]
-//! tau_derivative_time_constant = 0.01   # T_f [s] of the τ̇^err filter (used when d_τ ≠ 0)
+//! delay_lambda = 0.0            # δ_λ \[s\]
+//! tau_derivative_time_constant = 0.01   # T_f \[s\] of the τ̇^err filter (used when d_τ ≠ 0)
 //! concepts = ["tip"]            # any of "tip", "squat", "trajectory"
 //!
 //! [[controller.dof]]
 //! name = "Hp_FE_l"
-//! theta_lambda = { p = 1.5, i = 1.0, d = 0.1 }  # (16); optional integral_limit [rad]
+//! theta_lambda = { p = 1.5, i = 1.0, d = 0.1 }  # (16); optional integral_limit \[rad\]
 //! theta = { p = 1.5, i = 1.0, d = 0.1 }         # (24)
-//! tau = { p = 2.0, i = 30.0, d = 0.0 }          # (39), for torque-concept DoFs; [N m] limit
+//! tau = { p = 2.0, i = 30.0, d = 0.0 }          # (39), for torque-concept DoFs; \[N m\] limit
 //! zeta_theta = 0.0              # ζ^θ (36), default 0
-//! delay_theta = 0.0             # δ_θ [s], default 0
-//! delay_tau = 0.0               # δ_τ [s], default 0
+//! delay_theta = 0.0             # δ_θ \[s\], default 0
+//! delay_tau = 0.0               # δ_τ \[s\], default 0
 //!
 //! [[controller.mtu]]            # optional per-MTU overrides
 //! name = "An_Ex_l"
@@ -106,11 +106,11 @@ pub enum ConceptName {
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct PidSpec {
-    /// p [–].
+    /// p \[–\].
     pub p: f64,
     /// I [1/s].
     pub i: f64,
-    /// d [s].
+    /// d \[s\].
     pub d: f64,
     /// Anti-windup limit on the integral contribution (rad or N m); absent = off.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -144,10 +144,10 @@ pub struct DofControlSpec {
     /// ζ^θ (36).
     #[serde(default)]
     pub zeta_theta: f64,
-    /// δ_θ [s].
+    /// δ_θ \[s\].
     #[serde(default)]
     pub delay_theta: f64,
-    /// δ_τ [s].
+    /// δ_τ \[s\].
     #[serde(default)]
     pub delay_tau: f64,
 }
@@ -167,7 +167,7 @@ pub struct MtuControlSpec {
     /// d_λ [s/m].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub d_lambda: Option<f64>,
-    /// δ_λ [s].
+    /// δ_λ \[s\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub delay_lambda: Option<f64>,
 }
@@ -178,9 +178,9 @@ pub struct MtuControlSpec {
 pub struct TipLegSpec {
     /// Hip, knee and ankle FE DoF names.
     pub dofs: [String; 3],
-    /// k [N m/rad] for hip, knee, ankle.
+    /// k \[N m/rad\] for hip, knee, ankle.
     pub k: [f64; 3],
-    /// Nominal angles [deg] for hip, knee, ankle.
+    /// Nominal angles \[deg\] for hip, knee, ankle.
     pub nominal_deg: [f64; 3],
 }
 
@@ -188,9 +188,9 @@ pub struct TipLegSpec {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct TipSpec {
-    /// g_Hp [N].
+    /// g_Hp \[N\].
     pub g_hp: f64,
-    /// x_COM,0 [m]; absent: the model's COM offset at the nominal posture.
+    /// x_COM,0 \[m\]; absent: the model's COM offset at the nominal posture.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub x_com0: Option<f64>,
     /// The legs.
@@ -201,17 +201,17 @@ pub struct TipSpec {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SquatSpec {
-    /// t* [s].
+    /// t* \[s\].
     pub t_start: f64,
-    /// Δt [s].
+    /// Δt \[s\].
     pub phase_duration: f64,
-    /// θ*_An [deg], the added dorsiflexion at the bottom.
+    /// θ*_An \[deg\], the added dorsiflexion at the bottom.
     pub ankle_amplitude_deg: f64,
     /// The factor on k (2 in the paper).
     pub k_factor: f64,
-    /// L_shank [m].
+    /// L_shank \[m\].
     pub shank_length: f64,
-    /// L_thigh [m].
+    /// L_thigh \[m\].
     pub thigh_length: f64,
 }
 
@@ -221,9 +221,9 @@ pub struct SquatSpec {
 pub struct TrajectorySpec {
     /// The DoFs.
     pub dofs: Vec<String>,
-    /// Sample times [s], strictly increasing.
+    /// Sample times \[s\], strictly increasing.
     pub times: Vec<f64>,
-    /// Per time, one angle per DoF [deg].
+    /// Per time, one angle per DoF \[deg\].
     pub angles_deg: Vec<Vec<f64>>,
 }
 
@@ -243,7 +243,7 @@ fn default_concepts() -> Vec<ConceptName> {
     vec![ConceptName::Tip]
 }
 
-/// The table `[controller]`.
+/// The table `\[controller\]`.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerSpec {
@@ -256,16 +256,16 @@ pub struct ControllerSpec {
     /// ζ^u of every MTU without an override.
     #[serde(default = "default_zeta_u")]
     pub zeta_u: f64,
-    /// p_λ,k l_CEopt,k [–].
+    /// p_λ,k l_CEopt,k \[–\].
     #[serde(default = "default_one")]
     pub p_lambda_times_l_ce_opt: f64,
     /// d_λ [s/m] of every MTU without an override.
     #[serde(default)]
     pub d_lambda: f64,
-    /// δ_λ [s] of every MTU without an override.
+    /// δ_λ \[s\] of every MTU without an override.
     #[serde(default)]
     pub delay_lambda: f64,
-    /// T_f [s].
+    /// T_f \[s\].
     #[serde(default = "default_tf")]
     pub tau_derivative_time_constant: f64,
     /// Relative rank tolerance.
@@ -442,7 +442,7 @@ impl ControllerSpec {
     }
 
     /// Resolves the section for a layout: per-DoF gains by name, per-MTU values from the
-    /// defaults, the 1/l_CEopt rule and the overrides. `l_ce_opt` [m] and `d_sde` [–] are the
+    /// defaults, the 1/l_CEopt rule and the overrides. `l_ce_opt` \[m\] and `d_sde` \[–\] are the
     /// layout's MTUs' values.
     ///
     /// # Errors
@@ -534,7 +534,7 @@ impl ControllerSpec {
         Ok(cfg)
     }
 
-    /// The movement concepts of `concepts` for a layout. `x_com0_model` [m] is the model's COM
+    /// The movement concepts of `concepts` for a layout. `x_com0_model` \[m\] is the model's COM
     /// offset ahead of the mean ankle position at the nominal posture, used when
     /// `[controller.tip]` has no `x_com0`.
     ///
@@ -618,12 +618,12 @@ impl ControllerSpec {
 /// ignored here.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 pub struct ControllerSection {
-    /// The table `[controller]`.
+    /// The table `\[controller\]`.
     pub controller: ControllerSpec,
 }
 
 impl ControllerSection {
-    /// Parses and validates the `[controller]` section of `src`.
+    /// Parses and validates the `\[controller\]` section of `src`.
     ///
     /// # Errors
     /// A [`ModelError`] with the file, line and field of every problem.

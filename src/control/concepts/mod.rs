@@ -22,26 +22,26 @@ pub use trajectory::TrajectoryConcept;
 /// What a concept's output means.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ConceptKind {
-    /// Desired joint torques τ^des [N m] for the owned DoFs.
+    /// Desired joint torques τ^des \[N m\] for the owned DoFs.
     Torque,
-    /// Desired joint angles θ^des [rad] for the owned DoFs.
+    /// Desired joint angles θ^des \[rad\] for the owned DoFs.
     Angle,
 }
 
 /// What a movement concept may read.
 #[derive(Debug, Clone, Copy)]
 pub struct ConceptInputs<'a> {
-    /// Time t [s].
+    /// Time t \[s\].
     pub t: f64,
-    /// The sensed joint angles θ [rad] (n_θ, the controller's DoF order), delayed by δ_τ.
+    /// The sensed joint angles θ \[rad\] (n_θ, the controller's DoF order), delayed by δ_τ.
     pub theta: &'a [f64],
     /// The sensed joint angular velocities θ̇ [rad/s] (n_θ), delayed by δ_θ.
     pub theta_dot: &'a [f64],
-    /// The whole body's centre of mass, antero-posterior position x_COM [m].
+    /// The whole body's centre of mass, antero-posterior position x_COM \[m\].
     pub x_com: f64,
-    /// The left ankle joint centre's x [m].
+    /// The left ankle joint centre's x \[m\].
     pub x_ankle_l: f64,
-    /// The right ankle joint centre's x [m].
+    /// The right ankle joint centre's x \[m\].
     pub x_ankle_r: f64,
 }
 
@@ -53,7 +53,7 @@ pub trait MovementConcept: std::fmt::Debug + Send + Sync {
     fn kind(&self) -> ConceptKind;
     /// The DoFs it owns (indices into the controller's n_θ DoFs).
     fn dofs(&self) -> &[usize];
-    /// Writes τ^des or θ^des of `dofs()[i]` into `out[i]` (`out.len() == dofs().len()`).
+    /// Writes τ^des or θ^des of `dofs()\[i\]` into `out\[i\]` (`out.len() == dofs().len()`).
     /// Must not allocate.
     fn evaluate(&self, input: &ConceptInputs<'_>, out: &mut [f64]);
 }

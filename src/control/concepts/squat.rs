@@ -24,13 +24,13 @@ use crate::control::ControlError;
 /// The timing and geometry of the squat plan (45–47).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SquatPlan {
-    /// t* [s], the start of the downward phase.
+    /// t* \[s\], the start of the downward phase.
     pub t_start: f64,
-    /// Δt [s], the duration of each of the three phases (down, hold, up).
+    /// Δt \[s\], the duration of each of the three phases (down, hold, up).
     pub phase_duration: f64,
-    /// θ*_An [rad] > 0, the additional ankle dorsiflexion at the bottom.
+    /// θ*_An \[rad\] > 0, the additional ankle dorsiflexion at the bottom.
     pub ankle_amplitude: f64,
-    /// r = L_shank / L_thigh [–].
+    /// r = L_shank / L_thigh \[–\].
     pub shank_thigh_ratio: f64,
     /// The factor on every k of (43) (2 in the paper).
     pub k_factor: f64,
@@ -54,7 +54,7 @@ impl SquatPlan {
         }
     }
 
-    /// The nominal (hip, knee, ankle) FE angles [rad] at time t for a leg whose initial
+    /// The nominal (hip, knee, ankle) FE angles \[rad\] at time t for a leg whose initial
     /// nominal ankle angle is `ankle0` (45–47).
     #[must_use]
     pub fn nominal(&self, t: f64, ankle0: f64) -> [f64; 3] {
@@ -113,7 +113,7 @@ impl SquatConcept {
         &self.plan
     }
 
-    /// The nominal (hip, knee, ankle) angles of `leg` at time t [rad].
+    /// The nominal (hip, knee, ankle) angles of `leg` at time t \[rad\].
     #[must_use]
     pub fn nominal(&self, t: f64, leg: &TipLeg) -> [f64; 3] {
         self.plan.nominal(t, leg.nominal[2])

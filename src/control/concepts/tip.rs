@@ -22,9 +22,9 @@ use super::{ConceptInputs, ConceptKind, MovementConcept};
 pub struct TipLeg {
     /// DoF indices (hip FE, knee FE, ankle FE).
     pub dofs: [usize; 3],
-    /// k [N m/rad] for hip, knee, ankle.
+    /// k \[N m/rad\] for hip, knee, ankle.
     pub k: [f64; 3],
-    /// Nominal angles θ_·,0 [rad] for hip, knee, ankle.
+    /// Nominal angles θ_·,0 \[rad\] for hip, knee, ankle.
     pub nominal: [f64; 3],
 }
 
@@ -38,7 +38,7 @@ pub struct TipConcept {
 }
 
 impl TipConcept {
-    /// The law for `legs` with hip COM gain `g_hp` [N] and COM set-point offset `x_com0` [m]
+    /// The law for `legs` with hip COM gain `g_hp` \[N\] and COM set-point offset `x_com0` \[m\]
     /// anterior to the mean ankle position.
     #[must_use]
     pub fn new(legs: Vec<TipLeg>, g_hp: f64, x_com0: f64) -> Self {
@@ -57,7 +57,7 @@ impl TipConcept {
         &self.legs
     }
 
-    /// The COM set-point x_COM^des [m] (43).
+    /// The COM set-point x_COM^des \[m\] (43).
     #[must_use]
     pub fn x_com_des(&self, input: &ConceptInputs<'_>) -> f64 {
         0.5 * (input.x_ankle_l + input.x_ankle_r) + self.x_com0

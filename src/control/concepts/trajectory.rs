@@ -9,12 +9,12 @@ use crate::control::ControlError;
 pub struct TrajectoryConcept {
     dofs: Vec<usize>,
     times: Vec<f64>,
-    /// Row-major: `angles[i * dofs.len() + j]` is DoF j's angle [rad] at `times[i]`.
+    /// Row-major: `angles[i * dofs.len() + j]` is DoF j's angle \[rad\] at `times\[i\]`.
     angles: Vec<f64>,
 }
 
 impl TrajectoryConcept {
-    /// The trajectory of `dofs` with `angles[i][j]` the angle [rad] of `dofs[j]` at `times[i]`.
+    /// The trajectory of `dofs` with `angles\[i\]\[j\]` the angle \[rad\] of `dofs\[j\]` at `times\[i\]`.
     ///
     /// # Errors
     /// [`ControlError::Config`] for no samples, times not finite or not strictly increasing,
