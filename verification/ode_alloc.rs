@@ -1,38 +1,16 @@
 //! Stepping allocates nothing: a counting global allocator around a loop of `advance` calls
 //! with state events, time events and delayed reads, after a warm-up.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
-
 use synmove::ode::{
     Adams, Direction, DormandPrince, Event, EventAction, History, Integrator, OdeOptions,
     OdeSystem, OutputMode,
 };
 
-struct Counting;
-
-static ALLOCS: AtomicU64 = AtomicU64::new(0);
-
-// SAFETY: forwards to the system allocator; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+#[path = "alloc_counter.rs"]
+mod alloc_counter;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: alloc_counter::Counting = alloc_counter::Counting;
 
 /// Ball on a spring-damper "ground" with a contact switch, a delayed velocity feedback and a
 /// 10 ms noise sample: the event/time-event/history paths of the closed loop in miniature.
@@ -103,15 +81,15 @@ fn run<I: Integrator>(mut ode: I, name: &str) {
             .advance(&mut s, t, OutputMode::Interpolate, &mut y)
             .expect("advance");
     }
-    let before = ALLOCS.load(Ordering::Relaxed);
     let stats_before = ode.stats().clone();
-    for _ in 0..300 {
-        t += 0.01;
-        let _ = ode
-            .advance(&mut s, t, OutputMode::Interpolate, &mut y)
-            .expect("advance");
-    }
-    let after = ALLOCS.load(Ordering::Relaxed);
+    let ((), allocations) = alloc_counter::count_allocations(|| {
+        for _ in 0..300 {
+            t += 0.01;
+            let _ = ode
+                .advance(&mut s, t, OutputMode::Interpolate, &mut y)
+                .expect("advance");
+        }
+    });
     let st = ode.stats();
     let (steps, events, times) = (
         st.steps - stats_before.steps,
@@ -120,13 +98,13 @@ fn run<I: Integrator>(mut ode: I, name: &str) {
     );
     println!(
         "{name}: {steps} steps, {events} events, {times} time events, {} allocations",
-        after - before
+        allocations
     );
     assert!(
         steps > 300 && events > 2 && times >= 299,
         "{name}: the loop exercised little"
     );
-    assert_eq!(after - before, 0, "{name}: stepping allocated");
+    assert_eq!(allocations, 0, "{name}: stepping allocated");
 }
 
 #[test]

@@ -5,6 +5,8 @@
 //! half-written figure or trace behind.
 
 pub mod curves;
+pub mod draw;
+pub mod urdf;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
