@@ -15,6 +15,7 @@
 
 pub mod contact;
 pub mod contacts;
+pub mod controller;
 pub mod file;
 pub mod muscles;
 pub mod passive;
