@@ -1,4 +1,4 @@
-//! The `[contact_model]` section: the force-law parameters shared by all foot–ground contacts
+//! The `\[contact_model\]` section: the force-law parameters shared by all foot–ground contacts
 //! (Table 2). The contact points themselves are listed per contact with the skeleton.
 
 use serde::{Deserialize, Serialize};
@@ -19,7 +19,7 @@ pub struct ContactModelSpec {
     pub sigma: f64,
     /// Dynamic friction coefficient μ [-].
     pub mu: f64,
-    /// Dynamic torsional friction coefficient μ_φ [m].
+    /// Dynamic torsional friction coefficient μ_φ \[m\].
     pub mu_phi: f64,
     /// Slip → stick velocity threshold v_c [m/s].
     pub v_c: f64,
@@ -35,7 +35,7 @@ pub struct ContactModelSpec {
     pub kappa_phi: f64,
     /// Torsional stick damping ρ_φ [N m s/rad].
     pub rho_phi: f64,
-    /// Static torsional friction coefficient μ_cφ [m].
+    /// Static torsional friction coefficient μ_cφ \[m\].
     pub mu_c_phi: f64,
 }
 

@@ -1,15 +1,15 @@
 //! The top-level model file: one field per section, each section in its own module.
 //!
 //! ```toml
-//! [model]      # name and description           (this file)
-//! [world]      # gravity                        (skeleton.rs)
-//! [[body]]     # segments, joints, DoFs         (skeleton.rs)
-//! [[contact]]  # contact points on bodies       (contact.rs)
-//! [contact_model]  # contact force law, Table 2  (contacts.rs)
-//! [passive]    # joint limits and bushings      (passive.rs)
-//! [muscle_model]   # shared MTU parameters       (muscles.rs)
-//! [[mtu]]      # MTUs with their paths          (muscles.rs, paths.rs)
-//! [initial_posture]  # DoF angles [deg] of the initial posture
+//! \[model\]      # name and description           (this file)
+//! \[world\]      # gravity                        (skeleton.rs)
+//! [\[body\]]     # segments, joints, DoFs         (skeleton.rs)
+//! [\[contact\]]  # contact points on bodies       (contact.rs)
+//! \[contact_model\]  # contact force law, Table 2  (contacts.rs)
+//! \[passive\]    # joint limits and bushings      (passive.rs)
+//! \[muscle_model\]   # shared MTU parameters       (muscles.rs)
+//! [\[mtu\]]      # MTUs with their paths          (muscles.rs, paths.rs)
+//! \[initial_posture\]  # DoF angles \[deg\] of the initial posture
 //! ```
 //!
 //! [`ModelFile::load`] parses (unknown keys, missing fields, wrong types and syntax errors are
@@ -37,7 +37,7 @@ pub const DEFAULT_DHM: &str = include_str!("dhm.toml");
 /// The name the embedded default model is reported under.
 pub const DEFAULT_DHM_ORIGIN: &str = "<embedded dhm.toml>";
 
-/// `[model]`: what the file describes.
+/// `\[model\]`: what the file describes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelInfo {
@@ -52,28 +52,28 @@ pub struct ModelInfo {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelFile {
-    /// `[model]`.
+    /// `\[model\]`.
     pub model: ModelInfo,
-    /// `[world]`.
+    /// `\[world\]`.
     pub world: WorldSection,
-    /// `[[body]]`.
+    /// `[\[body\]]`.
     pub body: Vec<BodySection>,
-    /// `[[contact]]`.
+    /// `[\[contact\]]`.
     #[serde(default)]
     pub contact: Vec<ContactSection>,
-    /// `[contact_model]`: required when there are contacts.
+    /// `\[contact_model\]`: required when there are contacts.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub contact_model: Option<ContactModelSpec>,
-    /// `[passive]`: joint-limit and bushing constants (none: no passive joint torques).
+    /// `\[passive\]`: joint-limit and bushing constants (none: no passive joint torques).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub passive: Option<PassiveSpec>,
-    /// `[muscle_model]`: the shared MTU parameter set and activation dynamics.
+    /// `\[muscle_model\]`: the shared MTU parameter set and activation dynamics.
     #[serde(default)]
     pub muscle_model: MuscleModelSpec,
-    /// `[[mtu]]`: the muscle–tendon units, each with its path.
+    /// `[\[mtu\]]`: the muscle–tendon units, each with its path.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub mtu: Vec<MtuSpec>,
-    /// `[initial_posture]`: DoF name → angle \[deg\] (metres for prismatic DoFs); DoFs not
+    /// `\[initial_posture\]`: DoF name → angle \[deg\] (metres for prismatic DoFs); DoFs not
     /// listed start at 0. The posture at which tendon slack lengths are fitted and simulations
     /// start.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
@@ -135,7 +135,11 @@ impl ModelFile {
     /// Checks every section, recording all problems in `v`.
     pub fn validate(&self, v: &mut Validator) {
         validate_world(&self.world, v);
+        let before = v.problems().len();
         validate_bodies(&self.body, v);
+        // Paths are checked against the body tree only when the tree itself is sound;
+        // otherwise every path would repeat the tree's problem.
+        let tree_ok = v.problems().len() == before;
         validate_contacts(&self.contact, &self.body, v);
         match &self.contact_model {
             Some(c) => c.validate(&FieldPath::root().key("contact_model"), v),
@@ -172,7 +176,7 @@ impl ModelFile {
                 .iter()
                 .map(|b| body_names.iter().position(|n| *n == b.parent))
                 .collect();
-            for (k, m) in self.mtu.iter().enumerate() {
+            for (k, m) in self.mtu.iter().enumerate().filter(|_| tree_ok) {
                 validate_path(
                     &m.path,
                     &base.index(k).key("path"),

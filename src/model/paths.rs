@@ -1,4 +1,4 @@
-//! Muscle paths in the model file: each `[[mtu]]` has a `path`, a list of points from origin
+//! Muscle paths in the model file: each `[\[mtu\]]` has a `path`, a list of points from origin
 //! over via points to insertion, each fixed to a body and given by its world coordinates in the
 //! neutral posture (all joint angles zero). Neutral world coordinates keep the file independent
 //! of how body frames are placed; the loader turns them into body-frame coordinates.
@@ -13,16 +13,16 @@ use super::{FieldPath, Validator};
 pub struct PathPointSpec {
     /// The body the point is fixed to.
     pub body: String,
-    /// World coordinates in the neutral posture [m].
+    /// World coordinates in the neutral posture \[m\].
     pub at: [f64; 3],
 }
 
-/// Segments shorter than this are rejected as zero-length [m]: a path point placed twice.
+/// Segments shorter than this are rejected as zero-length \[m\]: a path point placed twice.
 pub const MIN_SEGMENT_LENGTH: f64 = 1e-4;
 
 /// Checks one MTU's path against the body tree.
 ///
-/// `body_names[i]` is body i's name and `body_parent[i]` its parent body (`None` for the root).
+/// `body_names\[i\]` is body i's name and `body_parent\[i\]` its parent body (`None` for the root).
 /// A path must have at least two points on known bodies, no zero-length segment, and must run
 /// along the tree: the bodies of consecutive points may not go back to a body the path has left,
 /// and every point must lie on a body of the tree path from the origin's body to the
@@ -69,9 +69,13 @@ pub fn validate_path(
         });
     }
     // The tree path between origin and insertion bodies.
+    // Bounded by the number of bodies, so a cyclic tree (reported elsewhere) cannot hang.
     let chain = |mut b: usize| {
         let mut c = vec![b];
         while let Some(p) = body_parent.get(b).copied().flatten() {
+            if c.len() > body_parent.len() {
+                break;
+            }
             c.push(p);
             b = p;
         }

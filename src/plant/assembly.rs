@@ -206,7 +206,7 @@ impl Plant {
 
     /// MODEL.md's tendon-slack-length rule for every MTU: the l_SEE0 at which, at the initial
     /// posture with stimulation `u_ref` in steady state, the static force equilibrium puts l_CE at
-    /// l_CEopt. Returns one value per MTU, in MTU order [m].
+    /// l_CEopt. Returns one value per MTU, in MTU order \[m\].
     ///
     /// # Errors
     /// An MTU whose path is too short for the rule (shorter than l_CEopt).

@@ -23,7 +23,7 @@
 //! [`ContactState`] holds the phase (free, stick or slip), the stick anchor r̄∥ (the point's
 //! projection onto the plane at the stick event) and the torsion angle ξ̄ at the stick event. It
 //! lives outside the continuous state and changes only in [`ContactState::transition`], which
-//! the integrator calls at a located event. [`event_values`] gives, per contact,
+//! the integrator calls at a located event. [`ContactState::event_values`] gives, per contact,
 //! [`EVENTS_PER_CONTACT`] signed functions whose crossing from positive to negative is a
 //! transition (so the integrator's direction filter is *falling* for all of them):
 //!
@@ -67,7 +67,7 @@ pub struct ContactParams {
     pub sigma: f64,
     /// Dynamic friction coefficient μ.
     pub mu: f64,
-    /// Dynamic torsional friction coefficient μ_φ [m].
+    /// Dynamic torsional friction coefficient μ_φ \[m\].
     pub mu_phi: f64,
     /// Slip → stick velocity threshold v_c [m/s].
     pub v_c: f64,
@@ -83,7 +83,7 @@ pub struct ContactParams {
     pub kappa_phi: f64,
     /// Torsional stick damping ρ_φ [N m s/rad].
     pub rho_phi: f64,
-    /// Static torsional friction coefficient μ_cφ [m].
+    /// Static torsional friction coefficient μ_cφ \[m\].
     pub mu_c_phi: f64,
 }
 
@@ -122,7 +122,7 @@ pub enum ContactPhase {
 /// What the multibody model knows about one contact point, in world coordinates.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactKinematics {
-    /// Point position [m].
+    /// Point position \[m\].
     pub p: Vector3<f64>,
     /// Point velocity [m/s].
     pub v: Vector3<f64>,
@@ -138,20 +138,20 @@ pub struct ContactKinematics {
 pub struct ContactState {
     /// Current phase.
     pub phase: ContactPhase,
-    /// Stick anchor r̄∥ in the plane [m]; meaningful in [`ContactPhase::Stick`].
+    /// Stick anchor r̄∥ in the plane \[m\]; meaningful in [`ContactPhase::Stick`].
     pub anchor: Vector2<f64>,
-    /// Torsion angle ξ̄ = φ̄ + ψ̄ at the stick event [rad]; meaningful in stick.
+    /// Torsion angle ξ̄ = φ̄ + ψ̄ at the stick event \[rad\]; meaningful in stick.
     pub xi_anchor: f64,
 }
 
 /// Force and torque that the ground exerts on the body at the contact point.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ContactOutput {
-    /// Force on the body, applied at the point [N] (the ground receives −force).
+    /// Force on the body, applied at the point \[N\] (the ground receives −force).
     pub force: Vector3<f64>,
     /// Torque on the body about the plane normal through the point [N m] (only z nonzero).
     pub torque: Vector3<f64>,
-    /// Normal force N ≥ 0 [N].
+    /// Normal force N ≥ 0 \[N\].
     pub normal: f64,
 }
 
@@ -373,7 +373,7 @@ impl ContactState {
         *self != before
     }
 
-    /// Elastic energy stored in the contact [J]: normal spring κ⊥·d²/2 and, in stick, the
+    /// Elastic energy stored in the contact \[J\]: normal spring κ⊥·d²/2 and, in stick, the
     /// tangential and torsional stick springs. Used by energy-balance checks.
     #[must_use]
     pub fn elastic_energy(&self, p: &ContactParams, kin: &ContactKinematics) -> f64 {

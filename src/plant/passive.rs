@@ -22,9 +22,9 @@ use crate::model::passive::PassiveSpec;
 pub struct PassiveDof {
     /// Index of the DoF in q.
     pub q_index: usize,
-    /// Lower limit q_l [rad] (−∞ for none).
+    /// Lower limit q_l \[rad\] (−∞ for none).
     pub lower: f64,
-    /// Upper limit q_u [rad] (+∞ for none).
+    /// Upper limit q_u \[rad\] (+∞ for none).
     pub upper: f64,
     /// Limit stiffness [N m/rad].
     pub k_lmt: f64,
@@ -43,9 +43,9 @@ pub struct DofLimits<'a> {
     pub name: &'a str,
     /// Index in q.
     pub q_index: usize,
-    /// Lower limit [rad], if any.
+    /// Lower limit \[rad\], if any.
     pub lower: Option<f64>,
-    /// Upper limit [rad], if any.
+    /// Upper limit \[rad\], if any.
     pub upper: Option<f64>,
     /// Whether the DoF carries a bushing (every rotational DoF of the body; not the base).
     pub bushing: bool,
@@ -144,7 +144,7 @@ pub fn bushing_torque(d: &PassiveDof, q: f64, qd: f64) -> f64 {
     -d.k_bsh * q - d.d_bsh * qd
 }
 
-/// Elastic energy of the limit springs and bushings at `q` [J] (for energy-balance checks).
+/// Elastic energy of the limit springs and bushings at `q` \[J\] (for energy-balance checks).
 #[must_use]
 pub fn elastic_energy(params: &PassiveParams, q: &[f64]) -> f64 {
     params

@@ -32,7 +32,7 @@ use nalgebra::{DMatrix, Matrix3, Vector3};
 pub struct PathPoint {
     /// Index of the body the point is fixed to.
     pub body: usize,
-    /// Coordinates in the body frame [m].
+    /// Coordinates in the body frame \[m\].
     pub local: Vector3<f64>,
 }
 
@@ -52,12 +52,12 @@ pub struct RoutingTopology {
 pub struct TreeFrames<'a> {
     /// Per body: rotation body → world.
     pub body_rotation: &'a [Matrix3<f64>],
-    /// Per body: the body frame's origin in the world [m].
+    /// Per body: the body frame's origin in the world \[m\].
     pub body_origin: &'a [Vector3<f64>],
     /// Per DoF (q index): the joint axis in the world (unit); read only for revolute DoFs on a
     /// path.
     pub joint_axis: &'a [Vector3<f64>],
-    /// Per DoF (q index): a point on the joint axis in the world [m].
+    /// Per DoF (q index): a point on the joint axis in the world \[m\].
     pub joint_origin: &'a [Vector3<f64>],
 }
 
@@ -99,12 +99,12 @@ pub struct Routing {
 pub struct RoutingData {
     /// World positions of all path points (flat, in path order).
     pub points_world: Vec<Vector3<f64>>,
-    /// MTU lengths l_MTU [m].
+    /// MTU lengths l_MTU \[m\].
     pub l_mtu: Vec<f64>,
     /// MTU length rates l̇_MTU [m/s] (after [`Routing::rates`]).
     pub ld_mtu: Vec<f64>,
-    /// Nonzero moment arms: `r_vals[k]` belongs to MTU m and DoF `dofs[k]` for k in the MTU's
-    /// range (see [`Routing::spanned_dofs`]) [m].
+    /// Nonzero moment arms: `r_vals\[k\]` belongs to MTU m and DoF `dofs\[k\]` for k in the MTU's
+    /// range (see [`Routing::spanned_dofs`]) \[m\].
     pub r_vals: Vec<f64>,
     /// Nonzero ∂R/∂θ blocks: per MTU, its spanned DoFs squared, row-major [m/rad].
     pub dr_vals: Vec<f64>,
@@ -239,7 +239,7 @@ impl Routing {
     }
 
     /// The DoFs (q indices, ascending) that MTU `m` spans; its nonzero moment arms are
-    /// `data.r_vals[range]` in the same order, with `range` from [`Routing::r_range`].
+    /// `data.r_vals\[range\]` in the same order, with `range` from [`Routing::r_range`].
     #[must_use]
     pub fn spanned_dofs(&self, m: usize) -> &[usize] {
         let (a, b) = self.mtu_dofs[m];
@@ -480,7 +480,7 @@ mod tests {
             }
         }
 
-        /// q[b] is the angle of body b's joint (q[0] unused: the root is fixed).
+        /// q\[b\] is the angle of body b's joint (q[0] unused: the root is fixed).
         fn fk(&self, q: &[f64]) -> Frames {
             let n = self.parent.len();
             let mut rot = vec![Matrix3::identity(); n];
