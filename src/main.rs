@@ -108,7 +108,19 @@ struct DrawArgs {
     output: PathBuf,
 }
 
+/// Restores the default action of SIGPIPE, so that `synmove model show | head` ends quietly
+/// when the reader closes the pipe instead of failing on a write (Rust ignores SIGPIPE).
+fn restore_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: called once at the start of `main`, before any other thread exists; SIG_DFL is a
+    // valid disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    restore_sigpipe();
     let cli = Cli::parse();
     match run(cli.command) {
         Ok(()) => ExitCode::SUCCESS,

@@ -599,7 +599,10 @@ fn evaluation_does_not_allocate() {
 // ---- the [controller] model-file section ----
 
 use synmove::model::ModelSource;
-use synmove::model::controller::{ControllerSection, DHM_CONTROLLER_TOML};
+use synmove::model::controller::ControllerSection;
+
+/// The default model file (whose `[controller]` section these tests edit).
+const DHM_CONTROLLER_TOML: &str = synmove::model::DEFAULT_DHM;
 
 #[test]
 fn the_default_controller_section_resolves_to_table_1() {

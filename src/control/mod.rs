@@ -346,7 +346,7 @@ impl Delays {
 }
 
 /// The resolved controller parameters (per DoF and per MTU vectors, in the layout's order).
-/// The model file's `\[controller\]` section resolves to this ([`crate::model::controller`]).
+/// The model file's `[controller]` section resolves to this ([`crate::model::controller`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerConfig {
     /// θλ-PID (16) gains per DoF.

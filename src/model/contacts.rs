@@ -1,4 +1,4 @@
-//! The `\[contact_model\]` section: the force-law parameters shared by all foot–ground contacts
+//! The `[contact_model]` section: the force-law parameters shared by all foot–ground contacts
 //! (Table 2). The contact points themselves are listed per contact with the skeleton.
 
 use serde::{Deserialize, Serialize};

@@ -1,4 +1,4 @@
-//! The `\[controller\]` section of a model file: Table 1's gains per DoF, the λ-controllers, the
+//! The `[controller]` section of a model file: Table 1's gains per DoF, the λ-controllers, the
 //! co-contraction parameters, sensor delays, anti-windup limits, the forms of ∂l_SEE/∂l_CE and
 //! K_θ, and the movement concepts' parameters. It resolves into a runtime
 //! [`ControllerConfig`] and the concepts for a given [`ControlLayout`].
@@ -54,7 +54,7 @@
 //!
 //! Every muscle-actuated DoF of the layout needs a `[[controller.dof]]` entry; a DoF named in
 //! the file but not in the layout is an error. Degrees appear only here; the runtime is in
-//! radians. [`DHM_CONTROLLER_TOML`] holds Table 1 for the default model.
+//! radians. The default model file holds Table 1 for the DHM.
 
 use serde::{Deserialize, Serialize};
 
@@ -66,7 +66,6 @@ use crate::control::{
 use crate::model::{FieldPath, ModelError, ModelSource, Validator};
 
 /// The default model's controller parameters (Table 1), as a model-file fragment.
-pub const DHM_CONTROLLER_TOML: &str = include_str!("dhm_controller.toml");
 
 /// `see_ce_ratio`: the form of ∂l_SEE/∂l_CE in J^λθ.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
@@ -243,7 +242,7 @@ fn default_concepts() -> Vec<ConceptName> {
     vec![ConceptName::Tip]
 }
 
-/// The table `\[controller\]`.
+/// The table `[controller]`.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerSpec {
@@ -618,12 +617,12 @@ impl ControllerSpec {
 /// ignored here.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 pub struct ControllerSection {
-    /// The table `\[controller\]`.
+    /// The table `[controller]`.
     pub controller: ControllerSpec,
 }
 
 impl ControllerSection {
-    /// Parses and validates the `\[controller\]` section of `src`.
+    /// Parses and validates the `[controller]` section of `src`.
     ///
     /// # Errors
     /// A [`ModelError`] with the file, line and field of every problem.
@@ -636,14 +635,11 @@ impl ControllerSection {
         Ok(s.controller)
     }
 
-    /// The default model's controller ([`DHM_CONTROLLER_TOML`]).
+    /// The default model's controller (from [`crate::model::DEFAULT_DHM`]).
     ///
     /// # Errors
-    /// Only if the embedded fragment is broken (a test guards against that).
+    /// Only if the embedded model is broken (a test guards against that).
     pub fn load_default() -> Result<ControllerSpec, ModelError> {
-        Self::load(&ModelSource::new(
-            "<embedded dhm_controller.toml>",
-            DHM_CONTROLLER_TOML,
-        ))
+        Self::load(&crate::model::ModelFile::default_source())
     }
 }

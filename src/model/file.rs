@@ -37,7 +37,7 @@ pub const DEFAULT_DHM: &str = include_str!("dhm.toml");
 /// The name the embedded default model is reported under.
 pub const DEFAULT_DHM_ORIGIN: &str = "<embedded dhm.toml>";
 
-/// `\[model\]`: what the file describes.
+/// `[model]`: what the file describes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelInfo {
@@ -52,28 +52,31 @@ pub struct ModelInfo {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelFile {
-    /// `\[model\]`.
+    /// `[model]`.
     pub model: ModelInfo,
-    /// `\[world\]`.
+    /// `[world]`.
     pub world: WorldSection,
     /// `[\[body\]]`.
     pub body: Vec<BodySection>,
     /// `[\[contact\]]`.
     #[serde(default)]
     pub contact: Vec<ContactSection>,
-    /// `\[contact_model\]`: required when there are contacts.
+    /// `[contact_model]`: required when there are contacts.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub contact_model: Option<ContactModelSpec>,
-    /// `\[passive\]`: joint-limit and bushing constants (none: no passive joint torques).
+    /// `[passive]`: joint-limit and bushing constants (none: no passive joint torques).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub passive: Option<PassiveSpec>,
-    /// `\[muscle_model\]`: the shared MTU parameter set and activation dynamics.
+    /// `[muscle_model]`: the shared MTU parameter set and activation dynamics.
     #[serde(default)]
     pub muscle_model: MuscleModelSpec,
     /// `[\[mtu\]]`: the muscle–tendon units, each with its path.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub mtu: Vec<MtuSpec>,
-    /// `\[initial_posture\]`: DoF name → angle \[deg\] (metres for prismatic DoFs); DoFs not
+    /// `[controller]`: the hierarchical controller (Table 1); absent for a plant-only model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<super::controller::ControllerSpec>,
+    /// `[initial_posture]`: DoF name → angle \[deg\] (metres for prismatic DoFs); DoFs not
     /// listed start at 0. The posture at which tendon slack lengths are fitted and simulations
     /// start.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
@@ -154,6 +157,9 @@ impl ModelFile {
             .iter()
             .flat_map(|b| b.dof.iter().map(|d| d.name.as_str()))
             .collect();
+        if let Some(c) = &self.controller {
+            c.validate(&FieldPath::root().key("controller"), v);
+        }
         if let Some(p) = &self.passive {
             p.validate(&FieldPath::root().key("passive"), &dof_names, v);
         }

@@ -1,4 +1,4 @@
-//! The `\[passive\]` section: joint-limit (61) and bushing (62) parameters. The limit angles
+//! The `[passive]` section: joint-limit (61) and bushing (62) parameters. The limit angles
 //! themselves belong to each DoF in the skeleton section; this section holds the spring and
 //! damper constants, model-wide, with per-DoF overrides.
 

@@ -10,7 +10,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::contact::ContactParams;
 use super::kinematics::{body_pose_at, forward_kinematics};
-use super::muscle::{InvalidParameter, MuscleSet, MtuError, l_see0_for_optimal_length};
+use super::muscle::{InvalidParameter, MtuError, MuscleSet, l_see0_for_optimal_length};
 use super::passive::{DofLimits, PassiveParams};
 use super::routing::{PathPoint, Routing, RoutingData, RoutingError, RoutingTopology, TreeFrames};
 use super::skeleton::{Data, DofRole, JointKind, Skeleton, SkeletonError};
