@@ -65,7 +65,6 @@ use crate::control::{
 };
 use crate::model::{FieldPath, ModelError, ModelSource, Validator};
 
-
 /// `see_ce_ratio`: the form of ∂l_SEE/∂l_CE in J^λθ.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]

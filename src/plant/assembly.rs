@@ -8,12 +8,15 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::contact::ContactParams;
-use super::kinematics::{body_pose_at, forward_kinematics};
+use super::contact::{
+    ContactKinematics, ContactOutput, ContactParams, ContactState, EVENTS_PER_CONTACT,
+};
+use super::kinematics::{body_pose_at, forward_kinematics, point_position_at};
 use super::muscle::{InvalidParameter, MtuError, MuscleSet, l_see0_for_optimal_length};
 use super::passive::{DofLimits, PassiveParams};
 use super::routing::{PathPoint, Routing, RoutingData, RoutingError, RoutingTopology, TreeFrames};
 use super::skeleton::{Data, DofRole, JointKind, Skeleton, SkeletonError};
+use super::spatial::Force;
 use crate::model::ModelFile;
 use crate::model::contact::ContactPoint;
 
@@ -252,6 +255,89 @@ impl Plant {
                     .zip(r)
                     .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
                     .map(|(d, _)| *d)
+            })
+            .collect()
+    }
+}
+
+impl Plant {
+    /// The world kinematics of contact `i` from the last forward kinematics *with velocities*
+    /// in `data.skel`.
+    #[must_use]
+    pub fn contact_kinematics(&self, data: &PlantData, i: usize) -> ContactKinematics {
+        let c = &self.contacts[i];
+        let pose = body_pose_at(&self.skeleton, &data.skel, c.body);
+        let p = pose.act_point(&c.point);
+        let v_body = data.skel.v[self.skeleton.body(c.body).joint];
+        ContactKinematics {
+            p,
+            v: v_body.point_velocity(&p),
+            rotation: pose.rot,
+            omega: v_body.w,
+        }
+    }
+
+    /// Contact forces and their generalised forces: for every contact, its force and torque on
+    /// the body (stored in `out`, one per contact) and Jᵀ·[τ; f] added to `tau` (dim n_q). Needs
+    /// forward kinematics with velocities in `data.skel`. Allocates nothing.
+    ///
+    /// `(states, kinematics) => (out, tau += Σ Jᵀ f)`.
+    ///
+    /// # Panics
+    /// Never for a plant with contacts built by [`Plant::from_model`] (which requires the
+    /// contact law whenever there are contacts); a plant without contacts returns at once.
+    pub fn add_contact_forces(
+        &self,
+        data: &PlantData,
+        states: &[ContactState],
+        out: &mut [ContactOutput],
+        tau: &mut [f64],
+    ) {
+        let Some(params) = &self.contact_params else {
+            return;
+        };
+        for (i, (state, o)) in states.iter().zip(out.iter_mut()).enumerate() {
+            let kin = self.contact_kinematics(data, i);
+            *o = state.output(params, &kin);
+            if !state.in_contact() {
+                continue;
+            }
+            // The force acts at the point, the torsional torque is a couple: together the
+            // spatial force (n = p × f + τ, f) in world coordinates.
+            let w = Force::new(kin.p.cross(&o.force) + o.torque, o.force);
+            let body = &self.contacts[i];
+            for &j in self.skeleton.support(self.skeleton.body(body.body).joint) {
+                tau[j] += data.skel.s[j].dot(&w);
+            }
+        }
+    }
+
+    /// The contacts' event functions, [`EVENTS_PER_CONTACT`] per contact in contact order
+    /// (see [`ContactState::event_values`]). Needs forward kinematics with velocities.
+    pub fn contact_event_values(&self, data: &PlantData, states: &[ContactState], g: &mut [f64]) {
+        let Some(params) = &self.contact_params else {
+            return;
+        };
+        for (i, state) in states.iter().enumerate() {
+            let kin = self.contact_kinematics(data, i);
+            let slot = &mut g[i * EVENTS_PER_CONTACT..(i + 1) * EVENTS_PER_CONTACT];
+            state.event_values(params, &kin, slot);
+        }
+    }
+
+    /// Initial contact states at the configuration in `data.skel` (forward kinematics done):
+    /// stick at the current point for every contact at or below the ground, free otherwise.
+    #[must_use]
+    pub fn initial_contact_states(&self, data: &PlantData) -> Vec<ContactState> {
+        (0..self.contacts.len())
+            .map(|i| {
+                let c = &self.contacts[i];
+                let p = point_position_at(&self.skeleton, &data.skel, c.body, &c.point);
+                if p.z <= 0.0 {
+                    ContactState::stick_at(&self.contact_kinematics(data, i))
+                } else {
+                    ContactState::free()
+                }
             })
             .collect()
     }
