@@ -1,6 +1,8 @@
 //! The `synmove` command line.
 //!
 //! - `synmove model show [--model FILE] [--json]`: bodies, DoFs, mass, COM, critical stiffnesses;
+//! - `synmove model show --moment-arms [--json]`: each MTU's moment arm and its range;
+//! - `synmove model fit-tendons [--model FILE] [--u-ref U] [--write FILE]`: l_SEE0 from the paths;
 //! - `synmove model dump`: the default model file;
 //! - `synmove model export-urdf [--model FILE] -o FILE`: the skeleton as URDF;
 //! - `synmove draw [--model FILE] [--angle NAME=DEG]... [--stand-on BODY] -o FILE.svg`;
@@ -8,6 +10,8 @@
 //!
 //! Every failure ends in a message naming what went wrong (file, line, field, DoF), never in
 //! a panic; output files are written atomically.
+
+mod cli;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -72,9 +76,24 @@ enum ModelCommand {
         /// Print one JSON object instead of tables.
         #[arg(long)]
         json: bool,
+        /// Show each MTU's moment arm at neutral and its range over ±30° of its DoF instead.
+        #[arg(long)]
+        moment_arms: bool,
     },
     /// Print the default model file (a starting point for your own).
     Dump,
+    /// Fit the tendon slack lengths l_SEE0 to the paths: at the initial posture, with `u_ref`
+    /// in steady state, each CE sits at l_CEopt in static equilibrium (MODEL.md's rule).
+    FitTendons {
+        #[command(flatten)]
+        model: ModelArg,
+        /// The steady-state stimulation of the rule.
+        #[arg(long, default_value_t = 0.1)]
+        u_ref: f64,
+        /// Write the model file with the fitted values to this path (comments kept).
+        #[arg(long, value_name = "FILE")]
+        write: Option<PathBuf>,
+    },
     /// Write the skeleton as URDF (root link `pelvis`; the free base is left to the reader).
     ExportUrdf {
         #[command(flatten)]
@@ -137,9 +156,19 @@ fn main() -> ExitCode {
 
 fn run(command: Command) -> Result<()> {
     match command {
-        Command::Model(ModelCommand::Show { model, json }) => {
+        Command::Model(ModelCommand::Show {
+            model,
+            json,
+            moment_arms: true,
+        }) => cli::muscles::moment_arms(model.model.as_deref(), json),
+        Command::Model(ModelCommand::Show { model, json, .. }) => {
             model_show(model.model.as_deref(), json)
         }
+        Command::Model(ModelCommand::FitTendons {
+            model,
+            u_ref,
+            write,
+        }) => cli::muscles::fit_tendons(model.model.as_deref(), u_ref, write.as_deref()),
         Command::Model(ModelCommand::Dump) => {
             print!("{DEFAULT_DHM}");
             Ok(())

@@ -343,6 +343,72 @@ impl Plant {
     }
 }
 
+/// The range of one MTU's moment arm about its primary DoF over a sweep of that DoF.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MomentArmRange {
+    /// MTU index.
+    pub mtu: usize,
+    /// The DoF swept (q index): the MTU's primary DoF.
+    pub dof: usize,
+    /// |R| at neutral \[m\].
+    pub neutral: f64,
+    /// Smallest |R| over the sweep \[m\].
+    pub min: f64,
+    /// Largest |R| over the sweep \[m\].
+    pub max: f64,
+}
+
+impl Plant {
+    /// Each MTU's moment arm about its primary DoF ([`Plant::mtu_primary_dofs`]) at neutral and
+    /// its range while that DoF sweeps ±`half_range` \[rad\] (`samples` points, ends included)
+    /// with every other coordinate at zero. Magnitudes, in MTU order.
+    ///
+    /// # Errors
+    /// Only a dimension error, which a plant built from a model cannot produce.
+    pub fn moment_arm_ranges(
+        &self,
+        half_range: f64,
+        samples: usize,
+    ) -> Result<Vec<MomentArmRange>, PlantError> {
+        let mut data = self.data();
+        let mut q = vec![0.0; self.skeleton.nv()];
+        let primary = self.mtu_primary_dofs();
+        let mut out = Vec::with_capacity(primary.len());
+        let arm = |data: &PlantData, m: usize, dof: usize| {
+            self.routing
+                .spanned_dofs(m)
+                .iter()
+                .position(|&d| d == dof)
+                .map_or(0.0, |k| {
+                    data.routing.r_vals[self.routing.r_range(m).start + k].abs()
+                })
+        };
+        for (m, dof) in primary.iter().enumerate() {
+            let Some(dof) = *dof else { continue };
+            q.fill(0.0);
+            self.update_paths(&mut data, &q, false)?;
+            let neutral = arm(&data, m, dof);
+            let (mut min, mut max) = (neutral, neutral);
+            let n = samples.max(2);
+            for i in 0..n {
+                q[dof] = -half_range + 2.0 * half_range * i as f64 / (n - 1) as f64;
+                self.update_paths(&mut data, &q, false)?;
+                let r = arm(&data, m, dof);
+                min = min.min(r);
+                max = max.max(r);
+            }
+            out.push(MomentArmRange {
+                mtu: m,
+                dof,
+                neutral,
+                min,
+                max,
+            });
+        }
+        Ok(out)
+    }
+}
+
 /// The tree topology for routing: per body, the rotational non-base DoFs from the root down.
 #[must_use]
 pub fn topology(skel: &Skeleton) -> RoutingTopology {

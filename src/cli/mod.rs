@@ -1,0 +1,3 @@
+//! Subcommand implementations of the `synmove` binary.
+
+pub mod muscles;
