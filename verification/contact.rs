@@ -90,8 +90,10 @@ impl OdeSystem for Mechanics {
             .add_torques(&y[..nv], &y[nv..], &mut self.tau);
         self.plant
             .add_contact_forces(&self.data, &self.states, &mut self.out, &mut self.tau);
-        if let Some((body, f, until)) = self.push {
-            if t < until {
+        if let Some((body, f, until)) = self.push
+            && t < until
+        {
+            {
                 let origin = Vector3::zeros();
                 synmove::plant::kinematics::add_point_force_at(
                     &self.plant.skeleton,

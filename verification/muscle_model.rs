@@ -112,7 +112,8 @@ fn fixture_l_see0_values_follow_the_rule_from_the_stated_path_lengths() {
 /// ≈ 1.2 kN (0.9 kN passive) at 20° of dorsiflexion (0.06 m moment arm, u = 0.1).
 #[test]
 fn model_md_ankle_extensor_example_is_reproduced() {
-    let set = MuscleSections::load_default().expect("valid");
+    // The fixture's An_Ex_l has its l_SEE0 fitted to exactly that 0.40 m path.
+    let set = MuscleSections::load(&ModelSource::new("fixture", DHM_MUSCLES_TOML)).expect("valid");
     let m = &set.get("An_Ex_l").expect("listed").params;
     let l_mtu = 0.40 + 0.06 * 15f64.to_radians();
     let l_ce = m
