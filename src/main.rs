@@ -122,6 +122,9 @@ struct DrawArgs {
     /// model has it); `none` leaves the base coordinates as given.
     #[arg(long, value_name = "BODY")]
     stand_on: Option<String>,
+    /// Leave out the muscle paths.
+    #[arg(long)]
+    no_muscles: bool,
     /// Output SVG file.
     #[arg(short, long)]
     output: PathBuf,
@@ -510,7 +513,29 @@ fn draw_cmd(args: &DrawArgs) -> Result<()> {
         format!(", standing on {}", skel.body(b).name)
     });
     let title = format!("model `{}`{standing}", file.model.name);
-    let svg = draw::stick_figure_svg(&skel, &data, &file.contacts(&skel), &title, &posture, &q);
+    let muscles = if args.no_muscles || file.mtu.is_empty() {
+        Vec::new()
+    } else {
+        let plant = synmove::plant::assembly::Plant::from_model(&file)
+            .context("cannot assemble the muscle paths")?;
+        let mut pd = plant.data();
+        plant.update_paths(&mut pd, &q, false)?;
+        (0..plant.routing.n_mtu())
+            .map(|m| draw::MusclePolyline {
+                name: plant.muscles.mtus[m].name.clone(),
+                points: pd.routing.points_world[plant.routing.point_range(m)].to_vec(),
+            })
+            .collect()
+    };
+    let svg = draw::stick_figure_svg(
+        &skel,
+        &data,
+        &file.contacts(&skel),
+        &muscles,
+        &title,
+        &posture,
+        &q,
+    );
     write_atomic(&args.output, svg.as_bytes())
         .with_context(|| format!("cannot write {}", args.output.display()))?;
     eprintln!("wrote {}", args.output.display());

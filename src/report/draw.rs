@@ -64,9 +64,25 @@ fn colour(name: &str) -> &'static str {
     }
 }
 
+/// One MTU path to draw: its name (flexors `_Fx` and extensors `_Ex` get their own colour)
+/// and its points in world coordinates.
+#[derive(Debug, Clone)]
+pub struct MusclePolyline {
+    /// The MTU's name.
+    pub name: String,
+    /// Origin, via points and insertion in the world \[m\].
+    pub points: Vec<Vector3<f64>>,
+}
+
+/// Colour of a flexor's path.
+const FLEXOR_COLOUR: &str = "#ef6c00";
+/// Colour of an extensor's path.
+const EXTENSOR_COLOUR: &str = "#6a1b9a";
+
 /// The stick figure of `skel` at the kinematics in `data`, as SVG text.
 ///
 /// - `contacts`: points to mark (e.g. the feet's contacts);
+/// - `muscles`: MTU paths to draw over the segments (may be empty);
 /// - `title`, `subtitle`: the first two lines (model, posture);
 /// - `q`: the coordinates the kinematics were computed at (for the joint labels).
 #[must_use]
@@ -74,6 +90,7 @@ pub fn stick_figure_svg(
     skel: &Skeleton,
     data: &Data,
     contacts: &[ContactPoint],
+    muscles: &[MusclePolyline],
     title: &str,
     subtitle: &str,
     q: &[f64],
@@ -129,10 +146,52 @@ pub fn stick_figure_svg(
     );
     for panel in &panels {
         draw_panel(&mut s, skel, data, contacts, panel, &com, &ankles, q);
+        draw_muscles(&mut s, muscles, panel);
     }
     legend(&mut s);
     let _ = writeln!(s, "</svg>");
     s
+}
+
+/// MTU paths as thin polylines: flexors orange, extensors purple, via points as dots.
+fn draw_muscles(s: &mut String, muscles: &[MusclePolyline], panel: &Panel) {
+    if muscles.is_empty() {
+        return;
+    }
+    for m in muscles {
+        let colour = if m.name.contains("_Fx") {
+            FLEXOR_COLOUR
+        } else {
+            EXTENSOR_COLOUR
+        };
+        let pts: Vec<String> = m
+            .points
+            .iter()
+            .map(|p| {
+                let (x, y) = panel.px(p);
+                format!("{x:.1},{y:.1}")
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "<polyline points=\"{}\" fill=\"none\" stroke=\"{colour}\" stroke-width=\"1.2\" opacity=\"0.85\"><title>{}</title></polyline>",
+            pts.join(" "),
+            esc(&m.name)
+        );
+        for p in &m.points[1..m.points.len().saturating_sub(1)] {
+            let (x, y) = panel.px(p);
+            let _ = writeln!(
+                s,
+                "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"1.6\" fill=\"{colour}\"/>"
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"11\"><tspan fill=\"{FLEXOR_COLOUR}\">— flexor (Fx) paths</tspan>  <tspan fill=\"{EXTENSOR_COLOUR}\">— extensor (Ex) paths</tspan></text>",
+        panel.x0 + 12.0,
+        TOP_PX - 4.0
+    );
 }
 
 fn whole_com(data: &Data) -> Vector3<f64> {
