@@ -224,3 +224,42 @@ fn bad_arguments_fail_cleanly() {
     );
     assert_clean_failure(&synmove(&["model", "frobnicate"]), &["frobnicate"]);
 }
+
+#[test]
+fn moment_arms_json_has_every_mtu_with_its_range() {
+    let o = synmove(&["model", "show", "--moment-arms", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    let arms = v["moment_arms"]
+        .as_object()
+        .expect("an object keyed by MTU name");
+    assert_eq!(arms.len(), 36);
+    let an_ex = &arms["An_Ex_l"];
+    let neutral = an_ex["neutral_m"].as_f64().expect("number");
+    assert!((neutral - 0.060).abs() < 0.003, "An_Ex_l: {neutral}");
+    for (name, a) in arms {
+        let (n, lo, hi) = (
+            a["neutral_m"].as_f64().expect("neutral_m"),
+            a["min_m"].as_f64().expect("min_m"),
+            a["max_m"].as_f64().expect("max_m"),
+        );
+        assert!(lo <= n && n <= hi && lo > 0.0, "{name}: {lo} {n} {hi}");
+    }
+}
+
+#[test]
+fn fit_tendons_reproduces_the_default_model_and_writes_a_loadable_file() {
+    let out = tmp("fitted.toml");
+    let o = synmove(&[
+        "model",
+        "fit-tendons",
+        "--write",
+        out.to_str().expect("utf-8 path"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // The default model already carries the fitted values: the written file is identical.
+    let written = std::fs::read_to_string(&out).expect("written");
+    assert_eq!(written, DEFAULT_DHM);
+    let o = synmove(&["model", "fit-tendons", "--u-ref", "1.5"]);
+    assert_clean_failure(&o, &["--u-ref"]);
+}

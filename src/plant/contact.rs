@@ -515,6 +515,47 @@ mod tests {
     }
 
     #[test]
+    fn torsion_and_lift_off_slots_change_sign_at_their_transitions() {
+        let p = table2();
+        let mut g = [0.0; EVENTS_PER_CONTACT];
+        let s = ContactState::stick_at(&kin([0.0, 0.0, -0.002], [0.0; 3]));
+        // Lift-off: slot 0 is −z.
+        s.event_values(&p, &kin([0.0, 0.0, -1e-5], [0.0; 3]), &mut g);
+        assert!(g[0] > 0.0);
+        s.event_values(&p, &kin([0.0, 0.0, 1e-5], [0.0; 3]), &mut g);
+        assert!(g[0] < 0.0);
+        // Torsional stick limit: with a small μ_cφ the torsion spring reaches it at
+        // Δξ = μ_cφ·N/κ_φ.
+        let p2 = ContactParams {
+            mu_c_phi: 0.01,
+            ..p
+        };
+        let n = p.kappa_n * 0.002;
+        let xi_lim = p2.mu_c_phi * n / p2.kappa_phi;
+        let turned = |xi: f64| ContactKinematics {
+            rotation: *nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), xi).matrix(),
+            ..kin([0.0, 0.0, -0.002], [0.0; 3])
+        };
+        s.event_values(&p2, &turned(0.99 * xi_lim), &mut g);
+        assert!(g[2] > 0.0);
+        s.event_values(&p2, &turned(1.01 * xi_lim), &mut g);
+        assert!(g[2] < 0.0);
+        // Slip → stick on the angular velocity: slot 2 crosses zero at ω_c.
+        let slip = ContactState {
+            phase: ContactPhase::Slip,
+            ..s
+        };
+        let spinning = |w: f64| ContactKinematics {
+            omega: Vector3::new(0.0, 0.0, w),
+            ..kin([0.0, 0.0, -0.002], [0.0; 3])
+        };
+        slip.event_values(&p, &spinning(1.01 * p.omega_c), &mut g);
+        assert!(g[2] > 0.0);
+        slip.event_values(&p, &spinning(0.99 * p.omega_c), &mut g);
+        assert!(g[2] < 0.0);
+    }
+
+    #[test]
     fn slow_stick_to_slip_reseats_the_anchor() {
         let p = table2();
         let mut s = ContactState {
