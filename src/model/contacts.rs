@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::{FieldPath, Validator};
 
 /// Parameters of the point-to-plane stick–slip contact law (Appendix A.4, Table 2), in SI units.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ContactModelSpec {
     /// Normal stiffness κ⊥ [N/m].

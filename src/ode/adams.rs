@@ -28,7 +28,8 @@
 use super::driver::{Method, impl_integrator};
 use super::history::{History, SegmentKind};
 use super::{
-    MAX_ORDER, OdeError, OdeOptions, OdeSystem, Stats, StepInfo, component_name, first_non_finite,
+    MAX_ORDER, OdeError, OdeOptions, OdeSystem, Stats, StepInfo, component_name, eval_rhs,
+    first_non_finite,
 };
 
 /// Consecutive failed attempts of one step after which the step is given up (S&G STEP has no
@@ -204,28 +205,6 @@ impl AdamsCore {
         }
     }
 
-    /// Evaluate f at `(t, y)` into `yp`, counting and checking it.
-    fn eval<S: OdeSystem + ?Sized>(
-        sys: &mut S,
-        t: f64,
-        y: &[f64],
-        yp: &mut [f64],
-        hist: &History,
-        stats: &mut Stats,
-    ) -> Result<(), OdeError> {
-        sys.rhs(t, y, yp, hist);
-        stats.f_evals += 1;
-        match first_non_finite(yp) {
-            Some(i) => Err(OdeError::NonFiniteDerivative {
-                t,
-                component: i,
-                name: component_name(sys, i),
-                value: yp[i],
-            }),
-            None => Ok(()),
-        }
-    }
-
     #[inline]
     fn col(&self, i: usize) -> std::ops::Range<usize> {
         i * self.n..(i + 1) * self.n
@@ -369,7 +348,7 @@ impl Method for AdamsCore {
         self.sig[1] = 1.0;
         if self.start {
             let (yy, yp) = (&self.yy, &mut self.yp);
-            Self::eval(sys, self.x, yy, yp, hist, stats)?;
+            eval_rhs(sys, self.x, yy, yp, hist, stats)?;
             let c1 = self.col(1);
             let c2 = self.col(2);
             self.phi[c1].copy_from_slice(&self.yp);
@@ -447,7 +426,7 @@ impl Method for AdamsCore {
             absh = h.abs();
             {
                 let (p, yp) = (&self.p, &mut self.yp);
-                if let Err(e) = Self::eval(sys, self.x, p, yp, hist, stats) {
+                if let Err(e) = eval_rhs(sys, self.x, p, yp, hist, stats) {
                     self.x = self.xold;
                     return Err(e);
                 }
@@ -573,7 +552,7 @@ impl Method for AdamsCore {
         }
         {
             let (yy, yp) = (&self.yy, &mut self.yp);
-            Self::eval(sys, self.x, yy, yp, hist, stats)?;
+            eval_rhs(sys, self.x, yy, yp, hist, stats)?;
         }
         // Update differences for the next step.
         for l in 0..n {

@@ -11,7 +11,9 @@
 
 use super::driver::{Driver, Method, impl_integrator, slack};
 use super::history::{History, SegmentKind};
-use super::{OdeError, OdeOptions, OdeSystem, Stats, StepInfo, component_name, first_non_finite};
+use super::{
+    OdeError, OdeOptions, OdeSystem, Stats, StepInfo, component_name, eval_rhs, first_non_finite,
+};
 
 // Butcher tableau (Dormand & Prince 1980; HNW I, Table 5.2).
 const C2: f64 = 1.0 / 5.0;
@@ -144,27 +146,6 @@ impl DopriCore {
         }
     }
 
-    fn eval<S: OdeSystem + ?Sized>(
-        sys: &mut S,
-        t: f64,
-        y: &[f64],
-        out: &mut [f64],
-        hist: &History,
-        stats: &mut Stats,
-    ) -> Result<(), OdeError> {
-        sys.rhs(t, y, out, hist);
-        stats.f_evals += 1;
-        match first_non_finite(out) {
-            Some(i) => Err(OdeError::NonFiniteDerivative {
-                t,
-                component: i,
-                name: component_name(sys, i),
-                value: out[i],
-            }),
-            None => Ok(()),
-        }
-    }
-
     /// Hairer's HINIT for order 5 (one extra f-evaluation).
     fn hinit<S: OdeSystem + ?Sized>(
         &mut self,
@@ -192,7 +173,7 @@ impl DopriCore {
             self.ysti[l] = self.y[l] + h * self.k[0][l];
         }
         let [k1, k2, ..] = &mut self.k;
-        Self::eval(sys, self.x + h, &self.ysti, k2, hist, stats)?;
+        eval_rhs(sys, self.x + h, &self.ysti, k2, hist, stats)?;
         let mut der2 = 0.0;
         for l in 0..n {
             let sk = self.atol[l] + self.rtol[l] * self.y[l].abs();
@@ -235,7 +216,7 @@ impl Method for DopriCore {
         let dist = t_limit - self.x;
         if self.start {
             let [k1, ..] = &mut self.k;
-            Self::eval(sys, self.x, &self.y, k1, hist, stats)?;
+            eval_rhs(sys, self.x, &self.y, k1, hist, stats)?;
             self.h = match self.h_init {
                 Some(h) => h,
                 None => self.hinit(sys, hist, dist, stats)?,
@@ -262,25 +243,25 @@ impl Method for DopriCore {
             for l in 0..n {
                 ys[l] = y[l] + h * A21 * k1[l];
             }
-            Self::eval(sys, x + C2 * h, ys, k2, hist, stats)?;
+            eval_rhs(sys, x + C2 * h, ys, k2, hist, stats)?;
             for l in 0..n {
                 ys[l] = y[l] + h * (A31 * k1[l] + A32 * k2[l]);
             }
-            Self::eval(sys, x + C3 * h, ys, k3, hist, stats)?;
+            eval_rhs(sys, x + C3 * h, ys, k3, hist, stats)?;
             for l in 0..n {
                 ys[l] = y[l] + h * (A41 * k1[l] + A42 * k2[l] + A43 * k3[l]);
             }
-            Self::eval(sys, x + C4 * h, ys, k4, hist, stats)?;
+            eval_rhs(sys, x + C4 * h, ys, k4, hist, stats)?;
             for l in 0..n {
                 ys[l] = y[l] + h * (A51 * k1[l] + A52 * k2[l] + A53 * k3[l] + A54 * k4[l]);
             }
-            Self::eval(sys, x + C5 * h, ys, k5, hist, stats)?;
+            eval_rhs(sys, x + C5 * h, ys, k5, hist, stats)?;
             for l in 0..n {
                 ys[l] = y[l]
                     + h * (A61 * k1[l] + A62 * k2[l] + A63 * k3[l] + A64 * k4[l] + A65 * k5[l]);
             }
             let xph = if clipped { t_limit } else { x + h };
-            Self::eval(sys, xph, ys, k6, hist, stats)?;
+            eval_rhs(sys, xph, ys, k6, hist, stats)?;
             let y1 = &mut self.y1;
             for l in 0..n {
                 y1[l] = y[l]
@@ -294,7 +275,7 @@ impl Method for DopriCore {
                     value: y1[i],
                 });
             }
-            Self::eval(sys, xph, y1, k7, hist, stats)?;
+            eval_rhs(sys, xph, y1, k7, hist, stats)?;
             let mut s = 0.0;
             let mut worst = (0.0f64, 0usize);
             for l in 0..n {

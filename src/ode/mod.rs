@@ -526,6 +526,29 @@ fn name_suffix(name: &Option<String>) -> String {
 }
 
 /// Name of component `i` as an owned string, for error values (cold path).
+/// Evaluates f at `(t, y)` into `yp`, counts it, and turns a non-finite derivative into an
+/// error naming the time and the component: the one place both methods call the system.
+pub(crate) fn eval_rhs<S: OdeSystem + ?Sized>(
+    sys: &mut S,
+    t: f64,
+    y: &[f64],
+    yp: &mut [f64],
+    hist: &History,
+    stats: &mut Stats,
+) -> Result<(), OdeError> {
+    sys.rhs(t, y, yp, hist);
+    stats.f_evals += 1;
+    match first_non_finite(yp) {
+        Some(i) => Err(OdeError::NonFiniteDerivative {
+            t,
+            component: i,
+            name: component_name(sys, i),
+            value: yp[i],
+        }),
+        None => Ok(()),
+    }
+}
+
 pub(crate) fn component_name<S: OdeSystem + ?Sized>(sys: &S, i: usize) -> Option<String> {
     sys.state_name(i).map(Cow::into_owned)
 }

@@ -136,7 +136,7 @@ impl Plant {
         }
         Ok(Self {
             contacts: file.contacts(&skeleton),
-            contact_params: file.contact_model.as_ref().map(ContactParams::from),
+            contact_params: file.contact_model,
             skeleton,
             muscles,
             routing,

@@ -49,64 +49,12 @@
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 
-use crate::model::contacts::ContactModelSpec;
-
 /// Event functions per contact (see the module table).
 pub const EVENTS_PER_CONTACT: usize = 3;
 
-/// The contact force parameters of Table 2, shared by all contacts of a model.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ContactParams {
-    /// Normal stiffness κ⊥ [N/m].
-    pub kappa_n: f64,
-    /// Linear normal damping ρ⊥⁰¹ [N s/m].
-    pub rho_n01: f64,
-    /// Nonlinear normal damping ρ⊥¹¹ [N s/m²].
-    pub rho_n11: f64,
-    /// Viscous slip friction σ [N s/m].
-    pub sigma: f64,
-    /// Dynamic friction coefficient μ.
-    pub mu: f64,
-    /// Dynamic torsional friction coefficient μ_φ \[m\].
-    pub mu_phi: f64,
-    /// Slip → stick velocity threshold v_c [m/s].
-    pub v_c: f64,
-    /// Slip → stick angular velocity threshold ω_c [rad/s].
-    pub omega_c: f64,
-    /// Tangential stick stiffness κ∥ [N/m].
-    pub kappa_t: f64,
-    /// Tangential stick damping ρ∥ [N s/m].
-    pub rho_t: f64,
-    /// Static friction coefficient μ_c.
-    pub mu_c: f64,
-    /// Torsional stick stiffness κ_φ [N m/rad].
-    pub kappa_phi: f64,
-    /// Torsional stick damping ρ_φ [N m s/rad].
-    pub rho_phi: f64,
-    /// Static torsional friction coefficient μ_cφ \[m\].
-    pub mu_c_phi: f64,
-}
-
-impl From<&ContactModelSpec> for ContactParams {
-    fn from(s: &ContactModelSpec) -> Self {
-        Self {
-            kappa_n: s.kappa_n,
-            rho_n01: s.rho_n01,
-            rho_n11: s.rho_n11,
-            sigma: s.sigma,
-            mu: s.mu,
-            mu_phi: s.mu_phi,
-            v_c: s.v_c,
-            omega_c: s.omega_c,
-            kappa_t: s.kappa_t,
-            rho_t: s.rho_t,
-            mu_c: s.mu_c,
-            kappa_phi: s.kappa_phi,
-            rho_phi: s.rho_phi,
-            mu_c_phi: s.mu_c_phi,
-        }
-    }
-}
+/// The contact force parameters of Table 2, shared by all contacts of a model: the model
+/// file's `[contact_model]` section, used as it is.
+pub use crate::model::contacts::ContactModelSpec as ContactParams;
 
 /// The phase of one contact.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
