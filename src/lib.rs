@@ -24,3 +24,4 @@ pub mod model;
 pub mod ode;
 pub mod plant;
 pub mod report;
+pub mod sim;

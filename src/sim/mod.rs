@@ -1,0 +1,62 @@
+//! The closed loop of Walter et al. (2021): plant, controller and integrator as one simulation,
+//! with scenarios, noise, recording of named signals and a fall detector.
+//!
+//! - [`system`]: [`ClosedLoop`], the ODE system (state layout, initial state, events);
+//! - [`layout`]: [`SimLayout`], the named state vector;
+//! - [`scenario`]: scenario files (TOML) with `key.path=value` overrides of the model;
+//! - [`run`]: the integration loop with the recorder and the fall detector;
+//! - [`trace`]: recorded signals ([`Trace`]) and their CSV form;
+//! - [`metrics`]: the numbers the figures report.
+
+pub mod layout;
+pub mod metrics;
+pub mod run;
+pub mod scenario;
+pub mod system;
+pub mod trace;
+
+pub use layout::SimLayout;
+pub use run::{Fall, RunOptions, RunResult, run};
+pub use scenario::Scenario;
+pub use system::{ClosedLoop, NoiseSpec};
+pub use trace::Trace;
+
+/// What can go wrong in a closed-loop simulation.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum SimError {
+    /// The model, the scenario or the controller could not be set up.
+    #[error("setting up the simulation: {0}")]
+    Setup(String),
+    /// A scenario file or an override is wrong.
+    #[error("{0}")]
+    Scenario(String),
+    /// An MTU evaluation failed.
+    #[error("t = {t:.4} s: MTU {mtu}: {message}")]
+    Mtu {
+        /// The time.
+        t: f64,
+        /// The MTU.
+        mtu: String,
+        /// What failed.
+        message: String,
+    },
+    /// The controller failed.
+    #[error("t = {t:.4} s: controller: {message}")]
+    Control {
+        /// The time.
+        t: f64,
+        /// What failed.
+        message: String,
+    },
+    /// The integrator failed.
+    #[error("integration failed: {0}")]
+    Ode(#[from] crate::ode::OdeError),
+    /// The body fell.
+    #[error("the body fell at t = {t:.2} s: {what}")]
+    Fell {
+        /// The time of the output sample at which it was detected.
+        t: f64,
+        /// What fell.
+        what: String,
+    },
+}

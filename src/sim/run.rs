@@ -1,0 +1,515 @@
+//! The integration loop: the integrator advances the [`ClosedLoop`] from output time to output
+//! time (dense output, [`OutputMode::Interpolate`]); at each output the right-hand side is
+//! evaluated once more to read every signal, the selected channels are recorded, the fall
+//! detector is checked, and progress is reported.
+//!
+//! The fall detector ends a run when the pelvis is more than `pelvis_drop` (0.25 m) below its
+//! start, or when a body that carries no contact point (anything but a foot) touches the ground:
+//! its lowest point — the lowest of its joint centre, its COM and its child joints' centres — at
+//! or below z = 0. It is checked at every output sample, so the reported time is at most one
+//! sample period after the event.
+
+use std::time::Instant;
+
+use super::SimError;
+use super::system::ClosedLoop;
+use super::trace::{Column, Trace, glob};
+use crate::control::SIGNALS;
+use crate::control::SignalDomain;
+use crate::ode::{Adams, DormandPrince, Integrator, OdeOptions, OutputMode, Stats};
+use crate::plant::JointKind;
+
+/// Which integrator runs the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Method {
+    /// Shampine–Gordon variable-order Adams (the paper's `de`).
+    #[default]
+    Adams,
+    /// Dormand–Prince 5(4).
+    DormandPrince,
+}
+
+/// How a run is carried out.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Simulated duration \[s\].
+    pub duration: f64,
+    /// Output (recording) rate \[Hz\].
+    pub rate_hz: f64,
+    /// Channel patterns to record ([`glob`]); see [`channel_names`] for what exists.
+    pub record: Vec<String>,
+    /// Times \[s\] at which J^λθ is kept ([`Snapshot`]); must be output times.
+    pub snapshots: Vec<f64>,
+    /// The integrator.
+    pub method: Method,
+    /// Its options (default: the paper's, rtol = atol = 1e-6, h_max = 1 ms).
+    pub ode: OdeOptions,
+    /// The fall detector's pelvis drop \[m\].
+    pub pelvis_drop: f64,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        Self {
+            duration: 30.0,
+            rate_hz: 100.0,
+            record: vec!["*".into()],
+            snapshots: Vec::new(),
+            method: Method::Adams,
+            ode: OdeOptions::paper(),
+            pelvis_drop: 0.25,
+        }
+    }
+}
+
+/// A fall: when it was detected and what fell.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fall {
+    /// The output time at which it was detected \[s\].
+    pub t: f64,
+    /// What fell, e.g. `pelvis 0.26 m below its start`.
+    pub what: String,
+}
+
+/// J^λθ at one time: rows MTUs, columns controlled DoFs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// The time \[s\].
+    pub t: f64,
+    /// J^λθ (n_MTU × n_θ) \[m/rad\].
+    pub j_lambda_theta: nalgebra::DMatrix<f64>,
+}
+
+/// What a run produced.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// The recorded channels.
+    pub trace: Trace,
+    /// The J^λθ snapshots taken.
+    pub snapshots: Vec<Snapshot>,
+    /// The fall, if the body fell.
+    pub fall: Option<Fall>,
+    /// The error that ended the run early, if any.
+    pub error: Option<SimError>,
+    /// The time reached \[s\].
+    pub t_end: f64,
+    /// The integrator's counters.
+    pub stats: Stats,
+    /// Wall-clock time \[s\].
+    pub wall_s: f64,
+    /// Contact transitions handled.
+    pub contact_transitions: u64,
+}
+
+impl RunResult {
+    /// Real-time factor: simulated seconds per wall-clock second.
+    #[must_use]
+    pub fn real_time_factor(&self) -> f64 {
+        if self.wall_s > 0.0 {
+            self.t_end / self.wall_s
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Whether the run reached its end without a fall or an error.
+    #[must_use]
+    pub fn completed(&self) -> bool {
+        self.fall.is_none() && self.error.is_none()
+    }
+
+    /// The run's ending as an error (fall or failure), for callers that treat both alike.
+    #[must_use]
+    pub fn ending_error(&self) -> Option<SimError> {
+        if let Some(e) = &self.error {
+            return Some(e.clone());
+        }
+        self.fall.as_ref().map(|f| SimError::Fell {
+            t: f.t,
+            what: f.what.clone(),
+        })
+    }
+}
+
+/// Where a channel's value comes from.
+#[derive(Debug, Clone, Copy)]
+enum Source {
+    State(usize),
+    LceDot(usize),
+    Fmtu(usize),
+    Activity(usize),
+    U(usize),
+    Unoise(usize),
+    TauMtu(usize),
+    Signal(&'static str, usize),
+    Com(usize),
+    XComDes,
+    ComErr,
+    PelvisX,
+    PelvisZ,
+    HipX,
+    ContactNormal(usize),
+    ContactSlide(usize),
+}
+
+fn unit_of_dof(kind: JointKind, rate: u8) -> &'static str {
+    match (kind, rate) {
+        (JointKind::Revolute, 0) => "rad",
+        (JointKind::Revolute, _) => "rad/s",
+        (JointKind::Prismatic, 0) => "m",
+        (JointKind::Prismatic, _) => "m/s",
+    }
+}
+
+/// Every channel the loop can record: (name, unit, source).
+fn catalog(sys: &ClosedLoop) -> Vec<(String, &'static str, Source)> {
+    let mut out = Vec::new();
+    let skel = &sys.plant.skeleton;
+    let l = sys.layout();
+    let x_com0 = sys.x_com0();
+    let _ = x_com0;
+    for (i, j) in skel.joints().iter().enumerate() {
+        out.push((
+            format!("q.{}", j.name),
+            unit_of_dof(j.kind, 0),
+            Source::State(l.q.start + i),
+        ));
+    }
+    for (i, j) in skel.joints().iter().enumerate() {
+        out.push((
+            format!("qd.{}", j.name),
+            unit_of_dof(j.kind, 1),
+            Source::State(l.qd.start + i),
+        ));
+    }
+    let mtus: Vec<String> = sys
+        .plant
+        .muscles
+        .mtus
+        .iter()
+        .map(|m| m.name.clone())
+        .collect();
+    let dofs = sys.controller.layout().dof_names.clone();
+    for (k, m) in mtus.iter().enumerate() {
+        out.push((format!("l_ce.{m}"), "m", Source::State(l.l_ce.start + k)));
+    }
+    for (k, m) in mtus.iter().enumerate() {
+        out.push((format!("gamma.{m}"), "-", Source::State(l.gamma.start + k)));
+    }
+    for (k, m) in mtus.iter().enumerate() {
+        out.push((format!("l_ce_dot.{m}"), "m/s", Source::LceDot(k)));
+        out.push((format!("f_mtu.{m}"), "N", Source::Fmtu(k)));
+        out.push((format!("a.{m}"), "-", Source::Activity(k)));
+        out.push((format!("u.{m}"), "-", Source::U(k)));
+        out.push((format!("u_noise.{m}"), "-", Source::Unoise(k)));
+    }
+    for (j, d) in dofs.iter().enumerate() {
+        out.push((format!("tau_mtu.{d}"), "N m", Source::TauMtu(j)));
+    }
+    for (name, domain) in SIGNALS {
+        if name == "u" {
+            continue;
+        }
+        match domain {
+            SignalDomain::Dof => {
+                let unit = if name.starts_with("tau") {
+                    "N m"
+                } else {
+                    "rad"
+                };
+                for (j, d) in dofs.iter().enumerate() {
+                    out.push((format!("{name}.{d}"), unit, Source::Signal(name, j)));
+                }
+            }
+            SignalDomain::Mtu => {
+                let unit = if name == "lambda_theta" { "m" } else { "-" };
+                for (k, m) in mtus.iter().enumerate() {
+                    out.push((format!("{name}.{m}"), unit, Source::Signal(name, k)));
+                }
+            }
+        }
+    }
+    for (i, name) in sys.controller.state_layout().names().iter().enumerate() {
+        out.push((format!("ctrl.{name}"), "-", Source::State(l.ctrl.start + i)));
+    }
+    out.push(("com.x".into(), "m", Source::Com(0)));
+    out.push(("com.y".into(), "m", Source::Com(1)));
+    out.push(("com.z".into(), "m", Source::Com(2)));
+    out.push(("x_com_des".into(), "m", Source::XComDes));
+    out.push(("com_err".into(), "m", Source::ComErr));
+    out.push(("pelvis.x".into(), "m", Source::PelvisX));
+    out.push(("pelvis.z".into(), "m", Source::PelvisZ));
+    out.push(("hip.x".into(), "m", Source::HipX));
+    for (c, p) in sys.plant.contacts.iter().enumerate() {
+        out.push((
+            format!("contact.{}.normal", p.name),
+            "N",
+            Source::ContactNormal(c),
+        ));
+        out.push((
+            format!("contact.{}.slide", p.name),
+            "m",
+            Source::ContactSlide(c),
+        ));
+    }
+    out
+}
+
+/// The names of every channel a run of `sys` can record, in recording order.
+#[must_use]
+pub fn channel_names(sys: &ClosedLoop) -> Vec<String> {
+    catalog(sys).into_iter().map(|(n, _, _)| n).collect()
+}
+
+/// Fixed geometry the recorder and the fall detector need.
+struct Probe {
+    pelvis_joint: usize,
+    hip_joints: Vec<usize>,
+    contact_start: Vec<nalgebra::Vector2<f64>>,
+    /// Per non-foot body: the joints whose centres bound it (own and children's), and its
+    /// joint (for the COM).
+    bodies: Vec<(String, usize, Vec<usize>)>,
+    z0_pelvis: f64,
+}
+
+impl Probe {
+    fn new(sys: &ClosedLoop) -> Self {
+        let skel = &sys.plant.skeleton;
+        let data = &sys.plant_data().skel;
+        let base = skel.free_base();
+        let pelvis_joint = base.map_or(0, |b| b.dofs[5]);
+        let hip_joints = ["Hp_FE_l", "Hp_FE_r"]
+            .iter()
+            .filter_map(|n| skel.dof_index(n))
+            .collect();
+        let contact_start = (0..sys.plant.contacts.len())
+            .map(|c| sys.plant.contact_kinematics(sys.plant_data(), c).p.xy())
+            .collect();
+        let feet: Vec<usize> = sys.plant.contacts.iter().map(|c| c.body).collect();
+        let bodies = skel
+            .bodies()
+            .iter()
+            .enumerate()
+            .filter(|(b, _)| !feet.contains(b))
+            .map(|(_, body)| {
+                let mut joints = vec![body.joint];
+                joints.extend_from_slice(skel.children(body.joint));
+                (body.name.clone(), body.joint, joints)
+            })
+            .collect();
+        Self {
+            pelvis_joint,
+            hip_joints,
+            contact_start,
+            bodies,
+            z0_pelvis: data.o_m_i[pelvis_joint].pos.z,
+        }
+    }
+
+    fn fall(&self, sys: &ClosedLoop, drop: f64) -> Option<String> {
+        let data = &sys.plant_data().skel;
+        let z = data.o_m_i[self.pelvis_joint].pos.z;
+        if z < self.z0_pelvis - drop {
+            return Some(format!(
+                "pelvis {:.3} m below its start (limit {drop} m)",
+                self.z0_pelvis - z
+            ));
+        }
+        for (name, joint, joints) in &self.bodies {
+            let com_z = data.o_inertia[*joint].com.z;
+            let low = joints
+                .iter()
+                .map(|&j| data.o_m_i[j].pos.z)
+                .fold(com_z, f64::min);
+            if low <= 0.0 {
+                return Some(format!(
+                    "{name} touches the ground (lowest point z = {low:.3} m)"
+                ));
+            }
+        }
+        None
+    }
+}
+
+fn value(sys: &ClosedLoop, probe: &Probe, y: &[f64], s: Source) -> f64 {
+    let mv = sys.mtu_values();
+    let data = &sys.plant_data().skel;
+    let (com, ankles) = sys.com();
+    let x_com_des = 0.5 * (ankles[0] + ankles[1]) + sys.x_com0();
+    match s {
+        Source::State(i) => y[i],
+        Source::LceDot(k) => mv.l_ce_dot[k],
+        Source::Fmtu(k) => mv.f_mtu[k],
+        Source::Activity(k) => mv.activity[k],
+        Source::U(k) => mv.u[k],
+        Source::Unoise(k) => mv.u_noise[k],
+        Source::TauMtu(j) => sys.tau_mtu()[j],
+        Source::Signal(name, i) => sys
+            .controller
+            .signals()
+            .get(name)
+            .map_or(f64::NAN, |v| v[i]),
+        Source::Com(a) => com[a],
+        Source::XComDes => x_com_des,
+        Source::ComErr => com[0] - x_com_des,
+        Source::PelvisX => data.o_m_i[probe.pelvis_joint].pos.x,
+        Source::PelvisZ => data.o_m_i[probe.pelvis_joint].pos.z,
+        Source::HipX => {
+            let n = probe.hip_joints.len().max(1) as f64;
+            probe
+                .hip_joints
+                .iter()
+                .map(|&j| data.o_m_i[j].pos.x)
+                .sum::<f64>()
+                / n
+        }
+        Source::ContactNormal(c) => sys.contact_outputs()[c].normal,
+        Source::ContactSlide(c) => {
+            let p = sys.plant.contact_kinematics(sys.plant_data(), c).p.xy();
+            (p - probe.contact_start[c]).norm()
+        }
+    }
+}
+
+/// Runs the closed loop from `x0` for `opts.duration`, calling `progress(t)` at every output.
+///
+/// Never panics on a failing simulation: a fall or an integration error ends the run early and
+/// is reported in the [`RunResult`] with the trace recorded so far.
+///
+/// # Errors
+/// Only for invalid options (a record pattern that matches nothing, a bad rate).
+pub fn run(
+    sys: &mut ClosedLoop,
+    x0: &[f64],
+    opts: &RunOptions,
+    progress: &mut dyn FnMut(f64),
+) -> Result<RunResult, SimError> {
+    match opts.method {
+        Method::Adams => {
+            let mut integ = Adams::new(sys.layout().len(), opts.ode.clone())?;
+            run_with(&mut integ, sys, x0, opts, progress)
+        }
+        Method::DormandPrince => {
+            let mut integ = DormandPrince::new(sys.layout().len(), opts.ode.clone())?;
+            run_with(&mut integ, sys, x0, opts, progress)
+        }
+    }
+}
+
+fn run_with<I: Integrator>(
+    integ: &mut I,
+    sys: &mut ClosedLoop,
+    x0: &[f64],
+    opts: &RunOptions,
+    progress: &mut dyn FnMut(f64),
+) -> Result<RunResult, SimError> {
+    if !(opts.rate_hz > 0.0 && opts.rate_hz.is_finite()) {
+        return Err(SimError::Scenario(format!(
+            "output rate must be finite and > 0 (got {})",
+            opts.rate_hz
+        )));
+    }
+    if !(opts.duration >= 0.0 && opts.duration.is_finite()) {
+        return Err(SimError::Scenario(format!(
+            "duration must be finite and ≥ 0 (got {})",
+            opts.duration
+        )));
+    }
+    let cat = catalog(sys);
+    for p in &opts.record {
+        if !cat.iter().any(|(n, _, _)| glob(p, n)) {
+            return Err(SimError::Scenario(format!(
+                "record pattern `{p}` matches no channel (e.g. `q.Hp_FE_l`, `f_mtu.*`, `com_err`)"
+            )));
+        }
+    }
+    let chosen: Vec<&(String, &'static str, Source)> = cat
+        .iter()
+        .filter(|(n, _, _)| opts.record.iter().any(|p| glob(p, n)))
+        .collect();
+    let mut trace = Trace::new(
+        chosen
+            .iter()
+            .map(|(n, u, _)| Column {
+                name: n.clone(),
+                unit: (*u).to_string(),
+            })
+            .collect(),
+    );
+    let start = Instant::now();
+    let mut y = x0.to_vec();
+    let mut row = vec![0.0; chosen.len()];
+    let mut snapshots = Vec::new();
+    let result = |trace: Trace,
+                  snapshots: Vec<Snapshot>,
+                  fall: Option<Fall>,
+                  error: Option<SimError>,
+                  t_end: f64,
+                  integ: &I,
+                  sys: &ClosedLoop| RunResult {
+        trace,
+        snapshots,
+        fall,
+        error,
+        t_end,
+        stats: integ.stats().clone(),
+        wall_s: start.elapsed().as_secs_f64(),
+        contact_transitions: sys.contact_transitions(),
+    };
+
+    if let Err(e) = integ.init(sys, 0.0, &y) {
+        let err = sys.take_fault().unwrap_or(SimError::Ode(e));
+        return Ok(result(trace, snapshots, None, Some(err), 0.0, integ, sys));
+    }
+    if let Err(e) = sys.observe(0.0, &y, integ.history()) {
+        return Ok(result(trace, snapshots, None, Some(e), 0.0, integ, sys));
+    }
+    let probe = Probe::new(sys);
+    let mut sample = |t: f64, y: &[f64], sys: &ClosedLoop, trace: &mut Trace| {
+        for (o, (_, _, s)) in row.iter_mut().zip(&chosen) {
+            *o = value(sys, &probe, y, *s);
+        }
+        trace.push(t, &row);
+    };
+    let take_snapshot = |t: f64, sys: &ClosedLoop, snaps: &mut Vec<Snapshot>| {
+        if opts.snapshots.iter().any(|&s| (s - t).abs() < 1e-9) {
+            snaps.push(Snapshot {
+                t,
+                j_lambda_theta: sys.controller.j_lambda_theta_dense(),
+            });
+        }
+    };
+    sample(0.0, &y, sys, &mut trace);
+    take_snapshot(0.0, sys, &mut snapshots);
+    progress(0.0);
+
+    let n_out = (opts.duration * opts.rate_hz).round() as u64;
+    let mut t_end = 0.0;
+    for i in 1..=n_out {
+        let tout = i as f64 / opts.rate_hz;
+        if let Err(e) = integ.advance(sys, tout, OutputMode::Interpolate, &mut y) {
+            let err = sys.take_fault().unwrap_or(SimError::Ode(e));
+            return Ok(result(trace, snapshots, None, Some(err), t_end, integ, sys));
+        }
+        if let Err(e) = sys.observe(tout, &y, integ.history()) {
+            return Ok(result(trace, snapshots, None, Some(e), t_end, integ, sys));
+        }
+        t_end = tout;
+        sample(tout, &y, sys, &mut trace);
+        take_snapshot(tout, sys, &mut snapshots);
+        progress(tout);
+        if let Some(what) = probe.fall(sys, opts.pelvis_drop) {
+            let fall = Fall { t: tout, what };
+            return Ok(result(
+                trace,
+                snapshots,
+                Some(fall),
+                None,
+                t_end,
+                integ,
+                sys,
+            ));
+        }
+    }
+    Ok(result(trace, snapshots, None, None, t_end, integ, sys))
+}

@@ -1,0 +1,565 @@
+//! Scenario files: what to simulate, for how long, with which noise, recording and solver, and
+//! which model parameters to change.
+//!
+//! ```toml
+//! [scenario]
+//! name = "noise"
+//! description = "Stance with stimulation noise (Sect. 3.3)"
+//! duration = 30.0
+//! # model = "my_body.toml"      # relative to this file; default: the built-in model
+//! fit_tendons = true            # l_SEE0 by MODEL.md §2's rule at run time (default false)
+//!
+//! [noise]                       # (44); absent or enabled = false: no noise
+//! enabled = true
+//! amplitude = 0.5
+//! period = 0.01
+//! seed = 2021
+//!
+//! [output]
+//! rate_hz = 100.0
+//! record = ["q.*", "f_mtu.*"]   # channel patterns, `*` matches anything
+//! snapshots = [5.0, 17.5]       # times at which J^λθ is kept
+//!
+//! [solver]
+//! method = "adams"              # or "dormand-prince"
+//! rtol = 1e-6
+//! atol = 1e-6
+//! h_max = 0.001
+//!
+//! [fall]
+//! pelvis_drop = 0.25
+//!
+//! [set]                         # model overrides, applied to the model file's TOML tree
+//! "controller.dof[Hp_FE_l].zeta_theta" = 0.2
+//! "mtu[An_Ex_l].l_ce_opt" = 0.06
+//! ```
+//!
+//! Override keys are dotted paths into the model file's TOML tree; `name[i]` indexes an array,
+//! `name[Label]` picks the element of an array of tables whose `name` is `Label`. Overrides are
+//! applied to the parsed tree *before* it is deserialised and validated, so a key the model does
+//! not have is an error naming it. The same syntax works on the command line
+//! (`--set key=value`); a key whose first segment is a scenario section (`scenario`, `noise`,
+//! `output`, `solver`, `fall`) changes the scenario, any other key the model.
+//!
+//! The built-in scenarios (`stance`, `noise`, `cocontraction-m005`, `cocontraction-p02`,
+//! `squat-slow`, `squat-fast`) are embedded from `scenarios/*.toml`.
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+use toml::{Table, Value};
+
+use super::SimError;
+use super::run::{Method, RunOptions};
+use super::system::NoiseSpec;
+use crate::model::{ModelFile, ModelSource};
+use crate::ode::OdeOptions;
+
+/// The built-in scenarios: (name, TOML text).
+pub const BUILT_IN: [(&str, &str); 7] = [
+    ("stance", include_str!("../../scenarios/stance.toml")),
+    ("noise", include_str!("../../scenarios/noise.toml")),
+    (
+        "cocontraction-m005",
+        include_str!("../../scenarios/cocontraction-m005.toml"),
+    ),
+    (
+        "cocontraction-0",
+        include_str!("../../scenarios/cocontraction-0.toml"),
+    ),
+    (
+        "cocontraction-p02",
+        include_str!("../../scenarios/cocontraction-p02.toml"),
+    ),
+    (
+        "squat-slow",
+        include_str!("../../scenarios/squat-slow.toml"),
+    ),
+    (
+        "squat-fast",
+        include_str!("../../scenarios/squat-fast.toml"),
+    ),
+];
+
+/// The sections of a scenario file (everything else is a model key on the command line).
+const SECTIONS: [&str; 6] = ["scenario", "noise", "output", "solver", "fall", "set"];
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    scenario: Head,
+    #[serde(default)]
+    noise: Option<NoiseSection>,
+    #[serde(default)]
+    output: Option<OutputSection>,
+    #[serde(default)]
+    solver: Option<SolverSection>,
+    #[serde(default)]
+    fall: Option<FallSection>,
+    #[serde(default)]
+    set: Table,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Head {
+    name: String,
+    #[serde(default)]
+    description: String,
+    duration: f64,
+    #[serde(default)]
+    model: Option<PathBuf>,
+    #[serde(default)]
+    fit_tendons: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct NoiseSection {
+    #[serde(default = "yes")]
+    enabled: bool,
+    #[serde(default = "half")]
+    amplitude: f64,
+    #[serde(default = "centi")]
+    period: f64,
+    #[serde(default)]
+    seed: u64,
+}
+
+fn half() -> f64 {
+    0.5
+}
+fn centi() -> f64 {
+    0.01
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct OutputSection {
+    #[serde(default = "hundred")]
+    rate_hz: f64,
+    #[serde(default)]
+    record: Option<Vec<String>>,
+    #[serde(default)]
+    snapshots: Vec<f64>,
+}
+
+fn hundred() -> f64 {
+    100.0
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+enum MethodName {
+    Adams,
+    DormandPrince,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SolverSection {
+    #[serde(default)]
+    method: Option<MethodName>,
+    #[serde(default)]
+    rtol: Option<f64>,
+    #[serde(default)]
+    atol: Option<f64>,
+    #[serde(default)]
+    h_max: Option<f64>,
+    #[serde(default)]
+    max_steps: Option<u64>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FallSection {
+    #[serde(default)]
+    pelvis_drop: Option<f64>,
+}
+
+/// A loaded scenario: the run options, the noise, and the model with its overrides applied.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Its name.
+    pub name: String,
+    /// What it shows.
+    pub description: String,
+    /// Where it came from (a file path or `<built-in NAME>`).
+    pub origin: String,
+    /// The stimulation noise (44), if any.
+    pub noise: Option<NoiseSpec>,
+    /// How to run it.
+    pub run: RunOptions,
+    /// The model file with every override applied, validated.
+    pub model: ModelFile,
+    /// The overrides that were applied to the model, in order (key, value as TOML).
+    pub model_overrides: Vec<(String, String)>,
+}
+
+/// Names of the built-in scenarios.
+#[must_use]
+pub fn built_in_names() -> Vec<&'static str> {
+    BUILT_IN.iter().map(|(n, _)| *n).collect()
+}
+
+/// The default channels recorded when a scenario names none.
+pub const DEFAULT_RECORD: [&str; 17] = [
+    "q.*",
+    "l_ce.*",
+    "f_mtu.*",
+    "u.*",
+    "u_noise.*",
+    "lambda_theta.*",
+    "tau_mtu.*",
+    "tau_des.*",
+    "tau_err.*",
+    "theta_des.*",
+    "com.*",
+    "x_com_des",
+    "com_err",
+    "pelvis.*",
+    "hip.x",
+    "contact.*.normal",
+    "contact.*.slide",
+];
+
+impl Scenario {
+    /// Loads a scenario by built-in name or file path, with command-line overrides
+    /// `key=value` and an optional model file that replaces the scenario's.
+    ///
+    /// # Errors
+    /// A [`SimError::Scenario`] naming the file and the key for every problem: an unknown
+    /// scenario, a syntax error, an unknown key, a wrong type, an override path that does not
+    /// exist, or a model that does not validate after the overrides.
+    pub fn load(
+        name_or_path: &str,
+        sets: &[String],
+        model_path: Option<&Path>,
+    ) -> Result<Self, SimError> {
+        let (origin, text, dir) = match BUILT_IN.iter().find(|(n, _)| *n == name_or_path) {
+            Some((n, t)) => (format!("<built-in {n}>"), (*t).to_string(), None),
+            None => {
+                let p = Path::new(name_or_path);
+                if !p.exists() && !name_or_path.ends_with(".toml") {
+                    return Err(SimError::Scenario(format!(
+                        "no scenario `{name_or_path}`: not a file, and the built-in ones are {}",
+                        built_in_names().join(", ")
+                    )));
+                }
+                let text = std::fs::read_to_string(p)
+                    .map_err(|e| SimError::Scenario(format!("cannot read {}: {e}", p.display())))?;
+                (
+                    p.display().to_string(),
+                    text,
+                    p.parent().map(Path::to_path_buf),
+                )
+            }
+        };
+        Self::from_text(&origin, &text, dir.as_deref(), sets, model_path)
+    }
+
+    /// As [`load`](Self::load), from a scenario's text.
+    ///
+    /// # Errors
+    /// As [`load`](Self::load).
+    pub fn from_text(
+        origin: &str,
+        text: &str,
+        dir: Option<&Path>,
+        sets: &[String],
+        model_path: Option<&Path>,
+    ) -> Result<Self, SimError> {
+        let bad = |m: String| SimError::Scenario(format!("{origin}: {m}"));
+        let mut tree: Table = toml::from_str(text).map_err(|e| bad(toml_message(&e)))?;
+        // Split the command-line overrides into scenario and model keys.
+        let mut model_sets: Vec<(String, Value)> = Vec::new();
+        for s in sets {
+            let (k, v) = split_set(s)?;
+            let first = k.split(['.', '[']).next().unwrap_or("");
+            if SECTIONS.contains(&first) && first != "set" {
+                set_path(&mut tree, &k, v, true)
+                    .map_err(|m| SimError::Scenario(format!("--set {s}: {m}")))?;
+            } else {
+                model_sets.push((k, v));
+            }
+        }
+        let file: File = Value::Table(tree)
+            .try_into()
+            .map_err(|e: toml::de::Error| bad(toml_message(&e)))?;
+        let mut overrides: Vec<(String, Value)> = file.set.into_iter().collect();
+        overrides.extend(model_sets);
+
+        // The model: command line, else the scenario's (relative to it), else the built-in.
+        let model_file = model_path.map(Path::to_path_buf).or_else(|| {
+            file.scenario
+                .model
+                .as_ref()
+                .map(|m| dir.map_or_else(|| m.clone(), |d| d.join(m)))
+        });
+        let source = match &model_file {
+            Some(p) => ModelSource::read(p).map_err(|e| SimError::Scenario(e.to_string()))?,
+            None => ModelFile::default_source(),
+        };
+        let mut model = apply_model_overrides(&source, &overrides)?;
+        if file.scenario.fit_tendons {
+            fit_tendons(&mut model)?;
+        }
+
+        let h = &file.scenario;
+        if !(h.duration >= 0.0 && h.duration.is_finite()) {
+            return Err(bad(format!(
+                "scenario.duration must be finite and ≥ 0 (got {})",
+                h.duration
+            )));
+        }
+        let noise = match &file.noise {
+            Some(n) if n.enabled => {
+                if !(n.amplitude >= 0.0 && n.amplitude < 1.0) {
+                    return Err(bad(format!(
+                        "noise.amplitude must lie in [0, 1) (got {})",
+                        n.amplitude
+                    )));
+                }
+                if !(n.period > 0.0 && n.period.is_finite()) {
+                    return Err(bad(format!("noise.period must be > 0 (got {})", n.period)));
+                }
+                Some(NoiseSpec {
+                    amplitude: n.amplitude,
+                    period: n.period,
+                    seed: n.seed,
+                })
+            }
+            _ => None,
+        };
+        let mut run = RunOptions {
+            duration: h.duration,
+            record: DEFAULT_RECORD.iter().map(|s| (*s).to_string()).collect(),
+            ..RunOptions::default()
+        };
+        if let Some(o) = &file.output {
+            run.rate_hz = o.rate_hz;
+            if let Some(r) = &o.record {
+                run.record.clone_from(r);
+            }
+            run.snapshots.clone_from(&o.snapshots);
+        }
+        if let Some(s) = &file.solver {
+            run.method = match s.method {
+                Some(MethodName::DormandPrince) => Method::DormandPrince,
+                _ => Method::Adams,
+            };
+            let mut o = OdeOptions::paper();
+            if let Some(x) = s.rtol {
+                o.rtol = crate::ode::Tolerance::Scalar(x);
+            }
+            if let Some(x) = s.atol {
+                o.atol = crate::ode::Tolerance::Scalar(x);
+            }
+            if let Some(x) = s.h_max {
+                o.h_max = x;
+            }
+            if let Some(x) = s.max_steps {
+                o.max_steps = x;
+            }
+            run.ode = o;
+        }
+        if let Some(f) = &file.fall
+            && let Some(d) = f.pelvis_drop
+        {
+            run.pelvis_drop = d;
+        }
+        Ok(Self {
+            name: h.name.clone(),
+            description: h.description.clone(),
+            origin: origin.to_string(),
+            noise,
+            run,
+            model,
+            model_overrides: overrides
+                .iter()
+                .map(|(k, v)| (k.clone(), v.to_string()))
+                .collect(),
+        })
+    }
+}
+
+/// Replaces every MTU's l_SEE0 by MODEL.md §2's rule (l_CE = l_CEopt in the static
+/// equilibrium at the initial posture with u = ζ^u in steady state), as
+/// [`crate::plant::assembly::Plant::fit_tendon_slack_lengths`] computes it. A no-op for a
+/// model whose tendon slack lengths were fitted already.
+///
+/// # Errors
+/// A [`SimError::Setup`] when the plant cannot be built or an MTU path is too short.
+pub fn fit_tendons(model: &mut ModelFile) -> Result<(), SimError> {
+    let plant = crate::plant::assembly::Plant::from_model(model)
+        .map_err(|e| SimError::Setup(e.to_string()))?;
+    let u_ref = model.controller.as_ref().map_or(0.1, |c| c.zeta_u);
+    let fit = plant
+        .fit_tendon_slack_lengths(u_ref)
+        .map_err(|e| SimError::Setup(e.to_string()))?;
+    for (m, l) in model.mtu.iter_mut().zip(fit) {
+        m.l_see0 = l;
+    }
+    Ok(())
+}
+
+/// The model of `source` with `overrides` applied to its TOML tree, then parsed and validated.
+///
+/// # Errors
+/// A [`SimError::Scenario`] naming the key that does not exist, or the model's own error.
+pub fn apply_model_overrides(
+    source: &ModelSource,
+    overrides: &[(String, Value)],
+) -> Result<ModelFile, SimError> {
+    if overrides.is_empty() {
+        return ModelFile::load(source).map_err(|e| SimError::Scenario(e.to_string()));
+    }
+    let mut tree: Table = toml::from_str(&source.text)
+        .map_err(|e| SimError::Scenario(format!("{}: {}", source.origin, toml_message(&e))))?;
+    for (k, v) in overrides {
+        set_path(&mut tree, k, v.clone(), false)
+            .map_err(|m| SimError::Scenario(format!("model override `{k}`: {m}")))?;
+    }
+    let text =
+        toml::to_string(&tree).map_err(|e| SimError::Scenario(format!("model overrides: {e}")))?;
+    let src = ModelSource::new(format!("{} (with overrides)", source.origin), text);
+    ModelFile::load(&src).map_err(|e| SimError::Scenario(e.to_string()))
+}
+
+fn toml_message(e: &toml::de::Error) -> String {
+    e.to_string().replace('\n', " ").trim().to_string()
+}
+
+/// Splits `key=value`, the value parsed as TOML (a bare word is taken as a string).
+///
+/// # Errors
+/// A [`SimError::Scenario`] when there is no `=`.
+pub fn split_set(s: &str) -> Result<(String, Value), SimError> {
+    let (k, v) = s
+        .split_once('=')
+        .ok_or_else(|| SimError::Scenario(format!("--set `{s}`: expected key=value")))?;
+    let k = k.trim().to_string();
+    let v = v.trim();
+    let value = toml::from_str::<Table>(&format!("v = {v}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| Value::String(v.to_string()));
+    Ok((k, value))
+}
+
+enum Seg<'a> {
+    Key(&'a str),
+    Index(usize),
+    Named(&'a str),
+}
+
+fn parse_path(key: &str) -> Result<Vec<Seg<'_>>, String> {
+    let mut out = Vec::new();
+    for part in key.split('.') {
+        let (name, mut rest) = match part.find('[') {
+            Some(i) => (&part[..i], &part[i..]),
+            None => (part, ""),
+        };
+        if name.is_empty() {
+            return Err(format!("empty segment in `{key}`"));
+        }
+        out.push(Seg::Key(name));
+        while !rest.is_empty() {
+            let close = rest
+                .find(']')
+                .ok_or_else(|| format!("unclosed `[` in `{key}`"))?;
+            let inner = &rest[1..close];
+            out.push(match inner.parse::<usize>() {
+                Ok(i) => Seg::Index(i),
+                Err(_) => Seg::Named(inner),
+            });
+            rest = &rest[close + 1..];
+            if !rest.is_empty() && !rest.starts_with('[') {
+                return Err(format!("unexpected `{rest}` in `{key}`"));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Sets `key` (dotted path, see the module docs) in `tree` to `value`. A missing final key of a
+/// table is inserted (optional fields); everything before it must exist. With `strict`, a
+/// missing final key is an error too.
+fn set_path(tree: &mut Table, key: &str, value: Value, strict: bool) -> Result<(), String> {
+    let segs = parse_path(key)?;
+    let mut root = Value::Table(std::mem::take(tree));
+    let result = set_in(&mut root, &segs, 0, value, strict);
+    if let Value::Table(t) = root {
+        *tree = t;
+    }
+    result
+}
+
+fn set_in(
+    cur: &mut Value,
+    segs: &[Seg<'_>],
+    i: usize,
+    value: Value,
+    strict: bool,
+) -> Result<(), String> {
+    let last = i + 1 == segs.len();
+    let here = seg_name(&segs[..=i]);
+    let parent = seg_name(&segs[..i]);
+    let next: &mut Value = match &segs[i] {
+        Seg::Key(k) => {
+            let t = cur
+                .as_table_mut()
+                .ok_or_else(|| format!("`{parent}` is not a table"))?;
+            if last {
+                if strict && !t.contains_key(*k) {
+                    return Err(format!("no key `{here}`"));
+                }
+                t.insert((*k).to_string(), value);
+                return Ok(());
+            }
+            t.get_mut(*k).ok_or_else(|| format!("no key `{here}`"))?
+        }
+        Seg::Index(idx) => {
+            let a = cur
+                .as_array_mut()
+                .ok_or_else(|| format!("`{parent}` is not an array"))?;
+            let len = a.len();
+            a.get_mut(*idx)
+                .ok_or_else(|| format!("`{here}`: index out of range (length {len})"))?
+        }
+        Seg::Named(label) => {
+            let a = cur
+                .as_array_mut()
+                .ok_or_else(|| format!("`{parent}` is not an array"))?;
+            a.iter_mut()
+                .find(|v| v.get("name").and_then(Value::as_str) == Some(*label))
+                .ok_or_else(|| format!("`{here}`: no element named `{label}`"))?
+        }
+    };
+    if last {
+        *next = value;
+        return Ok(());
+    }
+    set_in(next, segs, i + 1, value, strict)
+}
+
+fn seg_name(segs: &[Seg<'_>]) -> String {
+    let mut s = String::new();
+    for seg in segs {
+        match seg {
+            Seg::Key(k) => {
+                if !s.is_empty() {
+                    s.push('.');
+                }
+                s.push_str(k);
+            }
+            Seg::Index(i) => s.push_str(&format!("[{i}]")),
+            Seg::Named(n) => s.push_str(&format!("[{n}]")),
+        }
+    }
+    s
+}

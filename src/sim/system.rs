@@ -1,0 +1,854 @@
+//! The closed loop: plant + controller as one ODE system ([`ClosedLoop`]), with its initial state
+//! and its events.
+//!
+//! One right-hand-side evaluation reads top to bottom like the data flow of the design
+//! (`(t, x) => ẋ`), each stage one call:
+//!
+//! ```text
+//! (q, q̇)                      => body poses and velocities, l_MTU, R (, ∂R/∂θ)     kinematics, (8)
+//! (R, q̇)                      => l̇_MTU = R q̇
+//! (l_CE, l_MTU, l̇_MTU, γ)     => a, l̇_CE, f_MTU, ∂f/∂l_CE, k_SEE                  (57), (5), (4)
+//! (R, f_MTU)                  => τ_MTU = −Rᵀ f                                     (9)
+//! (q, q̇, contact states)      => τ_lmt + τ_bsh, contact forces Jᵀf                 (61–67)
+//! (θ, θ̇, l_CE, l̇_CE, τ_MTU, x_COM; delays) => u, ż                              (14)
+//! (u, p^rnd)                  => u^noise = (1 + p) u                               (44)
+//! (u^noise, γ)                => γ̇ = M_H (u^noise − γ)                             (56)
+//! (q, q̇, T)                   => q̈ (ABA)                                           (1)
+//! ```
+//!
+//! The state is x = [q, q̇, l_CE, γ, z] ([`SimLayout`]); the discrete state (contact phases and
+//! stick anchors, the current noise sample) lives in [`ClosedLoop`] and changes only in
+//! [`OdeSystem::on_event`]. Events: per contact its three transition functions (falling), per
+//! limited DoF its two limit functions (both ways; they only restart the integrator, as the
+//! limit torque's stiffness switches on there), and the noise redraw as a time event every
+//! period. Nothing is allocated after construction.
+
+use std::borrow::Cow;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::SimError;
+use super::layout::SimLayout;
+use crate::control::{ControlInputs, ControlLayout, Controller, JointStiffness};
+use crate::model::ModelFile;
+use crate::ode::{Direction, Event, EventAction, History, OdeSystem};
+use crate::plant::assembly::{Plant, PlantData};
+use crate::plant::contact::{ContactOutput, ContactState, EVENTS_PER_CONTACT};
+use crate::plant::dynamics::aba;
+use crate::plant::kinematics::{body_pose_at, forward_kinematics_velocity, place_base};
+use crate::plant::skeleton::Data;
+
+/// The stimulation noise of Sect. 3.3, (44): u^noise = (1 + p_k) u, p_k uniform in
+/// (−amplitude, amplitude], redrawn every `period` seconds from a seeded ChaCha8 stream.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NoiseSpec {
+    /// Half-width of the uniform distribution (0.5 in the paper).
+    pub amplitude: f64,
+    /// Redraw period \[s\] (0.01 in the paper).
+    pub period: f64,
+    /// Seed of the random stream.
+    pub seed: u64,
+}
+
+#[derive(Debug, Clone)]
+struct Noise {
+    spec: NoiseSpec,
+    rng: ChaCha8Rng,
+    /// Index of the current sample (the sample drawn at t = index · period).
+    index: u64,
+}
+
+impl Noise {
+    fn new(spec: NoiseSpec) -> Self {
+        Self {
+            spec,
+            rng: ChaCha8Rng::seed_from_u64(spec.seed),
+            index: 0,
+        }
+    }
+    fn draw(&mut self, p: &mut [f64]) {
+        for x in p.iter_mut() {
+            // random() is in [0, 1), so a − 2a·r is in (−a, a].
+            let r: f64 = self.rng.random();
+            *x = self.spec.amplitude * (1.0 - 2.0 * r);
+        }
+    }
+}
+
+/// Per-evaluation buffers, all sized at construction.
+#[derive(Debug, Clone)]
+struct Work {
+    l_ce_dot: Vec<f64>,
+    f_mtu: Vec<f64>,
+    df_mtu: Vec<f64>,
+    df_see: Vec<f64>,
+    activity: Vec<f64>,
+    /// Generalised forces T (n_q).
+    tau_q: Vec<f64>,
+    /// τ_MTU on all q (n_q).
+    tau_mtu_q: Vec<f64>,
+    /// τ_MTU on the controlled DoFs (n_θ).
+    tau_mtu: Vec<f64>,
+    theta: Vec<f64>,
+    theta_dot: Vec<f64>,
+    theta_tau: Vec<f64>,
+    l_ce_s: Vec<f64>,
+    l_ce_dot_s: Vec<f64>,
+    l_ce_theta: Vec<f64>,
+    tau_mtu_s: Vec<f64>,
+    u: Vec<f64>,
+    u_noise: Vec<f64>,
+    ctrl_dot: Vec<f64>,
+    contact_out: Vec<ContactOutput>,
+    x_com: [f64; 3],
+    x_ankle: [f64; 2],
+}
+
+/// The workspace for signals read at a delayed time: the delayed state and a second plant
+/// workspace to evaluate l̇_CE and τ_MTU there.
+#[derive(Debug, Clone)]
+struct DelayWork {
+    y: Vec<f64>,
+    data: PlantData,
+    l_ce_dot: Vec<f64>,
+    tau_q: Vec<f64>,
+    f: Vec<f64>,
+    /// The distinct non-zero delays of l̇_CE (δ_λ) and τ_MTU (δ_τ).
+    distinct: Vec<f64>,
+}
+
+/// The closed loop of plant, controller and stimulation noise as an [`OdeSystem`].
+#[derive(Debug)]
+pub struct ClosedLoop {
+    /// The musculo-skeletal model.
+    pub plant: Plant,
+    /// The hierarchical controller.
+    pub controller: Controller,
+    layout: SimLayout,
+    /// q index of controlled DoF j.
+    actuated: Vec<usize>,
+    /// q indices of the left and right ankle FE joints (their joint centres give x_An).
+    ankles: [usize; 2],
+    contacts: Vec<ContactState>,
+    noise: Option<Noise>,
+    noise_p: Vec<f64>,
+    data: PlantData,
+    ws: Work,
+    delayed: Option<DelayWork>,
+    full_stiffness: bool,
+    n_contact_events: usize,
+    fault: Option<SimError>,
+    x_com0: f64,
+    contact_transitions: u64,
+    scratch: Vec<f64>,
+}
+
+/// Names the closed loop needs in the model.
+const ANKLES: [&str; 2] = ["An_FE_l", "An_FE_r"];
+const FOOT_REFERENCE: &str = "foot_l";
+
+impl ClosedLoop {
+    /// Builds the closed loop of a (validated) model file and returns it with its initial state
+    /// (MODEL.md §4): q from `[initial_posture]` with the base placed so that the left foot is
+    /// flat at its neutral pose, then lowered until the contacts' normal springs carry the
+    /// weight (m g shared by all contacts: each at penetration m g / (n κ⊥), exact at rest with
+    /// flat feet); every contact sticking at its initial point; γ = u_ref = ζ^u; l_CE at each
+    /// MTU's static equilibrium at its initial l_MTU; velocities zero; controller states from
+    /// [`Controller::initial_states`].
+    ///
+    /// # Errors
+    /// A [`SimError`] naming what is missing or inconsistent (no `[controller]`, a DoF the
+    /// controller does not know, an MTU without static equilibrium, …).
+    pub fn new(model: &ModelFile, noise: Option<NoiseSpec>) -> Result<(Self, Vec<f64>), SimError> {
+        let plant = Plant::from_model(model).map_err(|e| SimError::Setup(e.to_string()))?;
+        let spec = model
+            .controller
+            .as_ref()
+            .ok_or_else(|| SimError::Setup("the model has no [controller] section".into()))?;
+        let skel = &plant.skeleton;
+        let nq = skel.nv();
+        let actuated: Vec<usize> = skel.actuated_dofs().to_vec();
+        let dof_names: Vec<String> = skel.joints().iter().map(|j| j.name.clone()).collect();
+        let theta_names: Vec<String> = actuated.iter().map(|&i| dof_names[i].clone()).collect();
+        let mtu_names: Vec<String> = plant.muscles.mtus.iter().map(|m| m.name.clone()).collect();
+        let theta_of = |qi: usize| actuated.iter().position(|&a| a == qi);
+
+        // Control layout: the MTUs' spans mapped from q to θ indices (routing order kept, so
+        // the routing's r_vals / dr_vals are passed verbatim).
+        let primary = plant.mtu_primary_dofs();
+        let mut mtu_dof = Vec::with_capacity(mtu_names.len());
+        let mut spans = Vec::with_capacity(mtu_names.len());
+        for (k, name) in mtu_names.iter().enumerate() {
+            let p = primary[k]
+                .and_then(theta_of)
+                .ok_or_else(|| SimError::Setup(format!("MTU {name} spans no actuated DoF")))?;
+            mtu_dof.push(p);
+            let s = plant
+                .routing
+                .spanned_dofs(k)
+                .iter()
+                .map(|&qi| {
+                    theta_of(qi).ok_or_else(|| {
+                        SimError::Setup(format!(
+                            "MTU {name} spans {}, which is not muscle-actuated",
+                            dof_names[qi]
+                        ))
+                    })
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            spans.push(s);
+        }
+        let clayout = ControlLayout {
+            dof_names: theta_names.clone(),
+            mtu_names: mtu_names.clone(),
+            mtu_dof,
+            mtu_spans: spans,
+        };
+        let l_ce_opt: Vec<f64> = plant
+            .muscles
+            .mtus
+            .iter()
+            .map(|m| m.params.l_ce_opt())
+            .collect();
+        let d_sde = vec![plant.muscles.set.d_sde; mtu_names.len()];
+        let cfg = spec
+            .resolve(&clayout, &l_ce_opt, &d_sde)
+            .map_err(|e| SimError::Setup(e.to_string()))?;
+
+        // Initial posture, base placed on the ground.
+        let mut data = plant.data();
+        let mut q = plant.q_initial.clone();
+        place_on_ground(&plant, &mut data.skel, &mut q)?;
+        let ankles = [
+            skel.dof(ANKLES[0])
+                .map_err(|e| SimError::Setup(e.to_string()))?,
+            skel.dof(ANKLES[1])
+                .map_err(|e| SimError::Setup(e.to_string()))?,
+        ];
+        let com = com_of(&data.skel);
+        let x_ankle = 0.5 * (data.skel.o_m_i[ankles[0]].pos.x + data.skel.o_m_i[ankles[1]].pos.x);
+        let x_com0 = com[0] - x_ankle;
+        let concepts = spec
+            .concepts(&clayout, Some(x_com0))
+            .map_err(|e| SimError::Setup(e.to_string()))?;
+        let full_stiffness = cfg.joint_stiffness == JointStiffness::Full;
+        let delays_zero = cfg.delays.all_zero();
+        let mut distinct: Vec<f64> = Vec::new();
+        for &d in cfg.delays.lambda.iter().chain(&cfg.delays.tau) {
+            if d > 0.0 && !distinct.contains(&d) {
+                distinct.push(d);
+            }
+        }
+        let controller = Controller::new(&cfg, &clayout, concepts)
+            .map_err(|e| SimError::Setup(e.to_string()))?;
+
+        let zeros = vec![0.0; nq];
+        forward_kinematics_velocity(skel, &mut data.skel, &q, &zeros)
+            .map_err(|e| SimError::Setup(e.to_string()))?;
+        let contacts = plant.initial_contact_states(&data);
+        plant
+            .update_paths(&mut data, &q, false)
+            .map_err(|e| SimError::Setup(e.to_string()))?;
+        let m = mtu_names.len();
+        let mut l_ce = vec![0.0; m];
+        let mut gamma = vec![0.0; m];
+        for k in 0..m {
+            let g = cfg.zeta_u[k].clamp(0.0, 1.0);
+            gamma[k] = g;
+            l_ce[k] = plant.muscles.mtus[k]
+                .params
+                .static_equilibrium(&plant.muscles.activation, data.routing.l_mtu[k], g)
+                .map_err(|e| SimError::Setup(format!("MTU {}: {e}", mtu_names[k])))?;
+        }
+
+        let n_ctrl = controller.state_layout().len();
+        let ctrl_names: Vec<String> = controller.state_layout().names().to_vec();
+        let layout = SimLayout::new(&dof_names, &mtu_names, &ctrl_names);
+        let n_theta = actuated.len();
+        let nc = plant.contacts.len();
+        let ws = Work {
+            l_ce_dot: vec![0.0; m],
+            f_mtu: vec![0.0; m],
+            df_mtu: vec![0.0; m],
+            df_see: vec![0.0; m],
+            activity: vec![0.0; m],
+            tau_q: vec![0.0; nq],
+            tau_mtu_q: vec![0.0; nq],
+            tau_mtu: vec![0.0; n_theta],
+            theta: vec![0.0; n_theta],
+            theta_dot: vec![0.0; n_theta],
+            theta_tau: vec![0.0; n_theta],
+            l_ce_s: vec![0.0; m],
+            l_ce_dot_s: vec![0.0; m],
+            l_ce_theta: vec![0.0; m],
+            tau_mtu_s: vec![0.0; n_theta],
+            u: vec![0.0; m],
+            u_noise: vec![0.0; m],
+            ctrl_dot: vec![0.0; n_ctrl],
+            contact_out: vec![ContactOutput::default(); nc],
+            x_com: [0.0; 3],
+            x_ankle: [0.0; 2],
+        };
+        let delayed = (!delays_zero).then(|| DelayWork {
+            y: vec![0.0; layout.len()],
+            data: plant.data(),
+            l_ce_dot: vec![0.0; m],
+            tau_q: vec![0.0; nq],
+            f: vec![0.0; m],
+            distinct,
+        });
+        let mut noise = noise.map(Noise::new);
+        let mut noise_p = vec![0.0; m];
+        if let Some(n) = noise.as_mut() {
+            n.draw(&mut noise_p);
+        }
+        let mut sys = Self {
+            n_contact_events: nc * EVENTS_PER_CONTACT,
+            plant,
+            controller,
+            layout,
+            actuated,
+            ankles,
+            contacts,
+            noise,
+            noise_p,
+            data,
+            ws,
+            delayed,
+            full_stiffness,
+            fault: None,
+            x_com0,
+            contact_transitions: 0,
+            scratch: Vec::new(),
+        };
+        sys.scratch = vec![0.0; sys.layout.len()];
+        let mut x0 = vec![0.0; sys.layout.len()];
+        x0[sys.layout.q.clone()].copy_from_slice(&q);
+        x0[sys.layout.l_ce.clone()].copy_from_slice(&l_ce);
+        x0[sys.layout.gamma.clone()].copy_from_slice(&gamma);
+        // Controller states: sense at the initial state, then let the controller start its
+        // filters at the current errors (integrals at 0).
+        let mut history = History::new(x0.len(), 0, 1);
+        history.reset(0.0, &x0);
+        sys.sense(0.0, &x0, &history)?;
+        let ctrl = sys.layout.ctrl.clone();
+        let mut xc = vec![0.0; ctrl.len()];
+        {
+            let ws = &sys.ws;
+            let inputs = ControlInputs {
+                t: 0.0,
+                states: &x0[ctrl.clone()],
+                theta: &ws.theta,
+                theta_dot: &ws.theta_dot,
+                theta_tau: &ws.theta_tau,
+                l_ce: &ws.l_ce_s,
+                l_ce_dot: &ws.l_ce_dot_s,
+                l_ce_theta: &ws.l_ce_theta,
+                tau_mtu: &ws.tau_mtu_s,
+                moment_arms: &sys.data.routing.r_vals,
+                moment_arm_derivatives: full_stiffness.then_some(&sys.data.routing.dr_vals[..]),
+                f_mtu: &ws.f_mtu,
+                df_mtu_dl_ce: &ws.df_mtu,
+                df_see_dl_see: &ws.df_see,
+                x_com: ws.x_com[0],
+                x_ankle_l: ws.x_ankle[0],
+                x_ankle_r: ws.x_ankle[1],
+            };
+            sys.controller
+                .initial_states(&inputs, &mut xc)
+                .map_err(|e| SimError::Setup(e.to_string()))?;
+        }
+        x0[ctrl].copy_from_slice(&xc);
+        Ok((sys, x0))
+    }
+
+    /// The named state layout.
+    #[must_use]
+    pub fn layout(&self) -> &SimLayout {
+        &self.layout
+    }
+
+    /// The plant workspace of the last evaluation (kinematics, paths).
+    #[must_use]
+    pub fn plant_data(&self) -> &PlantData {
+        &self.data
+    }
+
+    /// The q indices of the controlled DoFs, in the controller's order.
+    #[must_use]
+    pub fn actuated(&self) -> &[usize] {
+        &self.actuated
+    }
+
+    /// The contact states.
+    #[must_use]
+    pub fn contacts(&self) -> &[ContactState] {
+        &self.contacts
+    }
+
+    /// The contact forces of the last evaluation, one per contact.
+    #[must_use]
+    pub fn contact_outputs(&self) -> &[ContactOutput] {
+        &self.ws.contact_out
+    }
+
+    /// The number of contact transitions handled so far.
+    #[must_use]
+    pub fn contact_transitions(&self) -> u64 {
+        self.contact_transitions
+    }
+
+    /// x_COM,0 \[m\]: the model's COM offset ahead of the mean ankle x at the initial posture.
+    #[must_use]
+    pub fn x_com0(&self) -> f64 {
+        self.x_com0
+    }
+
+    /// The last evaluation's per-MTU values: l̇_CE \[m/s\], f_MTU \[N\], activity a, and u before
+    /// and after the noise (44).
+    #[must_use]
+    pub fn mtu_values(&self) -> MtuValues<'_> {
+        MtuValues {
+            l_ce_dot: &self.ws.l_ce_dot,
+            f_mtu: &self.ws.f_mtu,
+            activity: &self.ws.activity,
+            u: &self.ws.u,
+            u_noise: &self.ws.u_noise,
+        }
+    }
+
+    /// The last evaluation's τ_MTU on the controlled DoFs \[N m\] (undelayed).
+    #[must_use]
+    pub fn tau_mtu(&self) -> &[f64] {
+        &self.ws.tau_mtu
+    }
+
+    /// The last evaluation's centre of mass \[m\] and ankle x positions \[m\].
+    #[must_use]
+    pub fn com(&self) -> ([f64; 3], [f64; 2]) {
+        (self.ws.x_com, self.ws.x_ankle)
+    }
+
+    /// The current noise factors p_k (zero without noise).
+    #[must_use]
+    pub fn noise_factors(&self) -> &[f64] {
+        &self.noise_p
+    }
+
+    /// Takes the fault recorded by the last failing evaluation, if any.
+    pub fn take_fault(&mut self) -> Option<SimError> {
+        self.fault.take()
+    }
+
+    /// The plant stage at `(t, y)` up to the controller's inputs (kinematics, paths, MTUs,
+    /// generalised forces without the controller, sensed and delayed signals).
+    fn sense(&mut self, t: f64, y: &[f64], history: &History) -> Result<(), SimError> {
+        let l = &self.layout;
+        let (q, qd) = (&y[l.q.clone()], &y[l.qd.clone()]);
+        let (l_ce, gamma) = (&y[l.l_ce.clone()], &y[l.gamma.clone()]);
+        let plant = &self.plant;
+        let skel = &plant.skeleton;
+        let ws = &mut self.ws;
+
+        // (q, q̇) => poses, velocities, l_MTU, R (, ∂R/∂θ); l̇_MTU = R q̇.
+        plant
+            .update_paths(&mut self.data, q, self.full_stiffness)
+            .map_err(|e| SimError::Setup(e.to_string()))?;
+        forward_kinematics_velocity(skel, &mut self.data.skel, q, qd)
+            .map_err(|e| SimError::Setup(e.to_string()))?;
+        plant
+            .routing
+            .rates_from_moment_arms(qd, &mut self.data.routing);
+
+        // (l_CE, l_MTU, l̇_MTU, γ) => a, l̇_CE, f_MTU, quasi-static stiffnesses.
+        mtu_stage(
+            plant,
+            &self.data,
+            l_ce,
+            gamma,
+            &mut ws.l_ce_dot,
+            &mut ws.f_mtu,
+            Some((&mut ws.df_mtu, &mut ws.df_see, &mut ws.activity)),
+        )
+        .map_err(|(k, e)| SimError::Mtu {
+            t,
+            mtu: plant.muscles.mtus[k].name.clone(),
+            message: e,
+        })?;
+
+        // τ_MTU = −Rᵀ f; on the controlled DoFs for the controller.
+        ws.tau_mtu_q.fill(0.0);
+        plant
+            .routing
+            .add_generalised_forces(&self.data.routing, &ws.f_mtu, &mut ws.tau_mtu_q);
+        for (j, &qi) in self.actuated.iter().enumerate() {
+            ws.tau_mtu[j] = ws.tau_mtu_q[qi];
+        }
+
+        // Whole-body quantities for the concepts.
+        ws.x_com = com_of(&self.data.skel);
+        ws.x_ankle = [
+            self.data.skel.o_m_i[self.ankles[0]].pos.x,
+            self.data.skel.o_m_i[self.ankles[1]].pos.x,
+        ];
+
+        // Sensed signals, delayed as the controller prescribes.
+        let delays = self.controller.delays();
+        match self.delayed.as_mut() {
+            None => {
+                for (j, &qi) in self.actuated.iter().enumerate() {
+                    ws.theta[j] = q[qi];
+                    ws.theta_dot[j] = qd[qi];
+                }
+                ws.theta_tau.copy_from_slice(&ws.theta);
+                ws.l_ce_s.copy_from_slice(l_ce);
+                ws.l_ce_dot_s.copy_from_slice(&ws.l_ce_dot);
+                ws.l_ce_theta.copy_from_slice(l_ce);
+                ws.tau_mtu_s.copy_from_slice(&ws.tau_mtu);
+            }
+            Some(dw) => {
+                let read = |d: f64, i: usize, now: f64| {
+                    if d > 0.0 {
+                        history.eval_component(t - d, i)
+                    } else {
+                        now
+                    }
+                };
+                for (j, &qi) in self.actuated.iter().enumerate() {
+                    ws.theta[j] = read(delays.theta[j], l.q.start + qi, q[qi]);
+                    ws.theta_dot[j] = read(delays.theta[j], l.qd.start + qi, qd[qi]);
+                    ws.theta_tau[j] = read(delays.tau[j], l.q.start + qi, q[qi]);
+                    ws.tau_mtu_s[j] = ws.tau_mtu[j];
+                }
+                let mtu_dof = &self.controller.layout().mtu_dof;
+                for k in 0..l_ce.len() {
+                    ws.l_ce_s[k] = read(delays.lambda[k], l.l_ce.start + k, l_ce[k]);
+                    ws.l_ce_theta[k] = read(delays.theta[mtu_dof[k]], l.l_ce.start + k, l_ce[k]);
+                    ws.l_ce_dot_s[k] = ws.l_ce_dot[k];
+                }
+                // l̇_CE and τ_MTU are not states: evaluate the plant at each distinct delayed
+                // state y(t − δ) and take the entries with that delay.
+                for &d in &dw.distinct {
+                    history.eval(t - d, &mut dw.y);
+                    let (qq, qqd) = (&dw.y[l.q.clone()], &dw.y[l.qd.clone()]);
+                    plant
+                        .update_paths(&mut dw.data, qq, false)
+                        .map_err(|e| SimError::Setup(e.to_string()))?;
+                    plant
+                        .routing
+                        .rates_from_moment_arms(qqd, &mut dw.data.routing);
+                    mtu_stage(
+                        plant,
+                        &dw.data,
+                        &dw.y[l.l_ce.clone()],
+                        &dw.y[l.gamma.clone()],
+                        &mut dw.l_ce_dot,
+                        &mut dw.f,
+                        None,
+                    )
+                    .map_err(|(k, e)| SimError::Mtu {
+                        t: t - d,
+                        mtu: plant.muscles.mtus[k].name.clone(),
+                        message: e,
+                    })?;
+                    dw.tau_q.fill(0.0);
+                    plant
+                        .routing
+                        .add_generalised_forces(&dw.data.routing, &dw.f, &mut dw.tau_q);
+                    for k in 0..l_ce.len() {
+                        if delays.lambda[k] == d {
+                            ws.l_ce_dot_s[k] = dw.l_ce_dot[k];
+                        }
+                    }
+                    for (j, &qi) in self.actuated.iter().enumerate() {
+                        if delays.tau[j] == d {
+                            ws.tau_mtu_s[j] = dw.tau_q[qi];
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The whole right-hand side `(t, y) => dydt`; errors as values.
+    fn evaluate(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        dydt: &mut [f64],
+        history: &History,
+    ) -> Result<(), SimError> {
+        self.sense(t, y, history)?;
+        let l = &self.layout;
+        let (q, qd) = (&y[l.q.clone()], &y[l.qd.clone()]);
+        let plant = &self.plant;
+        let ws = &mut self.ws;
+
+        // Generalised forces T = τ_MTU + τ_lmt + τ_bsh + Σ Jᵀ f_contact.
+        ws.tau_q.copy_from_slice(&ws.tau_mtu_q);
+        plant.passive.add_torques(q, qd, &mut ws.tau_q);
+        plant.add_contact_forces(
+            &self.data,
+            &self.contacts,
+            &mut ws.contact_out,
+            &mut ws.tau_q,
+        );
+
+        // Controller: sensed signals => u, ż (14).
+        let inputs = ControlInputs {
+            t,
+            states: &y[l.ctrl.clone()],
+            theta: &ws.theta,
+            theta_dot: &ws.theta_dot,
+            theta_tau: &ws.theta_tau,
+            l_ce: &ws.l_ce_s,
+            l_ce_dot: &ws.l_ce_dot_s,
+            l_ce_theta: &ws.l_ce_theta,
+            tau_mtu: &ws.tau_mtu_s,
+            moment_arms: &self.data.routing.r_vals,
+            moment_arm_derivatives: self
+                .full_stiffness
+                .then_some(&self.data.routing.dr_vals[..]),
+            f_mtu: &ws.f_mtu,
+            df_mtu_dl_ce: &ws.df_mtu,
+            df_see_dl_see: &ws.df_see,
+            x_com: ws.x_com[0],
+            x_ankle_l: ws.x_ankle[0],
+            x_ankle_r: ws.x_ankle[1],
+        };
+        self.controller
+            .evaluate(&inputs, &mut ws.u, &mut ws.ctrl_dot)
+            .map_err(|e| SimError::Control {
+                t,
+                message: e.to_string(),
+            })?;
+
+        // Noise (44), then activation dynamics (56).
+        let act = &plant.muscles.activation;
+        let gamma = &y[l.gamma.clone()];
+        for k in 0..ws.u.len() {
+            ws.u_noise[k] = (1.0 + self.noise_p[k]) * ws.u[k];
+            dydt[l.gamma.start + k] = act.gamma_dot(ws.u_noise[k], gamma[k]);
+        }
+        dydt[l.l_ce.clone()].copy_from_slice(&ws.l_ce_dot);
+        dydt[l.q.clone()].copy_from_slice(qd);
+        // Eq. (1): q̈ by the articulated body algorithm.
+        let ddq = aba(&plant.skeleton, &mut self.data.skel, q, qd, &ws.tau_q, None)
+            .map_err(|e| SimError::Setup(e.to_string()))?;
+        dydt[l.qd.clone()].copy_from_slice(ddq.as_slice());
+        dydt[l.ctrl.clone()].copy_from_slice(&ws.ctrl_dot);
+        Ok(())
+    }
+
+    /// Evaluates the right-hand side at `(t, y)` outside the integrator (for recorders and
+    /// checks), leaving every signal of that evaluation readable.
+    ///
+    /// # Errors
+    /// The [`SimError`] of the evaluation.
+    pub fn observe(&mut self, t: f64, y: &[f64], history: &History) -> Result<(), SimError> {
+        let mut dydt = std::mem::take(&mut self.scratch);
+        let r = self.evaluate(t, y, &mut dydt, history);
+        self.scratch = dydt;
+        r
+    }
+
+    /// The right-hand side into `dydt`, for tests and diagnostics.
+    ///
+    /// # Errors
+    /// The [`SimError`] of the evaluation.
+    pub fn derivative(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        dydt: &mut [f64],
+        history: &History,
+    ) -> Result<(), SimError> {
+        self.evaluate(t, y, dydt, history)
+    }
+
+    /// The component of the state the fault most concerns, for the integrator's NaN message.
+    fn fault_component(&self, e: &SimError) -> usize {
+        match e {
+            SimError::Mtu { mtu, .. } => self
+                .layout
+                .index(&format!("l_ce.{mtu}"))
+                .unwrap_or(self.layout.l_ce.start),
+            SimError::Control { .. } => self.layout.gamma.start,
+            _ => 0,
+        }
+    }
+}
+
+/// Per-MTU values of the last evaluation.
+#[derive(Debug, Clone, Copy)]
+pub struct MtuValues<'a> {
+    /// l̇_CE [m/s].
+    pub l_ce_dot: &'a [f64],
+    /// f_MTU \[N\].
+    pub f_mtu: &'a [f64],
+    /// The activity a \[–\].
+    pub activity: &'a [f64],
+    /// The controller's stimulation u \[–\].
+    pub u: &'a [f64],
+    /// The stimulation after the noise (44) \[–\].
+    pub u_noise: &'a [f64],
+}
+
+/// The MTU stage for all MTUs: `(l_CE, l_MTU, l̇_MTU, γ) => (l̇_CE, f_MTU[, ∂f/∂l_CE, k_SEE, a])`.
+/// Returns the failing MTU's index and message.
+fn mtu_stage(
+    plant: &Plant,
+    data: &PlantData,
+    l_ce: &[f64],
+    gamma: &[f64],
+    l_ce_dot: &mut [f64],
+    f_mtu: &mut [f64],
+    mut quasi: Option<(&mut [f64], &mut [f64], &mut [f64])>,
+) -> Result<(), (usize, String)> {
+    let act = &plant.muscles.activation;
+    let r = &data.routing;
+    for (k, m) in plant.muscles.mtus.iter().enumerate() {
+        let e = m
+            .params
+            .evaluate(act, l_ce[k], r.l_mtu[k], r.ld_mtu[k], gamma[k])
+            .map_err(|e| (k, e.to_string()))?;
+        l_ce_dot[k] = e.contraction.l_ce_dot;
+        f_mtu[k] = e.contraction.f_mtu;
+        if let Some((df, dsee, a)) = quasi.as_mut() {
+            df[k] = e.quasi_static.df_mtu_dl_ce;
+            dsee[k] = e.quasi_static.df_see_dl_see;
+            a[k] = e.activity.a;
+        }
+    }
+    Ok(())
+}
+
+/// The whole-body centre of mass from the world inertias of the last kinematics pass.
+fn com_of(data: &Data) -> [f64; 3] {
+    let (mut m, mut mc) = (0.0, nalgebra::Vector3::zeros());
+    for i in &data.o_inertia {
+        m += i.mass;
+        mc += i.com * i.mass;
+    }
+    let c = if m > 0.0 { mc / m } else { mc };
+    [c.x, c.y, c.z]
+}
+
+/// Places the base so that the reference foot is flat at its neutral pose, then lowers it by
+/// the static penetration m g / (n κ⊥) below the lowest contact point.
+fn place_on_ground(plant: &Plant, data: &mut Data, q: &mut [f64]) -> Result<(), SimError> {
+    let skel = &plant.skeleton;
+    let Some(base) = skel.free_base() else {
+        return Ok(());
+    };
+    let setup = |e: crate::plant::SkeletonError| SimError::Setup(e.to_string());
+    if let Ok(foot) = skel.body_by_name(FOOT_REFERENCE) {
+        let zero = vec![0.0; skel.nv()];
+        crate::plant::kinematics::forward_kinematics(skel, data, &zero).map_err(setup)?;
+        let neutral = body_pose_at(skel, data, foot);
+        place_base(skel, data, q, foot, &neutral).map_err(setup)?;
+    }
+    let Some(params) = plant.contact_params else {
+        return Ok(());
+    };
+    if plant.contacts.is_empty() {
+        return Ok(());
+    }
+    let z_min = plant
+        .contacts
+        .iter()
+        .map(|c| body_pose_at(skel, data, c.body).act_point(&c.point).z)
+        .fold(f64::INFINITY, f64::min);
+    let weight = skel.total_mass() * skel.gravity().norm();
+    let penetration = weight / (plant.contacts.len() as f64 * params.kappa_n);
+    q[base.dofs[2]] -= z_min + penetration;
+    crate::plant::kinematics::forward_kinematics(skel, data, q).map_err(setup)?;
+    Ok(())
+}
+
+impl OdeSystem for ClosedLoop {
+    fn dim(&self) -> usize {
+        self.layout.len()
+    }
+
+    fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64], history: &History) {
+        if let Err(e) = self.evaluate(t, y, dydt, history) {
+            // The integrator stops at a non-finite derivative and names the component; the
+            // fault keeps the full message for the caller.
+            let i = self.fault_component(&e);
+            dydt[i] = f64::NAN;
+            if self.fault.is_none() {
+                self.fault = Some(e);
+            }
+        }
+    }
+
+    fn n_events(&self) -> usize {
+        self.n_contact_events + self.plant.passive.n_limit_events()
+    }
+
+    fn events(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
+        let l = &self.layout;
+        let (q, qd) = (&y[l.q.clone()], &y[l.qd.clone()]);
+        if forward_kinematics_velocity(&self.plant.skeleton, &mut self.data.skel, q, qd).is_err() {
+            g.fill(f64::NAN);
+            return;
+        }
+        let (gc, gl) = g.split_at_mut(self.n_contact_events);
+        self.plant
+            .contact_event_values(&self.data, &self.contacts, gc);
+        self.plant.passive.limit_event_values(q, gl);
+    }
+
+    fn event_direction(&self, index: usize) -> Direction {
+        if index < self.n_contact_events {
+            Direction::Falling
+        } else {
+            Direction::Both
+        }
+    }
+
+    fn on_event(&mut self, _t: f64, y: &mut [f64], event: Event) -> EventAction {
+        match event {
+            Event::State(i) if i < self.n_contact_events => {
+                let l = &self.layout;
+                let (q, qd) = (&y[l.q.clone()], &y[l.qd.clone()]);
+                if forward_kinematics_velocity(&self.plant.skeleton, &mut self.data.skel, q, qd)
+                    .is_ok()
+                    && let Some(params) = &self.plant.contact_params
+                {
+                    let c = i / EVENTS_PER_CONTACT;
+                    let kin = self.plant.contact_kinematics(&self.data, c);
+                    if self.contacts[c].transition(params, &kin, i % EVENTS_PER_CONTACT) {
+                        self.contact_transitions += 1;
+                    }
+                }
+            }
+            Event::State(_) => {}
+            Event::Time => {
+                if let Some(n) = self.noise.as_mut() {
+                    n.index += 1;
+                    n.draw(&mut self.noise_p);
+                }
+            }
+        }
+        EventAction::Continue
+    }
+
+    fn next_time_event(&self, t: f64) -> Option<f64> {
+        let n = self.noise.as_ref()?;
+        let p = n.spec.period;
+        // The next redraw after the current sample, strictly ahead of t.
+        let mut next = (n.index + 1) as f64 * p;
+        if next <= t {
+            next = ((t / p).floor() + 1.0) * p;
+        }
+        Some(next)
+    }
+
+    fn state_name(&self, index: usize) -> Option<Cow<'_, str>> {
+        self.layout.name(index).map(Cow::Borrowed)
+    }
+}
