@@ -49,6 +49,28 @@ enum Command {
     Draw(DrawArgs),
     /// Draw an MTU's characteristic curves (force–length, force–velocity, SEE, activation).
     Curves(CurvesArgs),
+    /// Simulate a scenario (built-in name or TOML file): trace.csv, metrics.json, overview.svg.
+    Run(RunArgs),
+}
+
+#[derive(Args)]
+struct RunArgs {
+    /// A built-in scenario (stance, noise, cocontraction-m005, cocontraction-0,
+    /// cocontraction-p02, squat-slow, squat-fast) or a scenario file.
+    scenario: String,
+    /// A model file replacing the scenario's model.
+    #[arg(long, value_name = "FILE")]
+    model: Option<PathBuf>,
+    /// Override a scenario or model value, e.g. `controller.tip.g_hp=-300`,
+    /// `controller.dof[Hp_FE_l].zeta_theta=0.2`, `noise.seed=7`; repeat for more.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Simulated duration [s] (default: the scenario's).
+    #[arg(long, value_name = "S")]
+    duration: Option<f64>,
+    /// Output directory (default `target/run/<scenario name>`).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -149,7 +171,130 @@ fn run(command: Command) -> Result<()> {
         }
         Command::Draw(args) => draw_cmd(&args),
         Command::Curves(args) => cmd_curves(&args),
+        Command::Run(args) => cmd_run(&args),
     }
+}
+
+fn cmd_run(args: &RunArgs) -> Result<()> {
+    use synmove::report::figures::{Panel, Series, render};
+    use synmove::sim::{ClosedLoop, Scenario};
+
+    let mut sc = Scenario::load(&args.scenario, &args.sets, args.model.as_deref())
+        .with_context(|| format!("cannot load scenario {}", args.scenario))?;
+    if let Some(d) = args.duration {
+        if !(d >= 0.0 && d.is_finite()) {
+            bail!("--duration must be finite and ≥ 0 (got {d})");
+        }
+        sc.run.duration = d;
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("target/run").join(&sc.name));
+    let (mut sys, x0) = ClosedLoop::new(&sc.model, sc.noise).context("cannot set up the run")?;
+    let bar = indicatif::ProgressBar::new((sc.run.duration * 1000.0).round() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} {bar:40} {msg} (elapsed {elapsed})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let start = std::time::Instant::now();
+    let duration = sc.run.duration;
+    let mut progress = |t: f64| {
+        let wall = start.elapsed().as_secs_f64();
+        let rtf = if wall > 0.0 { t / wall } else { 0.0 };
+        bar.set_position((t * 1000.0).round() as u64);
+        bar.set_message(format!(
+            "t = {t:.2} / {duration} s, real-time factor {rtf:.2}"
+        ));
+    };
+    let result = synmove::sim::run(&mut sys, &x0, &sc.run, &mut progress)
+        .context("cannot run the scenario")?;
+    bar.finish_and_clear();
+
+    let tr = &result.trace;
+    write_atomic(&out.join("trace.csv"), tr.to_csv().as_bytes())?;
+    let fell = result.fall.as_ref();
+    let metrics = json!({
+        "scenario": sc.name,
+        "origin": sc.origin,
+        "overrides": sc.model_overrides.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>(),
+        "duration_s": duration,
+        "t_end_s": result.t_end,
+        "completed": result.completed(),
+        "fall": fell.map(|f| json!({"t_s": f.t, "what": f.what})),
+        "error": result.error.as_ref().map(ToString::to_string),
+        "wall_s": result.wall_s,
+        "real_time_factor": result.real_time_factor(),
+        "steps": result.stats.steps,
+        "rejected_steps": result.stats.rejected,
+        "f_evals": result.stats.f_evals,
+        "f_evals_per_simulated_s": if result.t_end > 0.0 { result.stats.f_evals as f64 / result.t_end } else { 0.0 },
+        "events": result.stats.events,
+        "time_events": result.stats.time_events,
+        "contact_transitions": result.contact_transitions,
+    });
+    write_atomic(
+        &out.join("metrics.json"),
+        serde_json::to_string_pretty(&metrics)?.as_bytes(),
+    )?;
+    let series = |names: &[&str], deg: bool| -> Vec<Series> {
+        names
+            .iter()
+            .filter_map(|n| {
+                tr.column(n).map(|v| {
+                    let v = if deg {
+                        v.iter().map(|x| x.to_degrees()).collect()
+                    } else {
+                        v
+                    };
+                    Series::new(*n, tr.time.clone(), v)
+                })
+            })
+            .collect()
+    };
+    let lines = |title: &str, y: &str, s: Vec<Series>| Panel::Lines {
+        title: title.into(),
+        x_label: "t [s]".into(),
+        y_label: y.into(),
+        series: s,
+    };
+    let panels = vec![
+        lines(
+            "leg FE angles (left)",
+            "deg",
+            series(&["q.Hp_FE_l", "q.Kn_FE_l", "q.An_FE_l"], true),
+        ),
+        lines("COM error", "m", series(&["com_err"], false)),
+        lines(
+            "torque errors (left)",
+            "N m",
+            series(
+                &["tau_err.Hp_FE_l", "tau_err.Kn_FE_l", "tau_err.An_FE_l"],
+                false,
+            ),
+        ),
+        lines(
+            "ankle stimulations (left)",
+            "u",
+            series(&["u.An_Ex_l", "u.An_Fx_l"], false),
+        ),
+    ];
+    let title = format!("{} — {}", sc.name, sc.description);
+    let svg = render(&title, &panels, 2).map_err(|e| anyhow::anyhow!("drawing: {e}"))?;
+    write_atomic(&out.join("overview.svg"), svg.as_bytes())?;
+    eprintln!(
+        "{}: {:.2} s simulated in {:.1} s (real-time factor {:.2}, {} f-evaluations); wrote trace.csv, metrics.json, overview.svg in {}",
+        sc.name,
+        result.t_end,
+        result.wall_s,
+        result.real_time_factor(),
+        result.stats.f_evals,
+        out.display()
+    );
+    if let Some(e) = result.ending_error() {
+        bail!("{}: {e}", sc.name);
+    }
+    Ok(())
 }
 
 fn cmd_curves(args: &CurvesArgs) -> Result<()> {

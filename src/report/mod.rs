@@ -6,6 +6,8 @@
 
 pub mod curves;
 pub mod draw;
+pub mod figures;
+pub mod paper;
 pub mod urdf;
 
 use std::io::Write;

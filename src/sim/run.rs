@@ -56,7 +56,12 @@ impl Default for RunOptions {
             record: vec!["*".into()],
             snapshots: Vec::new(),
             method: Method::Adams,
-            ode: OdeOptions::paper(),
+            ode: OdeOptions {
+                // 20 000 steps per output interval (10 ms at 100 Hz) is a mean step of 0.5 µs:
+                // far below anything standing needs; a run that gets there has failed.
+                max_steps: 20_000,
+                ..OdeOptions::paper()
+            },
             pelvis_drop: 0.25,
         }
     }

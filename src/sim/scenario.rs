@@ -53,7 +53,6 @@ use super::SimError;
 use super::run::{Method, RunOptions};
 use super::system::NoiseSpec;
 use crate::model::{ModelFile, ModelSource};
-use crate::ode::OdeOptions;
 
 /// The built-in scenarios: (name, TOML text).
 pub const BUILT_IN: [(&str, &str); 7] = [
@@ -352,7 +351,7 @@ impl Scenario {
                 Some(MethodName::DormandPrince) => Method::DormandPrince,
                 _ => Method::Adams,
             };
-            let mut o = OdeOptions::paper();
+            let mut o = run.ode.clone();
             if let Some(x) = s.rtol {
                 o.rtol = crate::ode::Tolerance::Scalar(x);
             }

@@ -1,0 +1,80 @@
+//! What the four figure binaries share: arguments, running scenarios with a progress line,
+//! writing the figure and printing the comparison.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use synmove::report::paper::{Figure, ScenarioRun, run_scenario, write_figure};
+use synmove::sim::metrics::Metrics;
+
+/// `--out DIR` (default `target/reproduce`), `--duration S` (shorter runs for a quick look),
+/// `--set key=value` (passed to every scenario).
+pub struct Args {
+    pub out: PathBuf,
+    pub duration: Option<f64>,
+    pub sets: Vec<String>,
+}
+
+pub fn args() -> Result<Args> {
+    let mut out = PathBuf::from("target/reproduce");
+    let mut duration = None;
+    let mut sets = Vec::new();
+    let mut it = std::env::args().skip(1);
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--out" => out = PathBuf::from(it.next().context("--out needs a directory")?),
+            "--duration" => {
+                let v = it.next().context("--duration needs seconds")?;
+                duration = Some(v.parse().with_context(|| format!("--duration {v}"))?);
+            }
+            "--set" => sets.push(it.next().context("--set needs key=value")?),
+            "-h" | "--help" => {
+                println!(
+                    "options: --out DIR (default target/reproduce), --duration S, --set key=value"
+                );
+                std::process::exit(0);
+            }
+            other => anyhow::bail!("unknown argument `{other}` (try --help)"),
+        }
+    }
+    Ok(Args {
+        out,
+        duration,
+        sets,
+    })
+}
+
+pub fn run(name: &str, a: &Args) -> Result<ScenarioRun> {
+    eprint!("running {name} …");
+    let mut last = -1.0;
+    let r = run_scenario(name, &a.sets, a.duration, &mut |t| {
+        if t - last >= 5.0 {
+            last = t;
+            eprint!(" {t:.0} s");
+        }
+    })
+    .with_context(|| format!("scenario {name}"))?;
+    eprintln!(
+        " done ({:.1} s simulated in {:.1} s)",
+        r.result.t_end, r.result.wall_s
+    );
+    Ok(r)
+}
+
+pub fn finish(fig: &Figure, a: &Args) -> Result<()> {
+    let golden_path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("golden")
+        .join(format!("{}-metrics.json", fig.name));
+    let golden = std::fs::read_to_string(&golden_path)
+        .ok()
+        .and_then(|t| Metrics::from_json(&t).ok());
+    let md = write_figure(&a.out, fig, golden.as_ref())
+        .with_context(|| format!("writing {} into {}", fig.name, a.out.display()))?;
+    println!("{md}");
+    println!(
+        "wrote {0}.svg, {0}.csv, {0}-metrics.json, {0}-compare.md in {1}",
+        fig.name,
+        a.out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,10 @@
+//! Fig. 5 of Walter et al. (2021): quiet upright stance, 10–30 s.
+
+#[path = "common.rs"]
+mod common;
+
+fn main() -> anyhow::Result<()> {
+    let a = common::args()?;
+    let stance = common::run("stance", &a)?;
+    common::finish(&synmove::report::paper::fig5(&stance), &a)
+}

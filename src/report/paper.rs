@@ -1,0 +1,766 @@
+//! The reproductions of the paper's Figs. 5–8: which scenarios each figure runs, which columns
+//! it shows, which metrics it reports, and the comparison with the paper's numbers
+//! (`golden/paper.toml`) and the pinned golden values (`golden/figN-metrics.json`).
+//!
+//! The figure binaries (`reproduce/figN.rs`) and the golden tests call the same functions, so
+//! what is tested is what is drawn. Every figure's data are kept at the recording rate (100 Hz)
+//! as `figN.csv`, in the figure's units (degrees, cm, N, N m).
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use crate::control::concepts::SquatPlan;
+use crate::report::figures::{Panel, Series, render};
+use crate::report::write_atomic;
+use crate::sim::metrics::{
+    Metrics, correlation, main_frequency, max_abs, mean, peak_to_peak, rms, rms_difference, sway,
+    window,
+};
+use crate::sim::run::RunResult;
+use crate::sim::trace::{Column, Trace};
+use crate::sim::{Scenario, SimError, run};
+
+/// The paper's numbers and claims (`golden/paper.toml`).
+pub const PAPER_TOML: &str = include_str!("../../golden/paper.toml");
+
+/// The channels every figure run records.
+pub const FIGURE_RECORD: [&str; 13] = [
+    "q.Hp_FE_*",
+    "q.Kn_FE_*",
+    "q.An_FE_*",
+    "tau_err.*_FE_l",
+    "tau_mtu.*_FE_l",
+    "l_ce.An_Ex_l",
+    "lambda_theta.An_Ex_l",
+    "u.*_l",
+    "f_mtu.*_l",
+    "com_err",
+    "pelvis.*",
+    "hip.x",
+    "contact.*.slide",
+];
+
+/// One scenario's run with its scenario.
+#[derive(Debug, Clone)]
+pub struct ScenarioRun {
+    /// The scenario as loaded.
+    pub scenario: Scenario,
+    /// What the run produced.
+    pub result: RunResult,
+}
+
+/// Loads and runs a built-in scenario with the figures' recording, optional overrides and
+/// an optional shorter duration; `progress(t)` is called at every output.
+///
+/// # Errors
+/// A [`SimError`] when the scenario or the model cannot be set up (a fall or an integration
+/// failure is not an error: it is in the result).
+pub fn run_scenario(
+    name: &str,
+    sets: &[String],
+    duration: Option<f64>,
+    progress: &mut dyn FnMut(f64),
+) -> Result<ScenarioRun, SimError> {
+    let mut scenario = Scenario::load(name, sets, None)?;
+    if let Some(d) = duration {
+        scenario.run.duration = d;
+    }
+    scenario.run.record = FIGURE_RECORD.iter().map(|s| (*s).to_string()).collect();
+    let (mut sys, x0) = crate::sim::ClosedLoop::new(&scenario.model, scenario.noise)?;
+    let result = run(&mut sys, &x0, &scenario.run, progress)?;
+    Ok(ScenarioRun { scenario, result })
+}
+
+/// A reproduced figure: the SVG, its data, its metrics.
+#[derive(Debug, Clone)]
+pub struct Figure {
+    /// `fig5` … `fig8`.
+    pub name: String,
+    /// The SVG text.
+    pub svg: String,
+    /// The figure's columns at 100 Hz (figure units).
+    pub data: Trace,
+    /// The metrics.
+    pub metrics: Metrics,
+    /// How each run ended, one line per run.
+    pub endings: Vec<String>,
+}
+
+fn col(r: &ScenarioRun, name: &str) -> Vec<f64> {
+    r.result.trace.column(name).unwrap_or_default()
+}
+
+fn deg(v: Vec<f64>) -> Vec<f64> {
+    v.into_iter().map(f64::to_degrees).collect()
+}
+
+fn stood(r: &ScenarioRun) -> f64 {
+    if r.result.completed() {
+        r.result.t_end
+    } else {
+        r.result
+            .fall
+            .as_ref()
+            .map_or(r.result.t_end, |f| f.t)
+            .min(r.result.t_end)
+    }
+}
+
+/// How a run ended, in words.
+#[must_use]
+pub fn ending(r: &ScenarioRun) -> String {
+    let name = &r.scenario.name;
+    if let Some(e) = r.result.ending_error() {
+        format!("{name}: ended early — {e}")
+    } else {
+        format!(
+            "{name}: stood {:.1} s (real-time factor {:.2}, {} f-evaluations per simulated second)",
+            r.result.t_end,
+            r.result.real_time_factor(),
+            per_second(r)
+        )
+    }
+}
+
+fn per_second(r: &ScenarioRun) -> u64 {
+    if r.result.t_end > 0.0 {
+        (r.result.stats.f_evals as f64 / r.result.t_end).round() as u64
+    } else {
+        0
+    }
+}
+
+/// The analysis window \[s\] of a run: the paper's [10, 30] where the run reached it, else
+/// the whole run.
+fn span(r: &ScenarioRun, t0: f64, t1: f64) -> (f64, f64) {
+    if r.result.t_end >= t1 - 1e-9 {
+        (t0, t1)
+    } else {
+        (0.0, r.result.t_end)
+    }
+}
+
+/// Adds the claims' common metrics of a run: stood time, pelvis drift, contact slide.
+fn put_common(m: &mut Metrics, r: &ScenarioRun, suffix: &str) {
+    m.put(format!("stood_s{suffix}"), stood(r));
+    let px = col(r, "pelvis.x");
+    let pz = col(r, "pelvis.z");
+    let drift = px
+        .iter()
+        .zip(&pz)
+        .map(|(x, z)| ((x - px[0]).powi(2) + (z - pz[0]).powi(2)).sqrt())
+        .fold(0.0, f64::max);
+    m.put(format!("pelvis_drift_max_m{suffix}"), drift);
+    let slide = r
+        .result
+        .trace
+        .columns
+        .iter()
+        .filter(|c| c.name.ends_with(".slide"))
+        .filter_map(|c| r.result.trace.column(&c.name))
+        .flat_map(|v| v.into_iter())
+        .fold(0.0, f64::max);
+    m.put(format!("contact_slide_max_m{suffix}"), slide);
+}
+
+fn note_if_short(r: &ScenarioRun, t1: f64) -> Option<String> {
+    (r.result.t_end < t1 - 1e-9).then(|| {
+        format!(
+            "{} ended at {:.2} s: the whole run is shown",
+            r.scenario.name, r.result.t_end
+        )
+    })
+}
+
+fn lines(title: &str, y: &str, series: Vec<Series>) -> Panel {
+    Panel::Lines {
+        title: title.into(),
+        x_label: "t [s]".into(),
+        y_label: y.into(),
+        series,
+    }
+}
+
+fn cut(t: &[f64], v: &[f64], w: (f64, f64)) -> (Vec<f64>, Vec<f64>) {
+    t.iter()
+        .zip(v)
+        .filter(|(t, _)| **t >= w.0 - 1e-9 && **t <= w.1 + 1e-9)
+        .map(|(t, v)| (*t, *v))
+        .unzip()
+}
+
+/// Builds a figure-data trace from (name, unit, values) columns on the run's time base.
+fn data_trace(time: &[f64], cols: Vec<(String, &str, Vec<f64>)>) -> Trace {
+    let mut t = Trace::new(
+        cols.iter()
+            .map(|(n, u, _)| Column {
+                name: n.clone(),
+                unit: (*u).to_string(),
+            })
+            .collect(),
+    );
+    let n = cols
+        .iter()
+        .map(|c| c.2.len())
+        .min()
+        .unwrap_or(0)
+        .min(time.len());
+    let mut row = vec![0.0; cols.len()];
+    for i in 0..n {
+        for (o, c) in row.iter_mut().zip(&cols) {
+            *o = c.2[i];
+        }
+        t.push(time[i], &row);
+    }
+    t
+}
+
+/// Fig. 5, stance (10–30 s).
+#[must_use]
+pub fn fig5(stance: &ScenarioRun) -> Figure {
+    let r = stance;
+    let t = r.result.trace.time.clone();
+    let w = span(r, 10.0, 30.0);
+    let mut data = Vec::new();
+    data.push((
+        "com_err".to_string(),
+        "cm",
+        col(r, "com_err").iter().map(|x| 100.0 * x).collect(),
+    ));
+    for j in ["Hp", "Kn", "An"] {
+        for s in ["l", "r"] {
+            data.push((
+                format!("{j}_FE_{s}"),
+                "deg",
+                deg(col(r, &format!("q.{j}_FE_{s}"))),
+            ));
+        }
+    }
+    for j in ["Hp", "Kn", "An"] {
+        data.push((
+            format!("tau_err.{j}_FE_l"),
+            "N m",
+            col(r, &format!("tau_err.{j}_FE_l")),
+        ));
+    }
+    data.push(("l_ce.An_Ex_l".into(), "m", col(r, "l_ce.An_Ex_l")));
+    data.push((
+        "lambda_theta.An_Ex_l".into(),
+        "m",
+        col(r, "lambda_theta.An_Ex_l"),
+    ));
+    for m in ["An_Ex_l", "An_Fx_l"] {
+        data.push((format!("u.{m}"), "-", col(r, &format!("u.{m}"))));
+        data.push((format!("f_mtu.{m}"), "N", col(r, &format!("f_mtu.{m}"))));
+    }
+    let trace = data_trace(&t, data);
+    let get = |n: &str| trace.column(n).unwrap_or_default();
+    let s = |label: &str, n: &str| {
+        let (x, y) = cut(&t, &get(n), w);
+        Series::new(label, x, y)
+    };
+    let mut panels = vec![
+        lines(
+            "COM error x_COM − x_COM^des",
+            "cm",
+            vec![s("COM error", "com_err")],
+        ),
+        lines(
+            "FE angles",
+            "deg",
+            vec![
+                s("Hp l", "Hp_FE_l"),
+                s("Kn l", "Kn_FE_l"),
+                s("An l", "An_FE_l"),
+                s("Hp r", "Hp_FE_r"),
+                s("Kn r", "Kn_FE_r"),
+                s("An r", "An_FE_r"),
+            ],
+        ),
+        lines(
+            "torque errors τ^err (left)",
+            "N m",
+            vec![
+                s("Hp", "tau_err.Hp_FE_l"),
+                s("Kn", "tau_err.Kn_FE_l"),
+                s("An", "tau_err.An_FE_l"),
+            ],
+        ),
+        lines(
+            "An Ex: l_CE and λ^θ",
+            "m",
+            vec![s("l_CE", "l_ce.An_Ex_l"), {
+                let (x, y) = cut(&t, &get("lambda_theta.An_Ex_l"), w);
+                Series::dashed("λ^θ", x, y)
+            }],
+        ),
+        lines(
+            "An stimulations",
+            "u",
+            vec![s("An Ex", "u.An_Ex_l"), s("An Fx", "u.An_Fx_l")],
+        ),
+        lines(
+            "An MTU forces",
+            "N",
+            vec![s("An Ex", "f_mtu.An_Ex_l"), s("An Fx", "f_mtu.An_Fx_l")],
+        ),
+    ];
+    if let Some(n) = note_if_short(r, 30.0) {
+        panels.push(Panel::Note {
+            title: "note".into(),
+            text: n,
+        });
+    }
+    let mut m = Metrics::default();
+    put_common(&mut m, r, "");
+    let wv = |n: &str| window(&trace, n, w.0, w.1);
+    let (tt, hp) = wv("Hp_FE_l");
+    let (_, kn) = wv("Kn_FE_l");
+    let (_, an) = wv("An_FE_l");
+    m.put("com_err_max_m", max_abs(&wv("com_err").1) / 100.0);
+    m.put("sway_hp_fe_deg", sway(&hp));
+    m.put("sway_kn_fe_deg", sway(&kn));
+    m.put("sway_an_fe_deg", sway(&an));
+    m.put("freq_main_hz", main_frequency(&tt, &hp));
+    m.put("tau_err_max_hp_nm", max_abs(&wv("tau_err.Hp_FE_l").1));
+    m.put("tau_err_max_kn_nm", max_abs(&wv("tau_err.Kn_FE_l").1));
+    m.put("tau_err_max_an_nm", max_abs(&wv("tau_err.An_FE_l").1));
+    let ex = wv("f_mtu.An_Ex_l").1;
+    let fx = wv("f_mtu.An_Fx_l").1;
+    m.put("an_ex_force_mean_n", mean(&ex));
+    m.put("an_ex_force_p2p_n", peak_to_peak(&ex));
+    m.put("an_fx_force_mean_n", mean(&fx));
+    m.put("an_fx_force_p2p_n", peak_to_peak(&fx));
+    m.put("corr_kn_an", correlation(&kn, &an));
+    m.put("corr_hp_an", correlation(&hp, &an));
+    let title = format!(
+        "Fig. 5 — quiet stance, {:.0}–{:.1} s ({})",
+        w.0,
+        w.1,
+        ending(r)
+    );
+    Figure {
+        name: "fig5".into(),
+        svg: render(&title, &panels, 2).unwrap_or_default(),
+        data: trace,
+        metrics: m,
+        endings: vec![ending(r)],
+    }
+}
+
+/// Fig. 6, stance under noise against the unperturbed stance.
+#[must_use]
+pub fn fig6(noise: &ScenarioRun, stance: &ScenarioRun) -> Figure {
+    let t = noise.result.trace.time.clone();
+    let w = span(noise, 10.0, 30.0);
+    let mut data = Vec::new();
+    for j in ["Hp", "Kn", "An"] {
+        data.push((
+            format!("{j}_FE_l"),
+            "deg",
+            deg(col(noise, &format!("q.{j}_FE_l"))),
+        ));
+        data.push((
+            format!("{j}_FE_l.unperturbed"),
+            "deg",
+            deg(col(stance, &format!("q.{j}_FE_l"))),
+        ));
+    }
+    for j in ["Hp", "Kn", "An"] {
+        data.push((
+            format!("tau_err.{j}_FE_l"),
+            "N m",
+            col(noise, &format!("tau_err.{j}_FE_l")),
+        ));
+    }
+    for m in ["Hp_Fx_l", "Hp_Ex_l"] {
+        data.push((format!("u.{m}"), "-", col(noise, &format!("u.{m}"))));
+    }
+    let trace = data_trace(&t, data);
+    let get = |n: &str| trace.column(n).unwrap_or_default();
+    let s = |label: &str, n: &str| {
+        let (x, y) = cut(&t, &get(n), w);
+        Series::new(label, x, y)
+    };
+    let d = |label: &str, n: &str| {
+        let (x, y) = cut(&t, &get(n), w);
+        Series::dashed(label, x, y)
+    };
+    let mut panels = vec![
+        lines(
+            "FE angles (left), noise vs unperturbed (dashed)",
+            "deg",
+            vec![
+                s("Hp", "Hp_FE_l"),
+                s("Kn", "Kn_FE_l"),
+                s("An", "An_FE_l"),
+                d("Hp unpert.", "Hp_FE_l.unperturbed"),
+                d("Kn unpert.", "Kn_FE_l.unperturbed"),
+                d("An unpert.", "An_FE_l.unperturbed"),
+            ],
+        ),
+        lines(
+            "torque errors τ^err (left)",
+            "N m",
+            vec![
+                s("Hp", "tau_err.Hp_FE_l"),
+                s("Kn", "tau_err.Kn_FE_l"),
+                s("An", "tau_err.An_FE_l"),
+            ],
+        ),
+        lines(
+            "Hp stimulations",
+            "u",
+            vec![s("Hp Fx", "u.Hp_Fx_l"), s("Hp Ex", "u.Hp_Ex_l")],
+        ),
+    ];
+    if let Some(n) = note_if_short(noise, 30.0) {
+        panels.push(Panel::Note {
+            title: "note".into(),
+            text: n,
+        });
+    }
+    let mut m = Metrics::default();
+    put_common(&mut m, noise, "");
+    let ws = span(stance, 10.0, 30.0);
+    let w_common = (w.0.max(ws.0), w.1.min(ws.1));
+    let hp_n = window(&trace, "Hp_FE_l", w_common.0, w_common.1).1;
+    let hp_s = window(&trace, "Hp_FE_l.unperturbed", w_common.0, w_common.1).1;
+    m.put("hp_angle_rms_diff_deg", rms_difference(&hp_n, &hp_s));
+    m.put(
+        "tau_err_rms_hp_nm",
+        rms(&window(&noise.result.trace, "tau_err.Hp_FE_l", w.0, w.1).1),
+    );
+    m.put(
+        "tau_err_rms_hp_nm_unperturbed",
+        rms(&window(&stance.result.trace, "tau_err.Hp_FE_l", ws.0, ws.1).1),
+    );
+    let title = format!("Fig. 6 — stance with stimulation noise ({})", ending(noise));
+    Figure {
+        name: "fig6".into(),
+        svg: render(&title, &panels, 3).unwrap_or_default(),
+        data: trace,
+        metrics: m,
+        endings: vec![ending(noise), ending(stance)],
+    }
+}
+
+/// The ζ^θ values of Fig. 7 with their metric suffixes.
+pub const COCONTRACTION: [(&str, &str, f64); 3] = [
+    ("cocontraction-m005", "_m005", -0.05),
+    ("stance", "_0", 0.0),
+    ("cocontraction-p02", "_p02", 0.2),
+];
+
+/// Fig. 7, joint co-contraction: three columns ζ^θ = −0.05, 0, 0.2 (runs in that order).
+#[must_use]
+pub fn fig7(runs: &[&ScenarioRun; 3]) -> Figure {
+    let t = runs[1].result.trace.time.clone();
+    let mut data = Vec::new();
+    for (r, (_, suf, _)) in runs.iter().zip(COCONTRACTION) {
+        data.push((format!("An_FE_l{suf}"), "deg", deg(col(r, "q.An_FE_l"))));
+        for mt in ["Hp_Fx_l", "Hp_Ex_l"] {
+            data.push((format!("u.{mt}{suf}"), "-", col(r, &format!("u.{mt}"))));
+            data.push((
+                format!("f_mtu.{mt}{suf}"),
+                "N",
+                col(r, &format!("f_mtu.{mt}")),
+            ));
+        }
+    }
+    let longest = runs
+        .iter()
+        .map(|r| r.result.trace.time.clone())
+        .max_by_key(Vec::len)
+        .unwrap_or(t);
+    // Columns of runs that ended earlier are padded with NaN to the longest run.
+    let n = longest.len();
+    for c in &mut data {
+        c.2.resize(n, f64::NAN);
+    }
+    let trace = data_trace(&longest, data);
+    let mut panels = Vec::new();
+    let mut m = Metrics::default();
+    let mut rows: Vec<Vec<Panel>> = vec![Vec::new(), Vec::new(), Vec::new()];
+    for (r, (_, suf, z)) in runs.iter().zip(COCONTRACTION) {
+        let w = span(r, 10.0, 30.0);
+        let get = |nm: &str| trace.column(nm).unwrap_or_default();
+        let s = |label: &str, nm: &str| {
+            let (x, y) = cut(&longest, &get(nm), w);
+            Series::new(label, x, y)
+        };
+        rows[0].push(lines(
+            &format!("ζ^θ = {z}: An FE angle (left)"),
+            "deg",
+            vec![s("An", &format!("An_FE_l{suf}"))],
+        ));
+        rows[1].push(lines(
+            &format!("ζ^θ = {z}: Hp stimulations"),
+            "u",
+            vec![
+                s("Hp Fx", &format!("u.Hp_Fx_l{suf}")),
+                s("Hp Ex", &format!("u.Hp_Ex_l{suf}")),
+            ],
+        ));
+        rows[2].push(lines(
+            &format!("ζ^θ = {z}: Hp MTU forces"),
+            "N",
+            vec![
+                s("Hp Fx", &format!("f_mtu.Hp_Fx_l{suf}")),
+                s("Hp Ex", &format!("f_mtu.Hp_Ex_l{suf}")),
+            ],
+        ));
+        put_common(&mut m, r, suf);
+        let wv = |nm: &str| window(&trace, nm, w.0, w.1).1;
+        m.put(
+            format!("stim_hp_fx_mean{suf}"),
+            mean(&wv(&format!("u.Hp_Fx_l{suf}"))),
+        );
+        m.put(
+            format!("stim_hp_ex_mean{suf}"),
+            mean(&wv(&format!("u.Hp_Ex_l{suf}"))),
+        );
+        m.put(
+            format!("an_fe_mean_deg{suf}"),
+            mean(&wv(&format!("An_FE_l{suf}"))),
+        );
+    }
+    for row in rows {
+        panels.extend(row);
+    }
+    let endings: Vec<String> = runs.iter().map(|r| ending(r)).collect();
+    Figure {
+        name: "fig7".into(),
+        svg: render(
+            "Fig. 7 — joint co-contraction ζ^θ = −0.05 / 0 / 0.2",
+            &panels,
+            3,
+        )
+        .unwrap_or_default(),
+        data: trace,
+        metrics: m,
+        endings,
+    }
+}
+
+/// The squat plan of a scenario's model (its `[controller.squat]`), if any.
+#[must_use]
+pub fn squat_plan(s: &Scenario) -> Option<SquatPlan> {
+    let q = s.model.controller.as_ref()?.squat.as_ref()?;
+    Some(SquatPlan {
+        t_start: q.t_start,
+        phase_duration: q.phase_duration,
+        ankle_amplitude: q.ankle_amplitude_deg.to_radians(),
+        shank_thigh_ratio: q.shank_length / q.thigh_length,
+        k_factor: q.k_factor,
+    })
+}
+
+/// The left-leg MTUs and DoFs of the J^λθ heat maps.
+pub const LEFT_LEG_MTUS: [&str; 8] = [
+    "Hp_AA_Fx_l",
+    "Hp_AA_Ex_l",
+    "Hp_Fx_l",
+    "Hp_Ex_l",
+    "Kn_Fx_l",
+    "Kn_Ex_l",
+    "An_Fx_l",
+    "An_Ex_l",
+];
+/// The left-leg DoFs of the heat maps.
+pub const LEFT_LEG_DOFS: [&str; 4] = ["Hp_AA_l", "Hp_FE_l", "Kn_FE_l", "An_FE_l"];
+
+/// Fig. 8, slow and fast squats; `dofs`/`mtus` are the controller's names (for the heat maps).
+#[must_use]
+pub fn fig8(slow: &ScenarioRun, fast: &ScenarioRun, dofs: &[String], mtus: &[String]) -> Figure {
+    let mut panels = Vec::new();
+    let mut m = Metrics::default();
+    let longest = if slow.result.trace.len() >= fast.result.trace.len() {
+        slow.result.trace.time.clone()
+    } else {
+        fast.result.trace.time.clone()
+    };
+    let mut data = Vec::new();
+    for (r, suf) in [(slow, "_slow"), (fast, "_fast")] {
+        let t = &r.result.trace.time;
+        let plan = squat_plan(&r.scenario);
+        let ankle0 = (-5.0f64).to_radians();
+        let nominal: Vec<[f64; 3]> = t
+            .iter()
+            .map(|&tt| plan.map_or([f64::NAN; 3], |p| p.nominal(tt, ankle0)))
+            .collect();
+        let mut angle = Vec::new();
+        for (i, j) in ["Hp", "Kn", "An"].iter().enumerate() {
+            let th = deg(col(r, &format!("q.{j}_FE_l")));
+            let nom: Vec<f64> = nominal.iter().map(|n| n[i].to_degrees()).collect();
+            let err: Vec<f64> = th.iter().zip(&nom).map(|(a, b)| a - b).collect();
+            m.put(
+                format!("angle_rms_err_{}_deg{suf}", j.to_lowercase()),
+                rms(&err),
+            );
+            angle.push(Series::new(format!("{j}"), t.clone(), th.clone()));
+            angle.push(Series::dashed(
+                format!("{j} nominal"),
+                t.clone(),
+                nom.clone(),
+            ));
+            data.push((format!("{j}_FE_l{suf}"), "deg", th));
+            data.push((format!("{j}_FE_l.nominal{suf}"), "deg", nom));
+        }
+        let hip = col(r, "hip.x");
+        let h0 = hip.first().copied().unwrap_or(f64::NAN);
+        m.put(
+            format!("hip_x_drift_max_m{suf}"),
+            hip.iter().map(|x| (x - h0).abs()).fold(0.0, f64::max),
+        );
+        put_common(&mut m, r, suf);
+        panels.push(lines(
+            &format!("{}: FE angles (left) and nominal ramps", r.scenario.name),
+            "deg",
+            angle,
+        ));
+        let mut forces = Vec::new();
+        for mt in ["Hp_Fx_l", "Kn_Fx_l", "An_Fx_l"] {
+            let f = col(r, &format!("f_mtu.{mt}"));
+            forces.push(Series::new(mt.replace("_l", ""), t.clone(), f.clone()));
+            data.push((format!("f_mtu.{mt}{suf}"), "N", f));
+        }
+        panels.push(lines(
+            &format!("{}: flexor forces (left)", r.scenario.name),
+            "N",
+            forces,
+        ));
+    }
+    let n = longest.len();
+    for c in &mut data {
+        c.2.resize(n, f64::NAN);
+    }
+    // Heat maps of the left leg's J^λθ at 5, 17.5, 25 s of the slow squat.
+    let rows: Vec<usize> = LEFT_LEG_MTUS
+        .iter()
+        .filter_map(|n| mtus.iter().position(|m| m == n))
+        .collect();
+    let cols: Vec<usize> = LEFT_LEG_DOFS
+        .iter()
+        .filter_map(|n| dofs.iter().position(|d| d == n))
+        .collect();
+    let mut range: f64 = 0.0;
+    for s in &slow.result.snapshots {
+        for &i in &rows {
+            for &j in &cols {
+                range = range.max(s.j_lambda_theta[(i, j)].abs());
+            }
+        }
+    }
+    for &ts in &[5.0, 17.5, 25.0] {
+        match slow
+            .result
+            .snapshots
+            .iter()
+            .find(|s| (s.t - ts).abs() < 1e-9)
+        {
+            Some(s) => {
+                let values: Vec<f64> = rows
+                    .iter()
+                    .flat_map(|&i| cols.iter().map(move |&j| (i, j)))
+                    .map(|(i, j)| s.j_lambda_theta[(i, j)])
+                    .collect();
+                for (k, &i) in rows.iter().enumerate() {
+                    for (l, &j) in cols.iter().enumerate() {
+                        m.put(
+                            format!("j_lambda_theta_t{ts}.{}.{}", mtus[i], dofs[j]),
+                            values[k * cols.len() + l],
+                        );
+                    }
+                }
+                panels.push(Panel::Heat {
+                    title: format!("J^λθ left leg, t = {ts} s [m/rad]"),
+                    rows: rows.iter().map(|&i| mtus[i].clone()).collect(),
+                    cols: cols.iter().map(|&j| dofs[j].clone()).collect(),
+                    values,
+                    range,
+                });
+            }
+            None => panels.push(Panel::Note {
+                title: format!("J^λθ left leg, t = {ts} s"),
+                text: format!("{} ended before t = {ts} s", slow.scenario.name),
+            }),
+        }
+    }
+    let trace = data_trace(&longest, data);
+    let endings = vec![ending(slow), ending(fast)];
+    Figure {
+        name: "fig8".into(),
+        svg: render("Fig. 8 — slow and fast squat", &panels, 2).unwrap_or_default(),
+        data: trace,
+        metrics: m,
+        endings,
+    }
+}
+
+/// The paper's value of a metric (`golden/paper.toml`, table `[figN]`), if it reports one.
+#[must_use]
+pub fn paper_value(fig: &str, key: &str) -> Option<f64> {
+    let t: toml::Table = toml::from_str(PAPER_TOML).ok()?;
+    t.get(fig)?.get(key)?.as_float()
+}
+
+/// The comparison table (Markdown): metric, synmove, paper, golden.
+#[must_use]
+pub fn compare(fig: &Figure, golden: Option<&Metrics>) -> String {
+    let fmt = |v: Option<f64>| match v {
+        Some(x) if x.is_finite() => format!("{x:.4}"),
+        Some(_) => "—".to_string(),
+        None => String::new(),
+    };
+    let mut s = format!(
+        "# {} — synmove against the paper and the golden values\n\n",
+        fig.name
+    );
+    for e in &fig.endings {
+        let _ = writeln!(s, "- {e}");
+    }
+    s.push_str("\n| metric | synmove | paper | golden |\n|---|---|---|---|\n");
+    for (k, v) in &fig.metrics.0 {
+        if k.starts_with("j_lambda_theta") {
+            continue;
+        }
+        let _ = writeln!(
+            s,
+            "| {k} | {} | {} | {} |",
+            fmt(Some(*v)),
+            fmt(paper_value(&fig.name, k)),
+            fmt(golden.and_then(|g| g.get(k)))
+        );
+    }
+    s
+}
+
+/// Writes `figN.svg`, `figN.csv`, `figN-metrics.json` and `figN-compare.md` into `dir`.
+///
+/// # Errors
+/// The I/O error of the first file that cannot be written.
+pub fn write_figure(dir: &Path, fig: &Figure, golden: Option<&Metrics>) -> std::io::Result<String> {
+    let md = compare(fig, golden);
+    write_atomic(&dir.join(format!("{}.svg", fig.name)), fig.svg.as_bytes())?;
+    write_atomic(
+        &dir.join(format!("{}.csv", fig.name)),
+        fig.data.to_csv().as_bytes(),
+    )?;
+    write_atomic(
+        &dir.join(format!("{}-metrics.json", fig.name)),
+        fig.metrics.to_json().as_bytes(),
+    )?;
+    write_atomic(&dir.join(format!("{}-compare.md", fig.name)), md.as_bytes())?;
+    Ok(md)
+}
+
+/// The controller's DoF and MTU names of a run's model (the axes of J^λθ).
+///
+/// # Errors
+/// A [`SimError`] when the model's closed loop cannot be built.
+pub fn controller_names(r: &ScenarioRun) -> Result<(Vec<String>, Vec<String>), SimError> {
+    let (sys, _) = crate::sim::ClosedLoop::new(&r.scenario.model, None)?;
+    let l = sys.controller.layout();
+    Ok((l.dof_names.clone(), l.mtu_names.clone()))
+}
