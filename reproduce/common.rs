@@ -13,12 +13,14 @@ pub struct Args {
     pub out: PathBuf,
     pub duration: Option<f64>,
     pub sets: Vec<String>,
+    pub bless: bool,
 }
 
 pub fn args() -> Result<Args> {
     let mut out = PathBuf::from("target/reproduce");
     let mut duration = None;
     let mut sets = Vec::new();
+    let mut bless = false;
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -28,19 +30,25 @@ pub fn args() -> Result<Args> {
                 duration = Some(v.parse().with_context(|| format!("--duration {v}"))?);
             }
             "--set" => sets.push(it.next().context("--set needs key=value")?),
+            "--bless" => bless = true,
             "-h" | "--help" => {
                 println!(
-                    "options: --out DIR (default target/reproduce), --duration S, --set key=value"
+                    "options: --out DIR (default target/reproduce), --duration S, --set key=value, \
+                     --bless (rewrite golden/figN.csv and golden/figN-metrics.json)"
                 );
                 std::process::exit(0);
             }
             other => anyhow::bail!("unknown argument `{other}` (try --help)"),
         }
     }
+    if bless && (duration.is_some() || !sets.is_empty()) {
+        anyhow::bail!("--bless pins the scenarios as they are: no --duration or --set with it");
+    }
     Ok(Args {
         out,
         duration,
         sets,
+        bless,
     })
 }
 
@@ -62,12 +70,18 @@ pub fn run(name: &str, a: &Args) -> Result<ScenarioRun> {
 }
 
 pub fn finish(fig: &Figure, a: &Args) -> Result<()> {
-    let golden_path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("golden")
-        .join(format!("{}-metrics.json", fig.name));
+    let golden_path = golden_dir().join(format!("{}-metrics.json", fig.name));
     let golden = std::fs::read_to_string(&golden_path)
         .ok()
         .and_then(|t| Metrics::from_json(&t).ok());
+    if a.bless {
+        synmove::report::paper::bless(&golden_dir(), fig)
+            .with_context(|| format!("blessing {}", fig.name))?;
+        println!(
+            "blessed golden/{0}.csv and golden/{0}-metrics.json",
+            fig.name
+        );
+    }
     let md = write_figure(&a.out, fig, golden.as_ref())
         .with_context(|| format!("writing {} into {}", fig.name, a.out.display()))?;
     println!("{md}");
@@ -77,4 +91,8 @@ pub fn finish(fig: &Figure, a: &Args) -> Result<()> {
         a.out.display()
     );
     Ok(())
+}
+
+fn golden_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("golden")
 }

@@ -764,3 +764,71 @@ pub fn controller_names(r: &ScenarioRun) -> Result<(Vec<String>, Vec<String>), S
     let l = sys.controller.layout();
     Ok((l.dof_names.clone(), l.mtu_names.clone()))
 }
+
+/// Rewrites the golden files of a figure (`<dir>/figN.csv`, `<dir>/figN-metrics.json`). Only on
+/// purpose: `reproduce-figN --bless` or `SYNMOVE_BLESS=1 cargo test --release --test sim`.
+///
+/// # Errors
+/// The I/O error of a file that cannot be written.
+pub fn bless(dir: &Path, fig: &Figure) -> std::io::Result<()> {
+    write_atomic(
+        &dir.join(format!("{}.csv", fig.name)),
+        fig.data.to_csv().as_bytes(),
+    )?;
+    write_atomic(
+        &dir.join(format!("{}-metrics.json", fig.name)),
+        fig.metrics.to_json().as_bytes(),
+    )
+}
+
+/// Compares a figure's data with a golden trace, column by column: RMS and maximum of the
+/// difference against `rms_tol`·s and `max_tol`·s, with s = max(max |golden|, floor) the
+/// column's scale. Returns one message per failing column (empty: all within tolerance).
+#[must_use]
+pub fn compare_traces(
+    got: &Trace,
+    golden: &Trace,
+    rms_tol: f64,
+    max_tol: f64,
+    floor: f64,
+) -> Vec<String> {
+    let mut bad = Vec::new();
+    if got.len() != golden.len() {
+        bad.push(format!(
+            "{} samples, golden has {}",
+            got.len(),
+            golden.len()
+        ));
+    }
+    for c in &golden.columns {
+        let Some(a) = got.column(&c.name) else {
+            bad.push(format!("column {} missing", c.name));
+            continue;
+        };
+        let b = golden.column(&c.name).unwrap_or_default();
+        let n = a.len().min(b.len());
+        let scale = b[..n]
+            .iter()
+            .filter(|x| x.is_finite())
+            .fold(floor, |m, x| m.max(x.abs()));
+        let mut sum = 0.0;
+        let mut worst: f64 = 0.0;
+        for i in 0..n {
+            let d = match (a[i].is_finite(), b[i].is_finite()) {
+                (true, true) => a[i] - b[i],
+                (false, false) => 0.0,
+                _ => f64::INFINITY,
+            };
+            sum += d * d;
+            worst = worst.max(d.abs());
+        }
+        let r = if n > 0 { (sum / n as f64).sqrt() } else { 0.0 };
+        if !(r <= rms_tol * scale && worst <= max_tol * scale) {
+            bad.push(format!(
+                "column {}: RMS difference {r:.3e}, max {worst:.3e} (scale {scale:.3e})",
+                c.name
+            ));
+        }
+    }
+    bad
+}

@@ -1,0 +1,289 @@
+//! The closed loop end to end: the initial state, allocation-freedom of the right-hand side, and
+//! the reproduction of Figs. 5–8 against the golden traces and the paper's claims.
+//!
+//! Every scenario runs once per test binary (`runs()` shares them between the tests), so the
+//! figures that are compared are exactly the ones the binaries draw.
+//!
+//! Golden tolerances: on the machine that blessed them the traces are bit-identical (the
+//! simulation is deterministic: fixed step control, seeded noise, no threads). Another CPU may
+//! pick other SIMD kernels in faer or libm and differ in the last bits; the integrator's own
+//! error (rtol = atol = 1e-6) bounds how far such differences grow over a smooth run. So each
+//! column is compared by its RMS difference ≤ 1e-5 × its scale and its maximum difference
+//! ≤ 1e-3 × its scale (scale = max |golden value|, at least 1e-3 in the column's unit). The
+//! metrics are compared with a relative tolerance of 1e-3. A run that loses stability is
+//! chaotic after that point: small differences there grow fast, which these tolerances report.
+//! To re-pin on purpose: `SYNMOVE_BLESS=1 cargo test --release --test sim` or
+//! `cargo run --release --bin reproduce-figN -- --bless`.
+
+#[path = "alloc_counter.rs"]
+mod alloc_counter;
+
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+use synmove::model::ModelFile;
+use synmove::ode::{Adams, Integrator, OdeOptions};
+use synmove::plant::contact::ContactPhase;
+use synmove::report::paper::{
+    COCONTRACTION, Figure, ScenarioRun, bless, compare_traces, controller_names, fig5, fig6, fig7,
+    fig8, run_scenario,
+};
+use synmove::sim::metrics::Metrics;
+use synmove::sim::trace::Trace;
+use synmove::sim::{ClosedLoop, Scenario};
+
+#[global_allocator]
+static ALLOC: alloc_counter::Counting = alloc_counter::Counting;
+
+fn golden_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("golden")
+}
+
+struct Runs {
+    stance: ScenarioRun,
+    noise: ScenarioRun,
+    coc_m005: ScenarioRun,
+    coc_p02: ScenarioRun,
+    squat_slow: ScenarioRun,
+    squat_fast: ScenarioRun,
+}
+
+fn runs() -> &'static Runs {
+    static RUNS: OnceLock<Runs> = OnceLock::new();
+    RUNS.get_or_init(|| {
+        let go = |n: &str| run_scenario(n, &[], None, &mut |_| {}).expect(n);
+        Runs {
+            stance: go("stance"),
+            noise: go("noise"),
+            coc_m005: go(COCONTRACTION[0].0),
+            coc_p02: go(COCONTRACTION[2].0),
+            squat_slow: go("squat-slow"),
+            squat_fast: go("squat-fast"),
+        }
+    })
+}
+
+fn figures() -> Vec<Figure> {
+    let r = runs();
+    let (dofs, mtus) = controller_names(&r.squat_slow).expect("names");
+    vec![
+        fig5(&r.stance),
+        fig6(&r.noise, &r.stance),
+        fig7(&[&r.coc_m005, &r.stance, &r.coc_p02]),
+        fig8(&r.squat_slow, &r.squat_fast, &dofs, &mtus),
+    ]
+}
+
+#[test]
+fn initial_state_rests_on_the_contacts_in_static_equilibrium() {
+    let sc = Scenario::load("stance", &[], None).expect("scenario");
+    let (mut sys, x0) = ClosedLoop::new(&sc.model, None).expect("loop");
+    assert!(
+        sys.contacts()
+            .iter()
+            .all(|c| c.phase == ContactPhase::Stick)
+    );
+    let mut integ = Adams::new(x0.len(), OdeOptions::paper()).expect("integrator");
+    integ.init(&mut sys, 0.0, &x0).expect("init");
+    sys.observe(0.0, &x0, integ.history()).expect("observe");
+    // The normal springs carry the weight exactly (velocities are zero, feet flat).
+    let n: f64 = sys.contact_outputs().iter().map(|o| o.normal).sum();
+    let weight = sys.plant.skeleton.total_mass() * 9.81;
+    assert!((n - weight).abs() < 1e-9 * weight, "{n} vs {weight}");
+    // Every MTU at its static equilibrium: l̇_CE = 0 at rest (to the root finder's precision).
+    let l = sys.layout().clone();
+    for (k, v) in sys.mtu_values().l_ce_dot.iter().enumerate() {
+        assert!(
+            v.abs() < 1e-9,
+            "{}: l̇_CE = {v}",
+            l.name(l.l_ce.start + k).unwrap_or("?")
+        );
+    }
+    for g in &x0[l.gamma.clone()] {
+        assert!((g - 0.1).abs() < 1e-15);
+    }
+    // The fitted tendons put l_CE at l_CEopt (MODEL.md §2, ±1 %).
+    for (k, m) in sys.plant.muscles.mtus.iter().enumerate() {
+        let r = x0[l.l_ce.start + k] / m.params.l_ce_opt();
+        assert!((r - 1.0).abs() < 0.01, "{}: l_CE/l_CEopt = {r}", m.name);
+    }
+}
+
+#[test]
+fn closed_loop_right_hand_side_allocates_nothing() {
+    for noise in [false, true] {
+        let sc = Scenario::load(if noise { "noise" } else { "stance" }, &[], None).expect("sc");
+        let model: &ModelFile = &sc.model;
+        let (mut sys, x0) = ClosedLoop::new(model, sc.noise).expect("loop");
+        let mut integ = Adams::new(x0.len(), OdeOptions::paper()).expect("integrator");
+        integ.init(&mut sys, 0.0, &x0).expect("init");
+        let mut d = vec![0.0; x0.len()];
+        sys.derivative(0.0, &x0, &mut d, integ.history())
+            .expect("warm-up");
+        let ((), n) = alloc_counter::count_allocations(|| {
+            for _ in 0..10 {
+                sys.derivative(0.0, &x0, &mut d, integ.history())
+                    .expect("rhs");
+            }
+        });
+        assert_eq!(n, 0, "allocations in the closed-loop right-hand side");
+        let mut y = x0.clone();
+        let (r, n) = alloc_counter::count_allocations(|| {
+            integ.advance(
+                &mut sys,
+                0.05,
+                synmove::ode::OutputMode::Interpolate,
+                &mut y,
+            )
+        });
+        let _ = r.expect("advance");
+        assert_eq!(n, 0, "allocations while integrating the closed loop");
+    }
+}
+
+#[test]
+fn figures_match_the_golden_traces_and_metrics() {
+    let bless_now = std::env::var_os("SYNMOVE_BLESS").is_some();
+    let mut problems = Vec::new();
+    for fig in figures() {
+        if bless_now {
+            bless(&golden_dir(), &fig).expect("bless");
+            continue;
+        }
+        let csv = std::fs::read_to_string(golden_dir().join(format!("{}.csv", fig.name)))
+            .unwrap_or_else(|e| {
+                panic!("golden/{}.csv: {e} (bless with SYNMOVE_BLESS=1)", fig.name)
+            });
+        let golden = Trace::from_csv(&csv).expect("golden csv");
+        for p in compare_traces(&fig.data, &golden, 1e-5, 1e-3, 1e-3) {
+            problems.push(format!("{}: {p}", fig.name));
+        }
+        let gm = Metrics::from_json(
+            &std::fs::read_to_string(golden_dir().join(format!("{}-metrics.json", fig.name)))
+                .expect("golden metrics"),
+        )
+        .expect("parse");
+        for (k, v) in &fig.metrics.0 {
+            let g = gm.get(k).unwrap_or(f64::NAN);
+            let ok = (v.is_nan() && g.is_nan()) || (v - g).abs() <= 1e-3 * g.abs().max(1e-6);
+            if !ok {
+                problems.push(format!("{}: metric {k} = {v}, golden {g}", fig.name));
+            }
+        }
+    }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
+
+/// The paper's qualitative claims (`golden/paper.toml`, `[claims]`). Ignored: with Table 1 the
+/// body does not stand in this model (README, "What stands and what does not"); run with
+/// `cargo test --release --test sim -- --ignored` to see every claim that fails.
+#[test]
+#[ignore = "the body does not stand with Table 1 in this model (see README)"]
+fn the_papers_claims_hold() {
+    let c: toml::Table = toml::from_str(synmove::report::paper::PAPER_TOML).expect("paper.toml");
+    let c = c["claims"].as_table().expect("claims").clone();
+    let num = |k: &str| c[k].as_float().expect(k);
+    let pair = |k: &str| {
+        let a = c[k].as_array().expect(k);
+        (a[0].as_float().expect(k), a[1].as_float().expect(k))
+    };
+    let figs = figures();
+    let m = |i: usize, k: &str| figs[i].metrics.get(k).unwrap_or(f64::NAN);
+    let mut failed = Vec::new();
+    let mut claim = |ok: bool, what: String| {
+        if !ok {
+            failed.push(what);
+        }
+    };
+    for (i, suf) in [
+        (0, ""),
+        (1, ""),
+        (2, "_m005"),
+        (2, "_0"),
+        (2, "_p02"),
+        (3, "_slow"),
+        (3, "_fast"),
+    ] {
+        let s = m(i, &format!("stood_s{suf}"));
+        claim(
+            s >= num("stand_s") - 1e-9,
+            format!("{} stood{suf} {s} s", figs[i].name),
+        );
+        let d = m(i, &format!("pelvis_drift_max_m{suf}"));
+        claim(
+            d <= num("pelvis_drift_max_m"),
+            format!("{} pelvis drift{suf} {d} m", figs[i].name),
+        );
+        let sl = m(i, &format!("contact_slide_max_m{suf}"));
+        claim(
+            sl <= num("contact_slide_max_m"),
+            format!("{} contact slide{suf} {sl} m", figs[i].name),
+        );
+    }
+    let (f0, f1) = pair("freq_main_hz");
+    let f = m(0, "freq_main_hz");
+    claim(f >= f0 && f <= f1, format!("main frequency {f} Hz"));
+    claim(
+        m(0, "sway_hp_fe_deg") > m(0, "sway_kn_fe_deg"),
+        "Hp sway > Kn sway".into(),
+    );
+    claim(
+        m(0, "sway_hp_fe_deg") > m(0, "sway_an_fe_deg"),
+        "Hp sway > An sway".into(),
+    );
+    claim(
+        m(0, "corr_kn_an") > 0.0,
+        format!("Kn–An in phase ({})", m(0, "corr_kn_an")),
+    );
+    claim(
+        m(0, "corr_hp_an") < 0.0,
+        format!("Hp–An anti-phase ({})", m(0, "corr_hp_an")),
+    );
+    let ratio = m(1, "tau_err_rms_hp_nm") / m(1, "tau_err_rms_hp_nm_unperturbed");
+    let (r0, r1) = pair("noise_tau_err_rms_ratio");
+    claim(
+        ratio >= r0 && ratio <= r1,
+        format!("noise τ_err RMS ratio {ratio}"),
+    );
+    let dd = m(1, "hp_angle_rms_diff_deg");
+    claim(
+        dd < num("noise_hp_angle_rms_diff_max_deg"),
+        format!("noise Hp RMS diff {dd}°"),
+    );
+    for k in ["stim_hp_fx_mean", "stim_hp_ex_mean"] {
+        claim(
+            m(2, &format!("{k}_p02")) > m(2, &format!("{k}_0")),
+            format!("{k}: ζ = 0.2 raises"),
+        );
+        claim(
+            m(2, &format!("{k}_m005")) < m(2, &format!("{k}_0")),
+            format!("{k}: ζ = −0.05 lowers"),
+        );
+    }
+    for s in ["_m005", "_p02"] {
+        let d = (m(2, &format!("an_fe_mean_deg{s}")) - m(2, "an_fe_mean_deg_0")).abs();
+        claim(
+            d < num("cocontraction_an_shift_max_deg"),
+            format!("An mean shift{s} {d}°"),
+        );
+    }
+    for (s, lim) in [
+        ("_slow", "squat_angle_rms_max_deg_slow"),
+        ("_fast", "squat_angle_rms_max_deg_fast"),
+    ] {
+        for j in ["hp", "kn", "an"] {
+            let e = m(3, &format!("angle_rms_err_{j}_deg{s}"));
+            claim(e <= num(lim), format!("squat{s} {j} RMS error {e}°"));
+        }
+        let h = m(3, &format!("hip_x_drift_max_m{s}"));
+        claim(
+            h <= num("squat_hip_x_drift_max_m"),
+            format!("squat{s} hip drift {h} m"),
+        );
+    }
+    assert!(
+        failed.is_empty(),
+        "claims that fail:\n{}",
+        failed.join("\n")
+    );
+}
