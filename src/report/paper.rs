@@ -206,11 +206,11 @@ fn data_trace(time: &[f64], cols: Vec<(String, &str, Vec<f64>)>) -> Trace {
         .unwrap_or(0)
         .min(time.len());
     let mut row = vec![0.0; cols.len()];
-    for i in 0..n {
+    for (i, &ti) in time.iter().enumerate().take(n) {
         for (o, c) in row.iter_mut().zip(&cols) {
             *o = c.2[i];
         }
-        t.push(time[i], &row);
+        t.push(ti, &row);
     }
     t
 }
@@ -598,7 +598,7 @@ pub fn fig8(slow: &ScenarioRun, fast: &ScenarioRun, dofs: &[String], mtus: &[Str
                 format!("angle_rms_err_{}_deg{suf}", j.to_lowercase()),
                 rms(&err),
             );
-            angle.push(Series::new(format!("{j}"), t.clone(), th.clone()));
+            angle.push(Series::new(j.to_string(), t.clone(), th.clone()));
             angle.push(Series::dashed(
                 format!("{j} nominal"),
                 t.clone(),

@@ -4,7 +4,7 @@
 //! - [`system`]: [`ClosedLoop`], the ODE system (state layout, initial state, events);
 //! - [`layout`]: [`SimLayout`], the named state vector;
 //! - [`scenario`]: scenario files (TOML) with `key.path=value` overrides of the model;
-//! - [`run`]: the integration loop with the recorder and the fall detector;
+//! - [`mod@run`]: the integration loop with the recorder and the fall detector;
 //! - [`trace`]: recorded signals ([`Trace`]) and their CSV form;
 //! - [`metrics`]: the numbers the figures report.
 
