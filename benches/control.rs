@@ -125,5 +125,51 @@ fn bench(c: &mut Criterion) {
     run("controller evaluation, zeta_theta != 0, full K (85)", &cfg);
 }
 
-criterion_group!(benches, bench);
+/// The same on the human model itself, at the paper's initial posture (the signals of one
+/// plant stage of the closed loop), with ζ^θ = 0 as in the stance run and with ζ^θ = 0.2 on
+/// the leg DoFs (the co-contraction scenario: null space computed); and, for scale, the whole
+/// closed-loop right-hand side.
+fn bench_dhm(c: &mut Criterion) {
+    use synmove::model::{ModelFile, ModelSource};
+    use synmove::ode::{Adams, Integrator, OdeOptions};
+    use synmove::sim::system::ClosedLoop;
+    let stance = ModelFile::default_dhm().expect("default model");
+    let mut text = synmove::model::DEFAULT_DHM.to_string();
+    for leg in ["Hp_FE", "Hp_AA", "Kn_FE", "An_FE"] {
+        for side in ["l", "r"] {
+            let key = format!("name = \"{leg}_{side}\"\n");
+            let pos = text
+                .match_indices(&key)
+                .map(|(i, _)| i)
+                .find(|&i| text[..i].ends_with("[[controller.dof]]\n"))
+                .expect("controller entry");
+            text.insert_str(pos + key.len(), "zeta_theta = 0.2\n");
+        }
+    }
+    let coc = ModelFile::load(&ModelSource::new("coc", text)).expect("valid");
+    for (label, file) in [("ζ^θ = 0", &stance), ("ζ^θ = 0.2 on the legs", &coc)] {
+        let (mut sys, y0) = ClosedLoop::new(file, None).expect("closed loop");
+        let mut ode = Adams::new(y0.len(), OdeOptions::paper()).expect("options");
+        ode.init(&mut sys, 0.0, &y0).expect("plant stage at t = 0");
+        c.bench_function(&format!("controller on the DHM, {label}"), |b| {
+            b.iter(|| {
+                sys.run_controller(black_box(0.0), black_box(&y0))
+                    .expect("evaluates")
+            });
+        });
+        let mut dydt = vec![0.0; y0.len()];
+        c.bench_function(
+            &format!("closed-loop right-hand side on the DHM, {label}"),
+            |b| {
+                b.iter(|| {
+                    sys.derivative(0.0, black_box(&y0), &mut dydt, ode.history())
+                        .expect("evaluates");
+                    dydt[0]
+                });
+            },
+        );
+    }
+}
+
+criterion_group!(benches, bench, bench_dhm);
 criterion_main!(benches);

@@ -572,31 +572,16 @@ impl ClosedLoop {
         Ok(())
     }
 
-    /// The whole right-hand side `(t, y) => dydt`; errors as values.
-    fn evaluate(
-        &mut self,
-        t: f64,
-        y: &[f64],
-        dydt: &mut [f64],
-        history: &History,
-    ) -> Result<(), SimError> {
-        self.sense(t, y, history)?;
+    /// The controller stage alone: `(sensed signals of the last plant stage, controller states
+    /// in y) => (u, ż)`. [`ClosedLoop::observe`] (or a right-hand-side evaluation) must have run
+    /// the plant stage at the same `(t, y)` first. Public for benchmarks of the controller on the
+    /// human model.
+    ///
+    /// # Errors
+    /// The controller's error, with the time.
+    pub fn run_controller(&mut self, t: f64, y: &[f64]) -> Result<(), SimError> {
         let l = &self.layout;
-        let (q, qd) = (&y[l.q.clone()], &y[l.qd.clone()]);
-        let plant = &self.plant;
         let ws = &mut self.ws;
-
-        // Generalised forces T = τ_MTU + τ_lmt + τ_bsh + Σ Jᵀ f_contact.
-        ws.tau_q.copy_from_slice(&ws.tau_mtu_q);
-        plant.passive.add_torques(q, qd, &mut ws.tau_q);
-        plant.add_contact_forces(
-            &self.data,
-            &self.contacts,
-            &mut ws.contact_out,
-            &mut ws.tau_q,
-        );
-
-        // Controller: sensed signals => u, ż (14).
         let inputs = ControlInputs {
             t,
             states: &y[l.ctrl.clone()],
@@ -623,7 +608,38 @@ impl ClosedLoop {
             .map_err(|e| SimError::Control {
                 t,
                 message: e.to_string(),
-            })?;
+            })
+    }
+
+    /// The whole right-hand side `(t, y) => dydt`; errors as values.
+    fn evaluate(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        dydt: &mut [f64],
+        history: &History,
+    ) -> Result<(), SimError> {
+        self.sense(t, y, history)?;
+        let l = &self.layout;
+        let (q, qd) = (&y[l.q.clone()], &y[l.qd.clone()]);
+        let plant = &self.plant;
+        let ws = &mut self.ws;
+
+        // Generalised forces T = τ_MTU + τ_lmt + τ_bsh + Σ Jᵀ f_contact.
+        ws.tau_q.copy_from_slice(&ws.tau_mtu_q);
+        plant.passive.add_torques(q, qd, &mut ws.tau_q);
+        plant.add_contact_forces(
+            &self.data,
+            &self.contacts,
+            &mut ws.contact_out,
+            &mut ws.tau_q,
+        );
+
+        // Controller: sensed signals => u, ż (14).
+        self.run_controller(t, y)?;
+        let l = &self.layout;
+        let plant = &self.plant;
+        let ws = &mut self.ws;
 
         // Noise (44), then activation dynamics (56).
         let act = &plant.muscles.activation;
