@@ -334,6 +334,16 @@ pub struct Delays {
 }
 
 impl Delays {
+    /// The longest delay \[s\] (0 when all are zero).
+    #[must_use]
+    pub fn max(&self) -> f64 {
+        self.lambda
+            .iter()
+            .chain(&self.theta)
+            .chain(&self.tau)
+            .fold(0.0, |m, &d| m.max(d))
+    }
+
     /// Whether every delay is zero (the caller may then pass undelayed signals everywhere).
     #[must_use]
     pub fn all_zero(&self) -> bool {

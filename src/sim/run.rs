@@ -67,6 +67,14 @@ impl Default for RunOptions {
     }
 }
 
+/// The integrator options of a run: the requested ones, with the history long enough for the
+/// controller's sensor delays.
+fn ode_options(opts: &RunOptions, sys: &ClosedLoop) -> OdeOptions {
+    let mut ode = opts.ode.clone();
+    ode.history_steps = ode.history_steps.max(sys.history_steps_needed(ode.h_max));
+    ode
+}
+
 /// A fall: when it was detected and what fell.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Fall {
@@ -391,11 +399,11 @@ pub fn run(
 ) -> Result<RunResult, SimError> {
     match opts.method {
         Method::Adams => {
-            let mut integ = Adams::new(sys.layout().len(), opts.ode.clone())?;
+            let mut integ = Adams::new(sys.layout().len(), ode_options(opts, &sys))?;
             run_with(&mut integ, sys, x0, opts, progress)
         }
         Method::DormandPrince => {
-            let mut integ = DormandPrince::new(sys.layout().len(), opts.ode.clone())?;
+            let mut integ = DormandPrince::new(sys.layout().len(), ode_options(opts, &sys))?;
             run_with(&mut integ, sys, x0, opts, progress)
         }
     }

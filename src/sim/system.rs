@@ -572,6 +572,20 @@ impl ClosedLoop {
         Ok(())
     }
 
+    /// How many past steps the integrator's history must keep for the controller's sensor
+    /// delays, at maximum step `h_max` \[s\]: the longest delay covered at a mean step of a
+    /// quarter of `h_max`, plus 256 steps for the short steps after event restarts; 0 without
+    /// delays. Should the steps still be shorter, the read is reported as an underrun error
+    /// with its time, never answered silently.
+    #[must_use]
+    pub fn history_steps_needed(&self, h_max: f64) -> usize {
+        let d = self.controller.delays().max();
+        if d <= 0.0 || !h_max.is_finite() || h_max <= 0.0 {
+            return 0;
+        }
+        (4.0 * d / h_max).ceil() as usize + 256
+    }
+
     /// The controller stage alone: `(sensed signals of the last plant stage, controller states
     /// in y) => (u, ż)`. [`ClosedLoop::observe`] (or a right-hand-side evaluation) must have run
     /// the plant stage at the same `(t, y)` first. Public for benchmarks of the controller on the
