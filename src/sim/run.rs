@@ -399,11 +399,11 @@ pub fn run(
 ) -> Result<RunResult, SimError> {
     match opts.method {
         Method::Adams => {
-            let mut integ = Adams::new(sys.layout().len(), ode_options(opts, &sys))?;
+            let mut integ = Adams::new(sys.layout().len(), ode_options(opts, sys))?;
             run_with(&mut integ, sys, x0, opts, progress)
         }
         Method::DormandPrince => {
-            let mut integ = DormandPrince::new(sys.layout().len(), ode_options(opts, &sys))?;
+            let mut integ = DormandPrince::new(sys.layout().len(), ode_options(opts, sys))?;
             run_with(&mut integ, sys, x0, opts, progress)
         }
     }
