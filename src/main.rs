@@ -55,6 +55,9 @@ enum Command {
     Curves(CurvesArgs),
     /// Simulate a scenario (built-in name or TOML file): trace.csv, metrics.json, overview.svg.
     Run(RunArgs),
+    /// Linear stability of a scenario's closed loop at its initial state: the fastest-growing
+    /// eigenvalues of ∂f/∂y and the states that carry them.
+    Stability(StabilityArgs),
 }
 
 #[derive(Args)]
@@ -75,6 +78,21 @@ struct RunArgs {
     /// Output directory (default `target/run/<scenario name>`).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct StabilityArgs {
+    /// A built-in scenario or a scenario file.
+    scenario: String,
+    /// A model file replacing the scenario's model.
+    #[arg(long, value_name = "FILE")]
+    model: Option<PathBuf>,
+    /// Override a scenario or model value (as for `run`); repeat for more.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// How many modes to list.
+    #[arg(long, default_value_t = 8)]
+    modes: usize,
 }
 
 #[derive(Args)]
@@ -204,6 +222,12 @@ fn run(command: Command) -> Result<()> {
         Command::Draw(args) => draw_cmd(&args),
         Command::Curves(args) => cmd_curves(&args),
         Command::Run(args) => cmd_run(&args),
+        Command::Stability(args) => cli::stability::stability(
+            &args.scenario,
+            &args.sets,
+            args.model.as_deref(),
+            args.modes,
+        ),
     }
 }
 

@@ -263,3 +263,22 @@ fn fit_tendons_reproduces_the_default_model_and_writes_a_loadable_file() {
     let o = synmove(&["model", "fit-tendons", "--u-ref", "1.5"]);
     assert_clean_failure(&o, &["--u-ref"]);
 }
+
+#[test]
+fn stability_lists_the_fastest_growing_modes_with_their_states() {
+    let o = synmove(&["stability", "stance", "--modes", "3"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("unstable mode(s) at t = 0"), "{out}");
+    // Three mode lines after the two header lines, each naming states.
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines.len(), 5, "{out}");
+    assert!(
+        lines[2..]
+            .iter()
+            .all(|l| l.contains("ctrl.") || l.contains("q")),
+        "{out}"
+    );
+    let o = synmove(&["stability", "no-such-scenario"]);
+    assert_clean_failure(&o, &["no-such-scenario"]);
+}

@@ -1,3 +1,4 @@
 //! Subcommand implementations of the `synmove` binary.
 
 pub mod muscles;
+pub mod stability;

@@ -12,6 +12,7 @@ pub mod layout;
 pub mod metrics;
 pub mod run;
 pub mod scenario;
+pub mod stability;
 pub mod system;
 pub mod trace;
 

@@ -1,0 +1,108 @@
+//! Linear stability of an ODE system at a state: the Jacobian ∂f/∂y by central differences and
+//! its eigenvalues, each with the state components that dominate its eigenvector.
+//!
+//! `(system, t, y) => (J = ∂f/∂y, modes sorted by growth rate)`. Used on the closed loop at its
+//! initial state, this says which loop makes a posture unstable and how fast (an eigenvalue
+//! with real part σ > 0 grows as e^{σt}), before any simulation: the tool for deciding what in
+//! a model or a gain set is wrong. The discrete state (contact phases) is held fixed, so the
+//! result describes the dynamics between events.
+
+use nalgebra::DMatrix;
+
+use crate::ode::{History, OdeSystem};
+
+/// One eigenvalue of the linearised system and the components that carry its mode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mode {
+    /// Real part: growth rate \[1/s\] (> 0: unstable).
+    pub growth_rate: f64,
+    /// Imaginary part: angular frequency \[rad/s\] (≥ 0 listed once per complex pair).
+    pub angular_frequency: f64,
+    /// The largest eigenvector components, as (state index, magnitude relative to the largest).
+    pub dominant: Vec<(usize, f64)>,
+}
+
+/// What can go wrong.
+#[derive(Debug, thiserror::Error)]
+pub enum StabilityError {
+    /// The eigenvalue solver did not converge.
+    #[error("the eigenvalue decomposition failed: {0}")]
+    Eigen(String),
+    /// The Jacobian has a non-finite entry (the right-hand side is not finite near `y`).
+    #[error("the Jacobian has a non-finite entry in column {column}")]
+    NonFinite {
+        /// The state component whose perturbation gave it.
+        column: usize,
+    },
+}
+
+/// ∂f/∂y at `(t, y)` by central differences with steps `rel_step·(1 + |y_i|)`: truncation
+/// O(h²·f'''), rounding O(ε·|f|/h); `rel_step` ≈ 1e-7 balances them for f of moderate size.
+///
+/// # Errors
+/// [`StabilityError::NonFinite`] when a perturbed evaluation is not finite.
+pub fn linearise<S: OdeSystem + ?Sized>(
+    sys: &mut S,
+    t: f64,
+    y: &[f64],
+    history: &History,
+    rel_step: f64,
+) -> Result<DMatrix<f64>, StabilityError> {
+    let n = y.len();
+    let mut j = DMatrix::zeros(n, n);
+    let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+    let mut yy = y.to_vec();
+    for c in 0..n {
+        let h = rel_step * (1.0 + y[c].abs());
+        yy[c] = y[c] + h;
+        sys.rhs(t, &yy, &mut fp, history);
+        yy[c] = y[c] - h;
+        sys.rhs(t, &yy, &mut fm, history);
+        yy[c] = y[c];
+        for r in 0..n {
+            let d = (fp[r] - fm[r]) / (2.0 * h);
+            if !d.is_finite() {
+                return Err(StabilityError::NonFinite { column: c });
+            }
+            j[(r, c)] = d;
+        }
+    }
+    // Leave the system evaluated at y itself.
+    sys.rhs(t, y, &mut fp, history);
+    Ok(j)
+}
+
+/// The eigenvalues of `j`, fastest-growing first, complex pairs listed once (with ω ≥ 0); for
+/// each the `top` largest eigenvector components.
+///
+/// # Errors
+/// [`StabilityError::Eigen`] when the decomposition fails.
+pub fn modes(j: &DMatrix<f64>, top: usize) -> Result<Vec<Mode>, StabilityError> {
+    let n = j.nrows();
+    let m = faer::Mat::<f64>::from_fn(n, n, |r, c| j[(r, c)]);
+    let eig = m
+        .eigen()
+        .map_err(|e| StabilityError::Eigen(format!("{e:?}")))?;
+    let (s, u) = (eig.S(), eig.U());
+    let mut out: Vec<Mode> = (0..n)
+        .filter(|&i| s[i].im >= 0.0)
+        .map(|i| {
+            let mut comp: Vec<(usize, f64)> = (0..n)
+                .map(|r| (r, (u[(r, i)].re.powi(2) + u[(r, i)].im.powi(2)).sqrt()))
+                .collect();
+            comp.sort_by(|a, b| b.1.total_cmp(&a.1));
+            let largest = comp.first().map_or(1.0, |c| c.1.max(f64::MIN_POSITIVE));
+            comp.truncate(top);
+            for c in &mut comp {
+                c.1 /= largest;
+            }
+            Mode {
+                growth_rate: s[i].re,
+                angular_frequency: s[i].im,
+                dominant: comp,
+            }
+        })
+        .collect();
+    out.sort_by(|a, b| b.growth_rate.total_cmp(&a.growth_rate));
+    Ok(out)
+}
