@@ -130,23 +130,19 @@ fn bench(c: &mut Criterion) {
 /// the leg DoFs (the co-contraction scenario: null space computed); and, for scale, the whole
 /// closed-loop right-hand side.
 fn bench_dhm(c: &mut Criterion) {
-    use synmove::model::{ModelFile, ModelSource};
+    use synmove::model::ModelFile;
     use synmove::ode::{Adams, Integrator, OdeOptions};
     use synmove::sim::system::ClosedLoop;
     let stance = ModelFile::default_dhm().expect("default model");
-    let mut text = synmove::model::DEFAULT_DHM.to_string();
-    for leg in ["Hp_FE", "Hp_AA", "Kn_FE", "An_FE"] {
-        for side in ["l", "r"] {
-            let key = format!("name = \"{leg}_{side}\"\n");
-            let pos = text
-                .match_indices(&key)
-                .map(|(i, _)| i)
-                .find(|&i| text[..i].ends_with("[[controller.dof]]\n"))
-                .expect("controller entry");
-            text.insert_str(pos + key.len(), "zeta_theta = 0.2\n");
-        }
-    }
-    let coc = ModelFile::load(&ModelSource::new("coc", text)).expect("valid");
+    let sets: Vec<_> = ["Hp_FE", "Hp_AA", "Kn_FE", "An_FE"]
+        .iter()
+        .flat_map(|leg| {
+            ["l", "r"].map(|side| format!("controller.dof[{leg}_{side}].zeta_theta=0.2"))
+        })
+        .map(|s| synmove::sim::scenario::split_set(&s).expect("key=value"))
+        .collect();
+    let coc = synmove::sim::scenario::apply_model_overrides(&ModelFile::default_source(), &sets)
+        .expect("valid");
     for (label, file) in [("ζ^θ = 0", &stance), ("ζ^θ = 0.2 on the legs", &coc)] {
         let (mut sys, y0) = ClosedLoop::new(file, None).expect("closed loop");
         let mut ode = Adams::new(y0.len(), OdeOptions::paper()).expect("options");

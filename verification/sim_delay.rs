@@ -1,23 +1,20 @@
 //! Sensor delays in the closed loop: with δ_θ ≠ 0 on a DoF, the angle the controller senses is
 //! the integrator's history of that angle δ_θ earlier (Eq. 15), not the current one.
 
-use synmove::model::{ModelFile, ModelSource};
+use synmove::model::ModelFile;
 use synmove::ode::{Adams, Integrator, OdeOptions, OutputMode};
+use synmove::sim::scenario::{apply_model_overrides, split_set};
 use synmove::sim::system::ClosedLoop;
 
 #[test]
 fn delayed_angles_are_read_from_the_history() {
     let delay = 0.01;
-    // δ_θ = 10 ms on the left ankle's controller entry.
-    let key = "name = \"An_FE_l\"\n";
-    let mut text = synmove::model::DEFAULT_DHM.to_string();
-    let pos = text
-        .match_indices(key)
-        .map(|(i, _)| i)
-        .find(|&i| text[..i].ends_with("[[controller.dof]]\n"))
-        .expect("controller entry of An_FE_l");
-    text.insert_str(pos + key.len(), &format!("delay_theta = {delay}\n"));
-    let file = ModelFile::load(&ModelSource::new("delayed.toml", text)).expect("valid");
+    // δ_θ = 10 ms on the left ankle's controller entry, through the `--set` mechanism.
+    let file = apply_model_overrides(
+        &ModelFile::default_source(),
+        &[split_set(&format!("controller.dof[An_FE_l].delay_theta={delay}")).expect("key=value")],
+    )
+    .expect("valid");
     let (mut sys, y0) = ClosedLoop::new(&file, None).expect("closed loop");
     let opts = OdeOptions {
         history_steps: sys.history_steps_needed(1e-3),
