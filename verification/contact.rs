@@ -231,6 +231,8 @@ mu_c = 0.8
 kappa_phi = 200.0
 rho_phi = 20.0
 mu_c_phi = 99.0
+stick_margin = 0.5
+touchdown_depth = 1.0e-9
 "#;
 
 fn block() -> Mechanics {

@@ -37,6 +37,18 @@ pub struct ContactModelSpec {
     pub rho_phi: f64,
     /// Static torsional friction coefficient μ_cφ \[m\].
     pub mu_c_phi: f64,
+    /// Stick margin η [-], 0 ≤ η < 1: a contact sticks with a fresh anchor (at touch-down, on
+    /// re-seating after a slow stick → slip, or slip → stick) only while the fresh stick force,
+    /// its damping terms ρ∥·‖v∥‖ and ρ_φ·|ω⊥|, stays within (1 − η) of the static limits μ_c·N
+    /// and μ_cφ·N. Not in the paper (Fig. 10 has no margin, i.e. η = 0); η > 0 keeps a contact
+    /// that is unloading towards lift-off from re-seating without end (ARCHITECTURE.md,
+    /// "Contacts").
+    pub stick_margin: f64,
+    /// Touch-down depth ε \[m\] ≥ 0: a free point touches down when it is ε below the plane
+    /// (lift-off stays at the plane). Not in the paper (ε = 0); a band of ε keeps a point that
+    /// just lifted off from touching down again on the integrator's round-off, and vice versa
+    /// (ARCHITECTURE.md, "Foot–ground contacts").
+    pub touchdown_depth: f64,
 }
 
 impl ContactModelSpec {
@@ -58,9 +70,21 @@ impl ContactModelSpec {
             (self.mu_c, "mu_c", "static friction"),
             (self.rho_phi, "rho_phi", "torsional damping"),
             (self.mu_c_phi, "mu_c_phi", "static torsional friction"),
+            (self.touchdown_depth, "touchdown_depth", "touch-down depth"),
         ] {
             v.non_negative(value, base.key(key), what);
         }
+        v.check(
+            (0.0..1.0).contains(&self.stick_margin),
+            base.key("stick_margin"),
+            || {
+                format!(
+                    "stick margin {} is outside [0, 1): the fresh stick force must be allowed \
+                     some part of the static friction limit",
+                    self.stick_margin
+                )
+            },
+        );
         if self.mu.is_finite() && self.mu_c.is_finite() {
             v.check(self.mu_c >= self.mu, base.key("mu_c"), || {
                 format!(

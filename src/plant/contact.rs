@@ -29,15 +29,16 @@
 //!
 //! | phase | slot 0 | slot 1 | slot 2 |
 //! |---|---|---|---|
-//! | free | z (touch-down) | 1 | 1 |
+//! | free | z + ε (touch-down) | 1 | 1 |
 //! | stick | −z (lift-off) | μ_c·N − ‖f∥‖ (slip, 63) | μ_cφ·N − ‖τ⊥‖ (torsional slip, 63) |
-//! | slip | −z (lift-off) | ‖v∥‖ − v_c (stick) | ‖ω⊥‖ − ω_c (stick) |
+//! | slip | −z (lift-off) | max(‖v∥‖ − v_c, ‖ω⊥‖ − ω_c, ρ∥‖v∥‖ − (1 − η)μ_c·N, ρ_φ‖ω⊥‖ − (1 − η)μ_cφ·N) (stick) | 1 |
 //!
-//! Stick → slip is an *or* of its two criteria, slip → stick an *and* (Fig. 10): at a slip-side
-//! crossing the transition checks both velocity conditions. Touch-down enters slip, which is then
-//! immediately checked against the stick criteria (a slow touch-down sticks at the touch-down
-//! point). Lift-off resets the phase to free ("if there is no contact anymore, the stick–slip
-//! state is initialised to slip", i.e. it re-enters through slip at the next touch-down).
+//! Stick → slip is an *or* of its two criteria, slip → stick an *and* (Fig. 10), here one
+//! function for the whole conjunction: slow in both senses, and a fresh anchor holds. Touch-down
+//! enters slip, which is then immediately checked against the stick criteria (a slow touch-down
+//! sticks at the touch-down point). Lift-off resets the phase to free ("if there is no contact
+//! anymore, the stick–slip state is initialised to slip", i.e. it re-enters through slip at the
+//! next touch-down).
 //!
 //! **Re-seating.** When stick → slip happens while the point moves slower than v_c (and ω⊥ below
 //! ω_c), the slip → stick criteria already hold, and the decision scheme of Fig. 10 applied once
@@ -46,6 +47,17 @@
 //! μ_c·N moves the anchor by about μ_c·N/κ∥ per event. It also keeps slip away from
 //! ‖v∥‖ → 0, where the direction of the Coulomb force (65) is undefined. The number of
 //! transitions applied at one event is bounded (at most three), so no loop can run away.
+//!
+//! **Two bands the paper does not have** (`[contact_model]`, ARCHITECTURE.md "Foot–ground contacts").
+//! A fresh anchor holds only while its stick force — the damping terms ρ∥·v∥ and ρ_φ·ω⊥, the
+//! springs being relaxed — stays within (1 − η) of the static limits (`stick_margin` η). With
+//! η = 0 a contact unloading towards lift-off re-seats with its fresh stick force at the limit,
+//! and the next crossing follows within nanoseconds, without end (a Zeno sequence; the
+//! ζ^θ = −0.05 run stalled on one); with η > 0 the re-seats of one contact are at least
+//! η ρ∥ / ((1 − η) κ∥) apart, and below N ≈ ρ∥ v / ((1 − η) μ_c) the contact slips. A free point
+//! touches down ε below the plane (`touchdown_depth`): right after a lift-off it sits at z = 0,
+//! where the multistep interpolant, which meets a step's start only to within the local error,
+//! would make it touch down again at once.
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 
@@ -234,7 +246,7 @@ impl ContactState {
     pub fn event_values(&self, p: &ContactParams, kin: &ContactKinematics, out: &mut [f64]) {
         match self.phase {
             ContactPhase::Free => {
-                out[0] = kin.p.z;
+                out[0] = kin.p.z + p.touchdown_depth;
                 out[1] = 1.0;
                 out[2] = 1.0;
             }
@@ -247,10 +259,29 @@ impl ContactState {
             }
             ContactPhase::Slip => {
                 out[0] = -kin.p.z;
-                out[1] = kin.v.xy().norm() - p.v_c;
-                out[2] = kin.omega.z.abs() - p.omega_c;
+                out[1] = Self::stick_value(p, kin);
+                out[2] = 1.0;
             }
         }
+    }
+
+    /// The slip-phase function that is ≤ 0 exactly when the contact may stick with a fresh
+    /// anchor at `kin`: the largest of ‖v∥‖ − v_c, |ω⊥| − ω_c (the velocity criteria of Fig. 10,
+    /// an *and*), ρ∥·‖v∥‖ − (1 − η)·μ_c·N and ρ_φ·|ω⊥| − (1 − η)·μ_cφ·N (the fresh stick force,
+    /// its damping terms only since the springs start relaxed, inside the static limits with
+    /// the margin η). For a loaded contact the last two are far below zero and the function is
+    /// the paper's criterion. One function for the whole conjunction: two separate ones would
+    /// let the one already satisfied sit at zero (a torsional term ρ_φ·|ω⊥| at N = 0, ω⊥ ≈ 0)
+    /// and fire on the integrator's round-off while the other keeps the contact slipping.
+    fn stick_value(p: &ContactParams, kin: &ContactKinematics) -> f64 {
+        let n = normal_force(p, kin.p.z, kin.v.z);
+        let keep = 1.0 - p.stick_margin;
+        let speed = kin.v.xy().norm();
+        let spin = kin.omega.z.abs();
+        (speed - p.v_c)
+            .max(spin - p.omega_c)
+            .max(p.rho_t * speed - keep * p.mu_c * n)
+            .max(p.rho_phi * spin - keep * p.mu_c_phi * n)
     }
 
     /// The transition that a crossing of event `slot` stands for in the current phase, or `None`
@@ -262,19 +293,15 @@ impl ContactState {
             (ContactPhase::Free, _) => None,
             (_, 0) => Some(Transition::LiftOff),
             (ContactPhase::Stick, 1 | 2) => Some(Transition::StickToSlip),
-            (ContactPhase::Slip, 1 | 2) => Some(Transition::SlipToStick),
+            (ContactPhase::Slip, 1) => Some(Transition::SlipToStick),
             _ => None,
         }
     }
 
-    fn stick_criteria_hold(p: &ContactParams, kin: &ContactKinematics) -> bool {
-        kin.v.xy().norm() < p.v_c && kin.omega.z.abs() < p.omega_c
-    }
-
-    fn slip_criteria_hold(&self, p: &ContactParams, kin: &ContactKinematics) -> bool {
-        let n = normal_force(p, kin.p.z, kin.v.z);
-        let (ft, tau) = self.stick_force(p, kin);
-        ft.norm() > p.mu_c * n || tau.abs() > p.mu_c_phi * n
+    /// Whether a fresh anchor at `kin` sticks: [`Self::stick_value`] ≤ 0 (at a located slip →
+    /// stick event it is, since the event is reported after the crossing).
+    fn fresh_stick_holds(p: &ContactParams, kin: &ContactKinematics) -> bool {
+        Self::stick_value(p, kin) <= 0.0
     }
 
     fn stick_here(&mut self, kin: &ContactKinematics) {
@@ -295,26 +322,23 @@ impl ContactState {
             None => return false,
             Some(Transition::TouchDown) => {
                 self.phase = ContactPhase::Slip;
-                if Self::stick_criteria_hold(p, kin) {
+                if Self::fresh_stick_holds(p, kin) {
                     self.stick_here(kin);
                 }
             }
             Some(Transition::LiftOff) => *self = Self::free(),
             Some(Transition::StickToSlip) => {
                 self.phase = ContactPhase::Slip;
-                if Self::stick_criteria_hold(p, kin) {
+                if Self::fresh_stick_holds(p, kin) {
                     // Re-seat: stick again with a relaxed spring at the current point.
                     self.stick_here(kin);
                 }
             }
             Some(Transition::SlipToStick) => {
-                if Self::stick_criteria_hold(p, kin) {
+                // Slow enough, and a fresh anchor's damping force (the springs start relaxed)
+                // within the margin of the static limits; otherwise the contact slips on.
+                if Self::fresh_stick_holds(p, kin) {
                     self.stick_here(kin);
-                    // A fresh anchor leaves only the damping terms; if even these exceed the
-                    // static limit (a nearly unloaded contact), the contact slips.
-                    if self.slip_criteria_hold(p, kin) {
-                        self.phase = ContactPhase::Slip;
-                    }
                 }
             }
         }
@@ -361,6 +385,8 @@ mod tests {
             kappa_phi: 200.0,
             rho_phi: 20.0,
             mu_c_phi: 99.0,
+            stick_margin: 0.5,
+            touchdown_depth: 1e-9,
         }
     }
 
@@ -402,7 +428,9 @@ mod tests {
     fn slow_touch_down_sticks_at_the_touch_down_point() {
         let p = table2();
         let mut s = ContactState::free();
-        let k = kin([0.1, 0.2, 0.0], [0.0005, 0.0, -0.1]);
+        // Touch-down is located ε below the plane, where the approach speed already loads
+        // the contact (N = κ⊥ ε + ρ⊥⁰¹ ḋ ≈ 10 N), so a fresh anchor holds.
+        let k = kin([0.1, 0.2, -p.touchdown_depth], [0.0005, 0.0, -0.1]);
         assert!(s.transition(&p, &k, 0));
         assert_eq!(s.phase, ContactPhase::Stick);
         assert_eq!(s.anchor, Vector2::new(0.1, 0.2));
@@ -488,7 +516,8 @@ mod tests {
         assert!(g[2] > 0.0);
         s.event_values(&p2, &turned(1.01 * xi_lim), &mut g);
         assert!(g[2] < 0.0);
-        // Slip → stick on the angular velocity: slot 2 crosses zero at ω_c.
+        // Slip → stick on the angular velocity: the slip phase's one stick function (slot 1)
+        // crosses zero at ω_c when the point does not slide; slot 2 is idle in slip.
         let slip = ContactState {
             phase: ContactPhase::Slip,
             ..s
@@ -498,9 +527,11 @@ mod tests {
             ..kin([0.0, 0.0, -0.002], [0.0; 3])
         };
         slip.event_values(&p, &spinning(1.01 * p.omega_c), &mut g);
+        assert!(g[1] > 0.0);
         assert!(g[2] > 0.0);
         slip.event_values(&p, &spinning(0.99 * p.omega_c), &mut g);
-        assert!(g[2] < 0.0);
+        assert!(g[1] < 0.0);
+        assert!(g[2] > 0.0);
     }
 
     #[test]
@@ -516,6 +547,115 @@ mod tests {
         assert_eq!(s.phase, ContactPhase::Stick);
         assert_eq!(s.anchor, Vector2::new(0.004, 0.0));
         assert!(s.output(&p, &k).force.xy().norm() < p.mu_c * p.kappa_n * 0.002);
+    }
+
+    #[test]
+    fn a_nearly_unloaded_contact_slips_instead_of_reseating() {
+        // N = κ⊥ d with d = 1e-7 m: 0.01 N, static limit μ_c N = 0.008 N; a fresh anchor keeps
+        // the damping force ρ∥ v = 0.005 N at v = 1e-4 m/s, more than (1 − η) μ_c N = 0.004 N.
+        let p = table2();
+        let k = kin([0.004, 0.0, -1e-7], [1e-4, 0.0, 0.0]);
+        let mut s = ContactState {
+            phase: ContactPhase::Stick,
+            anchor: Vector2::zeros(),
+            xi_anchor: 0.0,
+        };
+        assert!(s.transition(&p, &k, 1));
+        assert_eq!(s.phase, ContactPhase::Slip);
+        // It sticks again only once a fresh anchor holds with the margin: here after the normal
+        // force has grown (d = 1e-6 m: (1 − η) μ_c N = 0.04 N > 0.005 N).
+        let mut g = [0.0; EVENTS_PER_CONTACT];
+        s.event_values(&p, &k, &mut g);
+        assert!(g[1] > 0.0);
+        let loaded = kin([0.004, 0.0, -1e-6], [1e-4, 0.0, 0.0]);
+        s.event_values(&p, &loaded, &mut g);
+        assert!(g[1] < 0.0);
+        assert!(s.transition(&p, &loaded, 1));
+        assert_eq!(s.phase, ContactPhase::Stick);
+        // With η = 0 (Fig. 10 as printed) the same unloaded contact re-seats.
+        let p0 = ContactParams {
+            stick_margin: 0.0,
+            ..p
+        };
+        let mut s0 = ContactState {
+            phase: ContactPhase::Stick,
+            anchor: Vector2::zeros(),
+            xi_anchor: 0.0,
+        };
+        let barely = kin([0.004, 0.0, -1e-7], [0.5e-4, 0.0, 0.0]);
+        assert!(s0.transition(&p0, &barely, 1));
+        assert_eq!(s0.phase, ContactPhase::Stick);
+    }
+
+    /// Transitions of a stick that re-seats whenever its slot-1 function crosses zero, over
+    /// `span` seconds of a point that slides at `v` while its normal force stays at `n`: the
+    /// state a heel reached as it hovered at the edge of lift-off (N ≈ 0.006 N, v ≈ 9e-5 m/s).
+    /// Crossings are found by bisection to 1e-15 s; at most `cap` are counted.
+    fn reseats_while_hovering(p: &ContactParams, n: f64, v: f64, span: f64, cap: usize) -> usize {
+        let d = n / p.kappa_n;
+        let at = |t: f64| kin([v * t, 0.0, -d], [v, 0.0, 0.0]);
+        let g1 = |s: &ContactState, t: f64| {
+            let mut g = [0.0; EVENTS_PER_CONTACT];
+            s.event_values(p, &at(t), &mut g);
+            g[1]
+        };
+        let mut s = ContactState::stick_at(&at(0.0));
+        let (mut t, mut count) = (0.0, 0);
+        while count < cap {
+            // The stick spring loads linearly, so g1 falls monotonically: bisect for its zero.
+            let (mut lo, mut hi) = (t, span);
+            if g1(&s, hi) > 0.0 {
+                break;
+            }
+            while hi - lo > 1e-15 {
+                let mid = 0.5 * (lo + hi);
+                if g1(&s, mid) > 0.0 {
+                    lo = mid
+                } else {
+                    hi = mid
+                }
+            }
+            t = hi;
+            s.transition(p, &at(t), 1);
+            count += 1;
+            if s.phase != ContactPhase::Stick {
+                break;
+            }
+        }
+        count
+    }
+
+    #[test]
+    fn a_hovering_contact_does_not_reseat_without_end() {
+        let p = table2();
+        let v = 9e-5;
+        // μ_c N exceeds the fresh anchor's damping force ρ∥ v by 1e-8 N.
+        let n = (p.rho_t * v + 1e-8) / p.mu_c;
+        // Fig. 10 as printed: a re-seat every (μ_c N − ρ∥ v)/(κ∥ v) ≈ 2 ns, 500 in a microsecond.
+        let p0 = ContactParams {
+            stick_margin: 0.0,
+            ..p
+        };
+        assert!(reseats_while_hovering(&p0, n, v, 1e-6, 10_000) > 400);
+        // With the margin the first stick → slip does not re-seat: one transition.
+        assert_eq!(reseats_while_hovering(&p, n, v, 1e-6, 10_000), 1);
+    }
+
+    #[test]
+    fn touch_down_waits_for_the_depth_band_and_lift_off_does_not() {
+        let p = table2();
+        let eps = p.touchdown_depth;
+        let mut g = [0.0; EVENTS_PER_CONTACT];
+        let free = ContactState::free();
+        free.event_values(&p, &kin([0.0, 0.0, -0.5 * eps], [0.0; 3]), &mut g);
+        assert!(g[0] > 0.0);
+        free.event_values(&p, &kin([0.0, 0.0, -2.0 * eps], [0.0; 3]), &mut g);
+        assert!(g[0] < 0.0);
+        let stick = ContactState::stick_at(&kin([0.0, 0.0, -0.5 * eps], [0.0; 3]));
+        stick.event_values(&p, &kin([0.0, 0.0, -0.5 * eps], [0.0; 3]), &mut g);
+        assert!(g[0] > 0.0);
+        stick.event_values(&p, &kin([0.0, 0.0, 0.5 * eps], [0.0; 3]), &mut g);
+        assert!(g[0] < 0.0);
     }
 
     #[test]
