@@ -29,7 +29,10 @@ fn default_fragment_has_the_36_mtus_of_model_md() {
     assert_eq!(set.activation.varpi_opt, 4.45);
     assert_eq!(set.activation.nu, 3.0);
     let expect: &[(&str, f64, f64)] = &[
-        ("An_Ex_l", 3000.0, 0.05),
+        // MODEL.md's 0.05 m lengthened as its §2 prescribes when passive extensor force
+        // dominates the squat (dhm.toml, "Leg extensors").
+        ("An_Ex_l", 3000.0, 0.08),
+        ("An_Ex_r", 3000.0, 0.08),
         ("An_Fx_r", 3000.0, 0.07),
         ("Kn_Ex_r", 3000.0, 0.09),
         ("Kn_Fx_l", 3000.0, 0.10),
