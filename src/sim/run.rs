@@ -332,9 +332,17 @@ impl Probe {
     }
 
     /// The integrator's error `e`, with where the body was at the last step it accepted:
-    /// the pelvis's drop and the COM's antero-posterior error (the run has ended, so the
-    /// buffer allocated here costs nothing that matters).
-    fn at_failure<I: Integrator>(&self, sys: &mut ClosedLoop, integ: &I, e: OdeError) -> SimError {
+    /// the pelvis's drop and the COM's antero-posterior error, and the contact transitions
+    /// since the last output sample (`since`: its time and the count then) — a run that stalls
+    /// on a cascade of contact events says so (the run has ended, so the buffer allocated here
+    /// costs nothing that matters).
+    fn at_failure<I: Integrator>(
+        &self,
+        sys: &mut ClosedLoop,
+        integ: &I,
+        e: OdeError,
+        since: (f64, u64),
+    ) -> SimError {
         let mut y = vec![0.0; integ.dim()];
         let Ok(t) = integ.last_accepted(&mut y) else {
             return SimError::Ode(e);
@@ -344,15 +352,20 @@ impl Probe {
         }
         let z = sys.plant_data().skel.o_m_i[self.pelvis_joint].pos.z;
         let com_err = value(sys, self, &y, Source::ComErr);
-        SimError::OdeDuringRun {
-            t,
-            error: e,
-            state: format!(
-                "the pelvis was {:.3} m below its start and the COM {:+.3} m ahead of its set-point",
-                self.z0_pelvis - z,
-                com_err
-            ),
+        let mut state = format!(
+            "the pelvis was {:.3} m below its start and the COM {:+.3} m ahead of its set-point",
+            self.z0_pelvis - z,
+            com_err
+        );
+        let (t_out, before) = since;
+        let all = sys.contact_transitions();
+        if all > before {
+            state.push_str(&format!(
+                "; {} contact transitions since the output at t = {t_out} s ({all} in all)",
+                all - before
+            ));
         }
+        SimError::OdeDuringRun { t, error: e, state }
     }
 
     fn fall(&self, sys: &ClosedLoop, drop: f64) -> Option<String> {
@@ -540,12 +553,13 @@ fn run_with<I: Integrator>(
 
     let n_out = (opts.duration * opts.rate_hz).round() as u64;
     let mut t_end = 0.0;
+    let mut transitions_then = sys.contact_transitions();
     for i in 1..=n_out {
         let tout = i as f64 / opts.rate_hz;
         if let Err(e) = integ.advance(sys, tout, OutputMode::Interpolate, &mut y) {
             let err = match sys.take_fault() {
                 Some(f) => f,
-                None => probe.at_failure(sys, integ, e),
+                None => probe.at_failure(sys, integ, e, (t_end, transitions_then)),
             };
             return Ok(result(trace, snapshots, None, Some(err), t_end, integ, sys));
         }
@@ -553,6 +567,7 @@ fn run_with<I: Integrator>(
             return Ok(result(trace, snapshots, None, Some(e), t_end, integ, sys));
         }
         t_end = tout;
+        transitions_then = sys.contact_transitions();
         sample(tout, &y, sys, &mut trace);
         take_snapshot(tout, sys, &mut snapshots);
         progress(tout);
