@@ -51,8 +51,19 @@ pub fn stability(
                 bail!("the run did not reach t = {t} s: {err}");
             }
         }
-        sys.observe(t, &y, ode.history())
-            .context("evaluating the state at --at")?;
+    }
+    sys.observe(t, &y, ode.history())
+        .context("evaluating the state at --at")?;
+    // MTUs whose stimulation the controller drives past [0, 1]: clipped, they pass no feedback
+    // at this state, so the linearised loop runs without them.
+    let (mut at_zero, mut at_one) = (Vec::new(), Vec::new());
+    for (k, &u) in sys.controller.signals().u_unclipped.iter().enumerate() {
+        let name = sys.plant.muscles.mtus.get(k).map_or("?", |m| m.name.as_str());
+        if u <= 0.0 {
+            at_zero.push(name.to_string());
+        } else if u >= 1.0 {
+            at_one.push(name.to_string());
+        }
     }
     let j = linearise(&mut sys, t, &y, ode.history(), 1e-7)?;
     let scale: Vec<f64> = (0..y.len())
@@ -67,6 +78,22 @@ pub fn stability(
         sc.name,
         y0.len()
     );
+    if at_zero.is_empty() && at_one.is_empty() {
+        println!("no stimulation clipped at this state");
+    } else {
+        let list = |v: &[String], limit: &str| {
+            if v.is_empty() {
+                String::new()
+            } else {
+                format!(" at {limit}: {}", v.join(", "))
+            }
+        };
+        println!(
+            "stimulation clipped (no feedback through these MTUs in the linearisation){}{}",
+            list(&at_zero, "u = 0"),
+            list(&at_one, "u = 1")
+        );
+    }
     println!(
         "{:>10} {:>10} {:>9}  dominant states (relative weight{})",
         "σ [1/s]",
