@@ -346,6 +346,36 @@ impl Claims {
     }
 }
 
+/// Of Sect. 4.3's claims, those the ζ^θ = −0.05 run meets in this model: it runs 30 s without
+/// a fall and without any contact sliding more than 1 cm, lowers the mean Hp Fx and Ex
+/// stimulation against ζ^θ = 0 and moves the mean An angle by less than 1°. Its pelvis bound is
+/// not met (its sway takes the pelvis 7.6 cm from its start against paper.toml's 5 cm) and stays
+/// with the ignored test below, as do the ζ^θ = 0.2 claims.
+#[test]
+fn the_zeta_minus_005_run_keeps_its_cocontraction_claims() {
+    let c = Claims::new();
+    let mut failed = Vec::new();
+    let s = c.m(2, "stood_s_m005");
+    if !(s >= c.num("stand_s") - 1e-9) {
+        failed.push(format!("stood {s} s"));
+    }
+    let sl = c.m(2, "contact_slide_max_m_m005");
+    if !(sl <= c.num("contact_slide_max_m")) {
+        failed.push(format!("contact slide {sl} m"));
+    }
+    for k in ["stim_hp_fx_mean", "stim_hp_ex_mean"] {
+        let (m, z) = (c.m(2, &format!("{k}_m005")), c.m(2, &format!("{k}_0")));
+        if !(m < z) {
+            failed.push(format!("{k}: {m} at ζ = −0.05, not below {z}"));
+        }
+    }
+    let d = (c.m(2, "an_fe_mean_deg_m005") - c.m(2, "an_fe_mean_deg_0")).abs();
+    if !(d < c.num("cocontraction_an_shift_max_deg")) {
+        failed.push(format!("An mean shift {d}°"));
+    }
+    assert!(failed.is_empty(), "claims that fail:\n{}", failed.join("\n"));
+}
+
 /// Sect. 4.1's claims on quiet stance (`golden/paper.toml`): it stands 30 s with the pelvis
 /// within 5 cm and no contact sliding more than 1 cm, sways at 0.2–0.6 Hz, Hp more than Kn and
 /// An, Kn and An in phase, Hp in anti-phase.
@@ -360,10 +390,11 @@ fn the_papers_stance_claims_hold() {
 }
 
 /// The noise, co-contraction and squat claims. Ignored: in this model the noise run, the
-/// ζ^θ = −0.05 and 0.2 runs and both squats do not stand 30 s (README, "What stands and what does not");
+/// ζ^θ = 0.2 run and both squats do not stand 30 s, and the ζ^θ = −0.05 run's pelvis leaves its
+/// 5 cm (README, "What stands and what does not");
 /// `cargo test --release --test sim -- --ignored` lists every claim that fails.
 #[test]
-#[ignore = "noise, ζ^θ = −0.05 and 0.2 and the squats do not stand 30 s in this model (see README)"]
+#[ignore = "noise, ζ^θ = 0.2 and the squats do not stand 30 s, ζ^θ = −0.05 leaves the 5 cm (see README)"]
 fn the_papers_noise_cocontraction_and_squat_claims_hold() {
     let failed = Claims::new().rest();
     assert!(

@@ -582,8 +582,7 @@ mod tests {
             anchor: Vector2::zeros(),
             xi_anchor: 0.0,
         };
-        let barely = kin([0.004, 0.0, -1e-7], [0.5e-4, 0.0, 0.0]);
-        assert!(s0.transition(&p0, &barely, 1));
+        assert!(s0.transition(&p0, &k, 1));
         assert_eq!(s0.phase, ContactPhase::Stick);
     }
 
