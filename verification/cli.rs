@@ -270,11 +270,16 @@ fn stability_lists_the_fastest_growing_modes_with_their_states() {
     assert!(o.status.success(), "{}", stderr(&o));
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("unstable mode(s) at t = 0"), "{out}");
-    // Three mode lines after the two header lines, each naming states.
-    let lines: Vec<&str> = out.lines().collect();
-    assert_eq!(lines.len(), 5, "{out}");
+    // At the initial state of stance every stimulation is inside [0, 1].
     assert!(
-        lines[2..]
+        out.contains("no stimulation clipped at this state"),
+        "{out}"
+    );
+    // Three mode lines after the three header lines, each naming states.
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines.len(), 6, "{out}");
+    assert!(
+        lines[3..]
             .iter()
             .all(|l| l.contains("ctrl.") || l.contains("q")),
         "{out}"

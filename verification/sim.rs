@@ -243,15 +243,16 @@ impl Claims {
     fn m(&self, i: usize, k: &str) -> f64 {
         self.figs[i].metrics.get(k).unwrap_or(f64::NAN)
     }
-    /// Stands 30 s, pelvis drift and contact slide within bounds, for figure `i`'s run `suf`.
-    fn stands(&self, i: usize, suf: &str, failed: &mut Vec<String>) {
+    /// Stands 30 s, pelvis drift (unless `pelvis` is false) and contact slide within bounds,
+    /// for figure `i`'s run `suf`.
+    fn stands(&self, i: usize, suf: &str, pelvis: bool, failed: &mut Vec<String>) {
         let name = &self.figs[i].name;
         let s = self.m(i, &format!("stood_s{suf}"));
         if s.is_nan() || s < self.num("stand_s") - 1e-9 {
             failed.push(format!("{name} stood{suf} {s} s"));
         }
         let d = self.m(i, &format!("pelvis_drift_max_m{suf}"));
-        if d.is_nan() || d > self.num("pelvis_drift_max_m") {
+        if pelvis && (d.is_nan() || d > self.num("pelvis_drift_max_m")) {
             failed.push(format!("{name} pelvis drift{suf} {d} m"));
         }
         let sl = self.m(i, &format!("contact_slide_max_m{suf}"));
@@ -261,7 +262,7 @@ impl Claims {
     }
     fn stance(&self) -> Vec<String> {
         let mut failed = Vec::new();
-        self.stands(0, "", &mut failed);
+        self.stands(0, "", true, &mut failed);
         let mut claim = |ok: bool, what: String| {
             if !ok {
                 failed.push(what);
@@ -283,6 +284,33 @@ impl Claims {
         claim(c < 0.0, format!("Hp–An anti-phase ({c})"));
         failed
     }
+    /// Sect. 4.3 for the co-contraction run `suf`: its mean Hp Fx and Ex stimulations above
+    /// (`raises`) or below those of ζ^θ = 0, its mean An angle within the bound of them.
+    fn cocontraction(&self, suf: &str, raises: bool, failed: &mut Vec<String>) {
+        for k in ["stim_hp_fx_mean", "stim_hp_ex_mean"] {
+            let (v, zero) = (
+                self.m(2, &format!("{k}{suf}")),
+                self.m(2, &format!("{k}_0")),
+            );
+            let moved = if raises { v > zero } else { v < zero };
+            if !moved {
+                let verb = if raises { "raises" } else { "lowers" };
+                failed.push(format!("{k}{suf}: {v} against {zero} at ζ = 0, {verb} not"));
+            }
+        }
+        let d = (self.m(2, &format!("an_fe_mean_deg{suf}")) - self.m(2, "an_fe_mean_deg_0")).abs();
+        if d.is_nan() || d >= self.num("cocontraction_an_shift_max_deg") {
+            failed.push(format!("An mean shift{suf} {d}°"));
+        }
+    }
+    /// What the ζ^θ = −0.05 run meets: stands 30 s without a sliding contact, and its
+    /// co-contraction claims; not its pelvis bound.
+    fn m005_kept(&self) -> Vec<String> {
+        let mut failed = Vec::new();
+        self.stands(2, "_m005", false, &mut failed);
+        self.cocontraction("_m005", false, &mut failed);
+        failed
+    }
     fn rest(&self) -> Vec<String> {
         let mut failed = Vec::new();
         for (i, suf) in [
@@ -292,8 +320,10 @@ impl Claims {
             (3, "_slow"),
             (3, "_fast"),
         ] {
-            self.stands(i, suf, &mut failed);
+            self.stands(i, suf, true, &mut failed);
         }
+        self.cocontraction("_p02", true, &mut failed);
+        self.cocontraction("_m005", false, &mut failed);
         let mut claim = |ok: bool, what: String| {
             if !ok {
                 failed.push(what);
@@ -310,24 +340,6 @@ impl Claims {
             dd < self.num("noise_hp_angle_rms_diff_max_deg"),
             format!("noise Hp RMS diff {dd}°"),
         );
-        for k in ["stim_hp_fx_mean", "stim_hp_ex_mean"] {
-            claim(
-                self.m(2, &format!("{k}_p02")) > self.m(2, &format!("{k}_0")),
-                format!("{k}: ζ = 0.2 raises"),
-            );
-            claim(
-                self.m(2, &format!("{k}_m005")) < self.m(2, &format!("{k}_0")),
-                format!("{k}: ζ = −0.05 lowers"),
-            );
-        }
-        for s in ["_m005", "_p02"] {
-            let d =
-                (self.m(2, &format!("an_fe_mean_deg{s}")) - self.m(2, "an_fe_mean_deg_0")).abs();
-            claim(
-                d < self.num("cocontraction_an_shift_max_deg"),
-                format!("An mean shift{s} {d}°"),
-            );
-        }
         for (s, lim) in [
             ("_slow", "squat_angle_rms_max_deg_slow"),
             ("_fast", "squat_angle_rms_max_deg_fast"),
@@ -353,27 +365,12 @@ impl Claims {
 /// with the ignored test below, as do the ζ^θ = 0.2 claims.
 #[test]
 fn the_zeta_minus_005_run_keeps_its_cocontraction_claims() {
-    let c = Claims::new();
-    let mut failed = Vec::new();
-    let s = c.m(2, "stood_s_m005");
-    if !(s >= c.num("stand_s") - 1e-9) {
-        failed.push(format!("stood {s} s"));
-    }
-    let sl = c.m(2, "contact_slide_max_m_m005");
-    if !(sl <= c.num("contact_slide_max_m")) {
-        failed.push(format!("contact slide {sl} m"));
-    }
-    for k in ["stim_hp_fx_mean", "stim_hp_ex_mean"] {
-        let (m, z) = (c.m(2, &format!("{k}_m005")), c.m(2, &format!("{k}_0")));
-        if !(m < z) {
-            failed.push(format!("{k}: {m} at ζ = −0.05, not below {z}"));
-        }
-    }
-    let d = (c.m(2, "an_fe_mean_deg_m005") - c.m(2, "an_fe_mean_deg_0")).abs();
-    if !(d < c.num("cocontraction_an_shift_max_deg")) {
-        failed.push(format!("An mean shift {d}°"));
-    }
-    assert!(failed.is_empty(), "claims that fail:\n{}", failed.join("\n"));
+    let failed = Claims::new().m005_kept();
+    assert!(
+        failed.is_empty(),
+        "claims that fail:\n{}",
+        failed.join("\n")
+    );
 }
 
 /// Sect. 4.1's claims on quiet stance (`golden/paper.toml`): it stands 30 s with the pelvis

@@ -58,7 +58,12 @@ pub fn stability(
     // at this state, so the linearised loop runs without them.
     let (mut at_zero, mut at_one) = (Vec::new(), Vec::new());
     for (k, &u) in sys.controller.signals().u_unclipped.iter().enumerate() {
-        let name = sys.plant.muscles.mtus.get(k).map_or("?", |m| m.name.as_str());
+        let name = sys
+            .plant
+            .muscles
+            .mtus
+            .get(k)
+            .map_or("?", |m| m.name.as_str());
         if u <= 0.0 {
             at_zero.push(name.to_string());
         } else if u >= 1.0 {
