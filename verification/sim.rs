@@ -358,14 +358,8 @@ impl Claims {
     }
 }
 
-/// Of Sect. 4.3's claims, those the ζ^θ = −0.05 run meets in this model: it runs 30 s without
-/// a fall and without any contact sliding more than 1 cm, lowers the mean Hp Fx and Ex
-/// stimulation against ζ^θ = 0 and moves the mean An angle by less than 1°. Its pelvis bound is
-/// not met (its sway takes the pelvis 7.6 cm from its start against paper.toml's 5 cm) and stays
-/// with the ignored test below, as do the ζ^θ = 0.2 claims.
-#[test]
-fn the_zeta_minus_005_run_keeps_its_cocontraction_claims() {
-    let failed = Claims::new().m005_kept();
+/// Fails listing every claim in `failed`.
+fn assert_claims(failed: &[String]) {
     assert!(
         failed.is_empty(),
         "claims that fail:\n{}",
@@ -373,17 +367,22 @@ fn the_zeta_minus_005_run_keeps_its_cocontraction_claims() {
     );
 }
 
+/// Of Sect. 4.3's claims, those the ζ^θ = −0.05 run meets in this model: it runs 30 s without
+/// a fall and without any contact sliding more than 1 cm, lowers the mean Hp Fx and Ex
+/// stimulation against ζ^θ = 0 and moves the mean An angle by less than 1°. Its pelvis bound is
+/// not met (its sway takes the pelvis 7.6 cm from its start against paper.toml's 5 cm) and stays
+/// with the ignored test below, as do the ζ^θ = 0.2 claims.
+#[test]
+fn the_zeta_minus_005_run_keeps_its_cocontraction_claims() {
+    assert_claims(&Claims::new().m005_kept());
+}
+
 /// Sect. 4.1's claims on quiet stance (`golden/paper.toml`): it stands 30 s with the pelvis
 /// within 5 cm and no contact sliding more than 1 cm, sways at 0.2–0.6 Hz, Hp more than Kn and
 /// An, Kn and An in phase, Hp in anti-phase.
 #[test]
 fn the_papers_stance_claims_hold() {
-    let failed = Claims::new().stance();
-    assert!(
-        failed.is_empty(),
-        "claims that fail:\n{}",
-        failed.join("\n")
-    );
+    assert_claims(&Claims::new().stance());
 }
 
 /// The noise, co-contraction and squat claims. Ignored: in this model the noise run, the
@@ -393,12 +392,7 @@ fn the_papers_stance_claims_hold() {
 #[test]
 #[ignore = "noise, ζ^θ = 0.2 and the squats do not stand 30 s, ζ^θ = −0.05 leaves the 5 cm (see README)"]
 fn the_papers_noise_cocontraction_and_squat_claims_hold() {
-    let failed = Claims::new().rest();
-    assert!(
-        failed.is_empty(),
-        "claims that fail:\n{}",
-        failed.join("\n")
-    );
+    assert_claims(&Claims::new().rest());
 }
 
 /// A run the integrator cannot finish says where the body was at the last accepted step. The

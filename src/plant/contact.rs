@@ -555,11 +555,12 @@ mod tests {
         // the damping force ρ∥ v = 0.005 N at v = 1e-4 m/s, more than (1 − η) μ_c N = 0.004 N.
         let p = table2();
         let k = kin([0.004, 0.0, -1e-7], [1e-4, 0.0, 0.0]);
-        let mut s = ContactState {
+        let stuck = ContactState {
             phase: ContactPhase::Stick,
             anchor: Vector2::zeros(),
             xi_anchor: 0.0,
         };
+        let mut s = stuck;
         assert!(s.transition(&p, &k, 1));
         assert_eq!(s.phase, ContactPhase::Slip);
         // It sticks again only once a fresh anchor holds with the margin: here after the normal
@@ -577,11 +578,7 @@ mod tests {
             stick_margin: 0.0,
             ..p
         };
-        let mut s0 = ContactState {
-            phase: ContactPhase::Stick,
-            anchor: Vector2::zeros(),
-            xi_anchor: 0.0,
-        };
+        let mut s0 = stuck;
         assert!(s0.transition(&p0, &k, 1));
         assert_eq!(s0.phase, ContactPhase::Stick);
     }
