@@ -42,7 +42,7 @@ pub struct ContactModelSpec {
     /// its damping terms ρ∥·‖v∥‖ and ρ_φ·|ω⊥|, stays within (1 − η) of the static limits μ_c·N
     /// and μ_cφ·N. Not in the paper (Fig. 10 has no margin, i.e. η = 0); η > 0 keeps a contact
     /// that is unloading towards lift-off from re-seating without end (ARCHITECTURE.md,
-    /// "Contacts").
+    /// "Foot–ground contacts").
     pub stick_margin: f64,
     /// Touch-down depth ε \[m\] ≥ 0: a free point touches down when it is ε below the plane
     /// (lift-off stays at the plane). Not in the paper (ε = 0); a band of ε keeps a point that
