@@ -1,4 +1,5 @@
-//! Fig. 6 of Walter et al. (2021): stance with 100 Hz stimulation noise.
+//! Fig. 6 of Walter et al. (2021): stance with stimulation noise, redrawn after every tenth
+//! integration step as the paper says (`--set noise.redraw=period` for every 10 ms).
 //!
 //! `--set noise.…` overrides apply to the noise run only; every other override to both runs
 //! (the unperturbed stance is the comparison).

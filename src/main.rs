@@ -485,6 +485,7 @@ fn cmd_run(args: &RunArgs) -> Result<()> {
         "fall": result.fall.as_ref().map(|f| json!({"t_s": f.t, "what": f.what})),
         "error": result.error.as_ref().map(ToString::to_string),
         "time_events": result.stats.time_events,
+        "step_events": result.stats.step_events,
     });
     if let (Some(m), serde_json::Value::Object(s)) =
         (metrics.as_object_mut(), serde_json::to_value(&summary)?)

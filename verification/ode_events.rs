@@ -2,7 +2,7 @@
 
 use synmove::ode::{
     Adams, Direction, DormandPrince, Event, EventAction, History, Integrator, OdeOptions,
-    OdeSystem, Outcome, OutputMode,
+    OdeSystem, Outcome, OutputMode, StepAction,
 };
 
 fn adams(dim: usize, tol: f64) -> Adams {
@@ -473,6 +473,119 @@ fn noise_run<I: Integrator>(mut ode: I, name: &str) {
 fn scheduled_time_events_are_hit_exactly() {
     noise_run(adams(1, 1e-8), "Adams");
     noise_run(dopri(1, 1e-8), "DP5");
+}
+
+/// y' = 1 + sin(k), k counting the changes made after every `every`-th accepted step
+/// ([`OdeSystem::after_step`]), with or without a restart; the change times are recorded, so
+/// the exact solution Σ (1 + sin k)·(t_{k+1} − t_k) is known.
+struct StepNoise {
+    every: usize,
+    restart: bool,
+    steps: usize,
+    k: usize,
+    switches: Vec<f64>,
+}
+
+impl OdeSystem for StepNoise {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn rhs(&mut self, _t: f64, _y: &[f64], d: &mut [f64], _h: &History) {
+        d[0] = 1.0 + (self.k as f64).sin();
+    }
+    fn after_step(&mut self, t: f64) -> StepAction {
+        self.steps += 1;
+        if self.steps < self.every {
+            return StepAction::Unchanged;
+        }
+        self.steps = 0;
+        self.k += 1;
+        self.switches.push(t);
+        if self.restart {
+            StepAction::Restart
+        } else {
+            StepAction::Continue
+        }
+    }
+}
+
+/// The options of the paper's runs at a tolerance of 1e-8: h_max = 1 ms keeps the steps short
+/// on the piecewise-constant slopes.
+fn capped(tol: f64) -> OdeOptions {
+    OdeOptions {
+        h_max: 1e-3,
+        ..OdeOptions::with_tol(tol, tol)
+    }
+}
+
+/// Runs [`StepNoise`] and returns the error against the exact solution and the changes per
+/// second of simulated time.
+fn step_noise_run<I: Integrator>(mut ode: I, restart: bool, name: &str) -> (f64, f64) {
+    let mut s = StepNoise {
+        every: 10,
+        restart,
+        steps: 0,
+        k: 0,
+        switches: Vec::new(),
+    };
+    ode.init(&mut s, 0.0, &[0.0]).expect("init");
+    let mut y = [0.0];
+    let t_end = if restart { 0.5 } else { 0.05 };
+    let _ = ode
+        .advance(&mut s, t_end, OutputMode::HardStop, &mut y)
+        .expect("advance");
+    let mut exact = 0.0;
+    let mut from = 0.0;
+    for (k, &t) in s.switches.iter().enumerate() {
+        exact += (1.0 + (k as f64).sin()) * (t - from);
+        from = t;
+    }
+    exact += (1.0 + (s.switches.len() as f64).sin()) * (t_end - from);
+    let st = ode.stats();
+    println!(
+        "{name}, restart {restart}: {} changes, y = {} vs {exact}, {st:?}",
+        s.switches.len(),
+        y[0]
+    );
+    assert_eq!(st.step_events, s.switches.len() as u64, "{name}");
+    let restarts = if restart {
+        1 + s.switches.len() as u64
+    } else {
+        1
+    };
+    assert_eq!(st.restarts, restarts, "{name}");
+    // Every change comes after `every` accepted steps (the last stretch may be shorter).
+    assert_eq!(st.steps as usize / s.every, s.switches.len(), "{name}");
+    assert!(
+        s.switches.len() >= 5,
+        "{name}: {} changes",
+        s.switches.len()
+    );
+    ((y[0] - exact).abs(), s.switches.len() as f64 / t_end)
+}
+
+#[test]
+fn changes_after_accepted_steps_are_integrated_piece_by_piece() {
+    let adams = || Adams::new(1, capped(1e-8)).expect("valid options");
+    let dopri = || DormandPrince::new(1, capped(1e-8)).expect("valid options");
+    // With a restart, y is piecewise linear and each piece is integrated exactly: round-off.
+    let (e, rate_restarted) = step_noise_run(adams(), true, "Adams");
+    assert!(e < 1e-12, "Adams with restarts: error {e}");
+    let (e, _) = step_noise_run(dopri(), true, "DP5");
+    assert!(e < 1e-12, "DP5 with restarts: error {e}");
+    // Without one, Adams carries its differences across each jump (Dormand–Prince its FSAL
+    // stage); the error control rejects and shortens the steps until the local error is within
+    // the tolerance again, so the global error stays of the order of the tolerance (1e-8)
+    // times the number of jumps — but the steps after a jump are so short that the next
+    // change, ten steps later, comes much sooner: the changes feed on themselves.
+    let (e, rate_carried) = step_noise_run(adams(), false, "Adams");
+    assert!(e < 1e-6, "Adams without restarts: error {e}");
+    let (e, _) = step_noise_run(dopri(), false, "DP5");
+    assert!(e < 1e-6, "DP5 without restarts: error {e}");
+    assert!(
+        rate_carried > 10.0 * rate_restarted,
+        "changes per second: {rate_carried} carried on, {rate_restarted} restarted"
+    );
 }
 
 #[test]

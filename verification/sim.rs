@@ -111,8 +111,13 @@ fn initial_state_rests_on_the_contacts_in_static_equilibrium() {
 
 #[test]
 fn closed_loop_right_hand_side_allocates_nothing() {
-    for noise in [false, true] {
-        let sc = Scenario::load(if noise { "noise" } else { "stance" }, &[], None).expect("sc");
+    // Stance, noise redrawn after every tenth step (the default) and every 10 ms.
+    for (name, sets) in [
+        ("stance", vec![]),
+        ("noise", vec![]),
+        ("noise", vec!["noise.redraw=period".to_string()]),
+    ] {
+        let sc = Scenario::load(name, &sets, None).expect("sc");
         let model: &ModelFile = &sc.model;
         let (mut sys, x0) = ClosedLoop::new(model, sc.noise).expect("loop");
         let mut integ = Adams::new(x0.len(), OdeOptions::paper()).expect("integrator");
@@ -170,17 +175,40 @@ fn plant_derivative_is_the_right_hand_side_with_the_stimulation_held() {
 
 #[test]
 fn event_counts_add_up_to_the_integrators() {
-    let mut sc = Scenario::load("noise", &[], None).expect("scenario");
-    sc.run.duration = 0.2;
-    sc.run.record = vec!["com_err".into()];
-    let r = sc.simulate(&mut |_| {}).expect("runs");
-    assert!(r.completed(), "{:?}", r.ending_error());
+    let short = |sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|s| (*s).to_string()).collect();
+        let mut sc = Scenario::load("noise", &sets, None).expect("scenario");
+        sc.run.duration = 0.2;
+        sc.run.record = vec!["com_err".into()];
+        let r = sc.simulate(&mut |_| {}).expect("runs");
+        assert!(r.completed(), "{:?}", r.ending_error());
+        let e = r.events;
+        assert_eq!(e.contact + e.joint_limit, r.stats.events);
+        assert!(e.contact_transitions <= e.contact);
+        r
+    };
+    // The paper's rule: a redraw after every tenth accepted step, each followed by a restart.
+    // Ten accepted steps lie between two redraws.
+    let r = short(&[]);
     let e = r.events;
-    assert_eq!(e.contact + e.joint_limit, r.stats.events);
+    assert_eq!(e.noise, r.stats.step_events);
+    assert_eq!(r.stats.time_events, 0);
+    assert!(e.noise > 0);
+    assert_eq!(r.stats.steps / 10, e.noise, "{} steps", r.stats.steps);
+    assert_eq!(r.stats.restarts, 1 + e.noise + r.stats.events);
+    assert_eq!(e.total(), r.stats.events + r.stats.step_events);
+    // Carrying the integrator on through the redraws: only the first start restarts.
+    let r = short(&["noise.restart_at_redraw=false"]);
+    let e = r.events;
+    assert_eq!(e.noise, r.stats.step_events);
+    assert_eq!(r.stats.steps / 10, e.noise, "{} steps", r.stats.steps);
+    assert_eq!(r.stats.restarts, 1 + r.stats.events);
+    // MODEL.md's reading: a redraw every 10 ms after the first sample at t = 0.
+    let r = short(&["noise.redraw=period"]);
+    let e = r.events;
     assert_eq!(e.noise, r.stats.time_events);
-    // A redraw every 10 ms after the first sample at t = 0.
+    assert_eq!(r.stats.step_events, 0);
     assert_eq!(e.noise, 20);
-    assert!(e.contact_transitions <= e.contact);
     assert_eq!(e.total(), r.stats.events + r.stats.time_events);
 }
 
@@ -311,15 +339,26 @@ impl Claims {
         self.cocontraction("_m005", false, &mut failed);
         failed
     }
-    fn rest(&self) -> Vec<String> {
+    /// Sect. 4.2 for the noise run: it stands (contacts within bounds, and the pelvis unless
+    /// `pelvis` is false), keeps the Hp angle RMS difference small and, with `ratio`, raises
+    /// the Hp torque-error RMS by the claimed factor.
+    fn noise(&self, pelvis: bool, ratio: bool) -> Vec<String> {
         let mut failed = Vec::new();
-        for (i, suf) in [
-            (1, ""),
-            (2, "_m005"),
-            (2, "_p02"),
-            (3, "_slow"),
-            (3, "_fast"),
-        ] {
+        self.stands(1, "", pelvis, &mut failed);
+        let dd = self.m(1, "hp_angle_rms_diff_deg");
+        if dd.is_nan() || dd >= self.num("noise_hp_angle_rms_diff_max_deg") {
+            failed.push(format!("noise Hp RMS diff {dd}°"));
+        }
+        let r = self.m(1, "tau_err_rms_hp_nm") / self.m(1, "tau_err_rms_hp_nm_unperturbed");
+        let (r0, r1) = self.pair("noise_tau_err_rms_ratio");
+        if ratio && (r.is_nan() || r < r0 || r > r1) {
+            failed.push(format!("noise τ_err RMS ratio {r}"));
+        }
+        failed
+    }
+    fn rest(&self) -> Vec<String> {
+        let mut failed = self.noise(true, true);
+        for (i, suf) in [(2, "_m005"), (2, "_p02"), (3, "_slow"), (3, "_fast")] {
             self.stands(i, suf, true, &mut failed);
         }
         self.cocontraction("_p02", true, &mut failed);
@@ -329,17 +368,6 @@ impl Claims {
                 failed.push(what);
             }
         };
-        let ratio = self.m(1, "tau_err_rms_hp_nm") / self.m(1, "tau_err_rms_hp_nm_unperturbed");
-        let (r0, r1) = self.pair("noise_tau_err_rms_ratio");
-        claim(
-            ratio >= r0 && ratio <= r1,
-            format!("noise τ_err RMS ratio {ratio}"),
-        );
-        let dd = self.m(1, "hp_angle_rms_diff_deg");
-        claim(
-            dd < self.num("noise_hp_angle_rms_diff_max_deg"),
-            format!("noise Hp RMS diff {dd}°"),
-        );
         for (s, lim) in [
             ("_slow", "squat_angle_rms_max_deg_slow"),
             ("_fast", "squat_angle_rms_max_deg_fast"),
@@ -385,12 +413,25 @@ fn the_papers_stance_claims_hold() {
     assert_claims(&Claims::new().stance());
 }
 
-/// The noise, co-contraction and squat claims. Ignored: in this model the noise run, the
-/// ζ^θ = 0.2 run and both squats do not stand 30 s, and the ζ^θ = −0.05 run's pelvis leaves its
-/// 5 cm (README, "What stands and what does not");
+/// Of Sect. 4.2's claims, those the noise run meets with the paper's redraw rule (after every
+/// tenth integration step): it stands 30 s without a fall or any contact sliding more than
+/// 1 cm, and the Hp angle RMS difference to the unperturbed run stays below 3°. Its Hp
+/// torque-error RMS (0.63 N m, the paper's 0.75) is 27× the unperturbed stance's, whose sway
+/// decays here (0.023 N m against the paper's 0.148): beyond the claimed 2–10×; and the pelvis
+/// wanders 7.3 cm from its start against paper.toml's 5 cm. Both stay with the ignored test
+/// below. With MODEL.md's 10 ms redraw the run falls (README, "Noise: the redraw").
+#[test]
+fn the_noise_run_keeps_its_stance_and_angle_claims() {
+    assert_claims(&Claims::new().noise(false, false));
+}
+
+/// All the noise, co-contraction and squat claims. Ignored: in this model the ζ^θ = 0.2 run
+/// and both squats do not stand 30 s, the pelvis of the noise and ζ^θ = −0.05 runs leaves its
+/// 5 cm, and the noise raises the torque error more than 10× (README, "What stands and what
+/// does not");
 /// `cargo test --release --test sim -- --ignored` lists every claim that fails.
 #[test]
-#[ignore = "noise, ζ^θ = 0.2 and the squats do not stand 30 s, ζ^θ = −0.05 leaves the 5 cm (see README)"]
+#[ignore = "ζ^θ = 0.2 and the squats do not stand 30 s; noise and ζ^θ = −0.05 leave the 5 cm (see README)"]
 fn the_papers_noise_cocontraction_and_squat_claims_hold() {
     assert_claims(&Claims::new().rest());
 }

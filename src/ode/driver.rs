@@ -21,8 +21,8 @@
 use super::events::EventLocator;
 use super::history::History;
 use super::{
-    Event, EventAction, OdeError, OdeOptions, OdeSystem, Outcome, OutputMode, Stats, StepInfo,
-    component_name, first_non_finite,
+    Event, EventAction, OdeError, OdeOptions, OdeSystem, Outcome, OutputMode, Stats, StepAction,
+    StepInfo, component_name, first_non_finite,
 };
 
 /// One integration method as seen by the driver.
@@ -391,6 +391,17 @@ impl<M: Method> Driver<M> {
             )? {
                 self.pending = Some(te);
                 self.hist.cut_last(te);
+            } else {
+                match sys.after_step(self.m.t()) {
+                    StepAction::Unchanged => {}
+                    StepAction::Continue => self.stats.step_events += 1,
+                    StepAction::Restart => {
+                        self.stats.step_events += 1;
+                        let t = self.m.t();
+                        self.y_ev.copy_from_slice(self.m.y());
+                        self.restart(sys, t)?;
+                    }
+                }
             }
         }
     }

@@ -93,6 +93,19 @@ pub enum EventAction {
     Stop,
 }
 
+/// What the system did after an accepted step ([`OdeSystem::after_step`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum StepAction {
+    /// Nothing changed.
+    #[default]
+    Unchanged,
+    /// The right-hand side changed; the method continues with its difference table, and its
+    /// error control meets the jump (rejecting and shortening steps as it must).
+    Continue,
+    /// The right-hand side changed; the method restarts at the step's end, as after an event.
+    Restart,
+}
+
 /// How the output time of [`Integrator::advance`] is approached.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum OutputMode {
@@ -191,6 +204,14 @@ pub trait OdeSystem {
     fn next_time_event(&self, t: f64) -> Option<f64> {
         let _ = t;
         None
+    }
+
+    /// Called after every accepted step that ended without an event, at its end time `t`: the
+    /// system may change its discrete state there (e.g. redraw noise every n-th step) and says
+    /// whether it did and whether the method is to restart. No step straddles the change
+    /// either way; without a restart the difference table does.
+    fn after_step(&mut self, _t: f64) -> StepAction {
+        StepAction::Unchanged
     }
 
     /// Optional name of state component `index`, used in error messages.
@@ -381,6 +402,9 @@ pub struct Stats {
     /// Number of times DE's stiffness test fired (50 consecutive steps at order ≤ 4, S&G 1975,
     /// DE: `kle4`); the counter restarts after every warning and at every restart.
     pub stiffness_warnings: u64,
+    /// Changes of the system's discrete state after accepted steps
+    /// ([`OdeSystem::after_step`]); those with a restart count in `restarts` too.
+    pub step_events: u64,
 }
 
 /// Facts about the last accepted step, for diagnostics and tests.

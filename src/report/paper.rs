@@ -433,6 +433,18 @@ pub fn fig6(noise: &ScenarioRun, stance: &ScenarioRun) -> Figure {
         "tau_err_rms_hp_nm_unperturbed",
         rms(&window(&stance.result.trace, "tau_err.Hp_FE_l", ws.0, ws.1).1),
     );
+    // The mean time between two noise redraws over the run: 10 ms for the paper's "100 Hz",
+    // shorter when the redraw follows the integration steps (Sect. 3.3).
+    let redraws = noise.result.events.noise;
+    let simulated = t.last().copied().unwrap_or(0.0);
+    m.put(
+        "noise_redraw_interval_mean_ms",
+        if redraws > 0 {
+            1e3 * simulated / redraws as f64
+        } else {
+            f64::NAN
+        },
+    );
     let title = format!("Fig. 6 — stance with stimulation noise ({})", ending(noise));
     Figure {
         name: "fig6".into(),

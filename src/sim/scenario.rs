@@ -12,6 +12,9 @@
 //! [noise]                       # (44); absent or enabled = false: no noise
 //! enabled = true
 //! amplitude = 0.5
+//! redraw = "steps"              # after every `every_steps`-th accepted integration step (the
+//! every_steps = 10              # paper's rule, the default), or "period": every `period` s
+//! restart_at_redraw = true      # steps: restart the integrator at each redraw (default)
 //! period = 0.01
 //! seed = 2021
 //!
@@ -51,7 +54,7 @@ use toml::{Table, Value};
 
 use super::SimError;
 use super::run::{Method, RunOptions, RunResult, run};
-use super::system::{ClosedLoop, NoiseSpec};
+use super::system::{ClosedLoop, NoiseRedraw, NoiseSpec};
 use crate::model::{ModelFile, ModelSource};
 
 /// The built-in scenarios: (name, TOML text).
@@ -123,8 +126,18 @@ struct NoiseSection {
     enabled: bool,
     #[serde(default = "half")]
     amplitude: f64,
-    #[serde(default = "centi")]
-    period: f64,
+    /// What sets the redraws: `"steps"` (after every `every_steps`-th accepted integration
+    /// step, the paper's rule) or `"period"` (time events every `period`). Without it, the
+    /// one of `period` and `every_steps` that is given, else `"steps"`.
+    redraw: Option<RedrawKind>,
+    /// Redraw period [s] (`redraw = "period"`; default 10 ms).
+    period: Option<f64>,
+    /// Accepted steps between redraws (`redraw = "steps"`; default 10).
+    every_steps: Option<u32>,
+    /// Whether the integrator restarts at each step-counted redraw, as at every other jump
+    /// (default true); false carries the difference table through it.
+    #[serde(default = "yes")]
+    restart_at_redraw: bool,
     #[serde(default)]
     seed: u64,
 }
@@ -132,8 +145,17 @@ struct NoiseSection {
 fn half() -> f64 {
     0.5
 }
-fn centi() -> f64 {
-    0.01
+
+/// The paper's noise redraw: every tenth accepted integration step (Sect. 3.3).
+const DEFAULT_NOISE_EVERY_STEPS: u32 = 10;
+/// The redraw period of MODEL.md §4's reading of the paper's 100 Hz [s].
+const DEFAULT_NOISE_PERIOD: f64 = 0.01;
+
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+enum RedrawKind {
+    Period,
+    Steps,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -323,12 +345,38 @@ impl Scenario {
                         n.amplitude
                     )));
                 }
-                if !(n.period > 0.0 && n.period.is_finite()) {
-                    return Err(bad(format!("noise.period must be > 0 (got {})", n.period)));
-                }
+                let kind = match (n.redraw, n.period, n.every_steps) {
+                    (Some(k), _, _) => k,
+                    (None, Some(_), Some(_)) => {
+                        return Err(bad("noise: both `period` and `every_steps` are given; \
+                             say which one counts with `redraw = \"period\"` or \"steps\""
+                            .to_string()));
+                    }
+                    (None, Some(_), None) => RedrawKind::Period,
+                    (None, None, _) => RedrawKind::Steps,
+                };
+                let redraw = match kind {
+                    RedrawKind::Period => {
+                        let p = n.period.unwrap_or(DEFAULT_NOISE_PERIOD);
+                        if !(p > 0.0 && p.is_finite()) {
+                            return Err(bad(format!("noise.period must be > 0 (got {p})")));
+                        }
+                        NoiseRedraw::Period(p)
+                    }
+                    RedrawKind::Steps => {
+                        let k = n.every_steps.unwrap_or(DEFAULT_NOISE_EVERY_STEPS);
+                        if k == 0 {
+                            return Err(bad("noise.every_steps must be ≥ 1 (got 0)".to_string()));
+                        }
+                        NoiseRedraw::Steps {
+                            every: k,
+                            restart: n.restart_at_redraw,
+                        }
+                    }
+                };
                 Some(NoiseSpec {
                     amplitude: n.amplitude,
-                    period: n.period,
+                    redraw,
                     seed: n.seed,
                 })
             }

@@ -510,6 +510,26 @@ mod tests {
         );
     }
 
+    /// Every grid shipped in `scenarios/sweeps/` loads, and its first run's scenario (with the
+    /// grid's and the point's overrides) loads too: a key a grid names must exist.
+    #[test]
+    fn every_shipped_grid_and_its_first_run_load() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sweeps");
+        let mut n = 0;
+        for e in std::fs::read_dir(&dir).expect("scenarios/sweeps") {
+            let path = e.expect("entry").path();
+            if path.extension().and_then(|x| x.to_str()) != Some("toml") {
+                continue;
+            }
+            let g = Grid::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            assert!(!g.is_empty(), "{}", path.display());
+            Scenario::load(&g.scenario, &g.sets_of(1), None)
+                .unwrap_or_else(|e| panic!("{}, run 1: {e}", path.display()));
+            n += 1;
+        }
+        assert!(n >= 4, "{n} grids");
+    }
+
     #[test]
     fn shards_partition_the_runs_in_order() {
         for n in 0..12 {

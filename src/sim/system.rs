@@ -32,7 +32,7 @@ use super::SimError;
 use super::layout::SimLayout;
 use crate::control::{ControlInputs, ControlLayout, Controller, JointStiffness};
 use crate::model::ModelFile;
-use crate::ode::{Direction, Event, EventAction, History, OdeSystem};
+use crate::ode::{Direction, Event, EventAction, History, OdeSystem, StepAction};
 use crate::plant::assembly::{Plant, PlantData};
 use crate::plant::contact::{ContactOutput, ContactState, EVENTS_PER_CONTACT};
 use crate::plant::dynamics::aba_at;
@@ -40,15 +40,37 @@ use crate::plant::kinematics::{body_pose_at, forward_kinematics_velocity, place_
 use crate::plant::skeleton::Data;
 
 /// The stimulation noise of Sect. 3.3, (44): u^noise = (1 + p_k) u, p_k uniform in
-/// (−amplitude, amplitude], redrawn every `period` seconds from a seeded ChaCha8 stream.
+/// (−amplitude, amplitude], redrawn by `redraw` from a seeded ChaCha8 stream.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NoiseSpec {
     /// Half-width of the uniform distribution (0.5 in the paper).
     pub amplitude: f64,
-    /// Redraw period \[s\] (0.01 in the paper).
-    pub period: f64,
+    /// When the factors are redrawn.
+    pub redraw: NoiseRedraw,
     /// Seed of the random stream.
     pub seed: u64,
+}
+
+/// When the noise factors of (44) are redrawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NoiseRedraw {
+    /// Every `period` seconds of simulated time, as time events: the integrator ends a step on
+    /// each redraw and restarts there (MODEL.md §4's reading of the paper's "100 Hz": 10 ms).
+    Period(f64),
+    /// After every `every`-th accepted integration step: the paper's own rule ("at every tenth
+    /// full integration time-step", Sect. 3.3). With `restart` the integrator starts afresh at
+    /// each redraw, as at every other jump in the right-hand side; a restarted Adams method
+    /// begins with short steps, so ten steps span less than ten times h_max and the redraws
+    /// come faster than the 100 Hz the paper equates them with. Without `restart` the method
+    /// carries its difference table across the jump and its error control shortens the steps
+    /// so far that the next redraw comes sooner still: the redraws feed on themselves. Either
+    /// way the rate depends on the solver and its tolerances.
+    Steps {
+        /// Accepted steps between two redraws.
+        every: u32,
+        /// Whether the integrator restarts at each redraw.
+        restart: bool,
+    },
 }
 
 /// What the events of a run were, counted by the closed loop as it handles them.
@@ -59,14 +81,15 @@ pub struct EventCounts {
     pub contact: u64,
     /// Joint-limit events: a DoF entered or left its limit range (restarts only).
     pub joint_limit: u64,
-    /// Noise redraws (time events of (44)).
+    /// Noise redraws of (44): time events ([`NoiseRedraw::Period`]) or step events
+    /// ([`NoiseRedraw::Steps`]).
     pub noise: u64,
     /// Contact events that changed a contact's phase or anchor (a subset of `contact`).
     pub contact_transitions: u64,
 }
 
 impl EventCounts {
-    /// Every event handled: state events (contact and joint-limit) and time events (noise).
+    /// Every event handled: state events (contact and joint-limit) and noise redraws.
     #[must_use]
     pub fn total(&self) -> u64 {
         self.contact + self.joint_limit + self.noise
@@ -77,8 +100,10 @@ impl EventCounts {
 struct Noise {
     spec: NoiseSpec,
     rng: ChaCha8Rng,
-    /// Index of the current sample (the sample drawn at t = index · period).
+    /// Index of the current sample (with a period: the sample drawn at t = index · period).
     index: u64,
+    /// Accepted steps since the last redraw ([`NoiseRedraw::Steps`]).
+    steps: u32,
 }
 
 impl Noise {
@@ -87,6 +112,7 @@ impl Noise {
             spec,
             rng: ChaCha8Rng::seed_from_u64(spec.seed),
             index: 0,
+            steps: 0,
         }
     }
     fn draw(&mut self, p: &mut [f64]) {
@@ -991,9 +1017,33 @@ impl OdeSystem for ClosedLoop {
         EventAction::Continue
     }
 
+    fn after_step(&mut self, _t: f64) -> StepAction {
+        let Some(n) = self.noise.as_mut() else {
+            return StepAction::Unchanged;
+        };
+        let NoiseRedraw::Steps { every, restart } = n.spec.redraw else {
+            return StepAction::Unchanged;
+        };
+        n.steps += 1;
+        if n.steps < every {
+            return StepAction::Unchanged;
+        }
+        n.steps = 0;
+        n.index += 1;
+        n.draw(&mut self.noise_p);
+        self.events.noise += 1;
+        if restart {
+            StepAction::Restart
+        } else {
+            StepAction::Continue
+        }
+    }
+
     fn next_time_event(&self, t: f64) -> Option<f64> {
         let n = self.noise.as_ref()?;
-        let p = n.spec.period;
+        let NoiseRedraw::Period(p) = n.spec.redraw else {
+            return None;
+        };
         // The next redraw after the current sample, strictly ahead of t.
         let mut next = (n.index + 1) as f64 * p;
         if next <= t {
