@@ -573,15 +573,17 @@ fn changes_after_accepted_steps_are_integrated_piece_by_piece() {
     assert!(e < 1e-12, "Adams with restarts: error {e}");
     let (e, _) = step_noise_run(dopri(), true, "DP5");
     assert!(e < 1e-12, "DP5 with restarts: error {e}");
-    // Without one, Adams carries its differences across each jump (Dormand–Prince its FSAL
-    // stage); the error control rejects and shortens the steps until the local error is within
-    // the tolerance again, so the global error stays of the order of the tolerance (1e-8)
-    // times the number of jumps — but the steps after a jump are so short that the next
-    // change, ten steps later, comes much sooner: the changes feed on themselves.
+    // Without one, Adams carries its differences across each jump; the error control rejects
+    // and shortens the steps until the local error is within the tolerance again, so the
+    // global error stays of the order of the tolerance (1e-8) times the number of jumps — but
+    // the steps after a jump are so short that the next change, ten steps later, comes much
+    // sooner: the changes feed on themselves.
     let (e, rate_carried) = step_noise_run(adams(), false, "Adams");
     assert!(e < 1e-6, "Adams without restarts: error {e}");
+    // Dormand–Prince carries nothing but its first stage, which it evaluates afresh after the
+    // change: each piece exact again.
     let (e, _) = step_noise_run(dopri(), false, "DP5");
-    assert!(e < 1e-6, "DP5 without restarts: error {e}");
+    assert!(e < 1e-12, "DP5 without restarts: error {e}");
     assert!(
         rate_carried > 10.0 * rate_restarted,
         "changes per second: {rate_carried} carried on, {rate_restarted} restarted"

@@ -205,6 +205,20 @@ impl Method for DopriCore {
         self.stepped = false;
     }
 
+    fn rhs_changed<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        hist: &History,
+        stats: &mut Stats,
+    ) -> Result<(), OdeError> {
+        // k1 holds f at the step's end from before the change (first same as last).
+        if !self.start {
+            let [k1, ..] = &mut self.k;
+            eval_rhs(sys, self.x, &self.y, k1, hist, stats)?;
+        }
+        Ok(())
+    }
+
     fn step<S: OdeSystem + ?Sized>(
         &mut self,
         sys: &mut S,

@@ -36,6 +36,19 @@ pub(crate) trait Method {
     /// Fresh start at `(t, y)`: the next step starts at order 1 with a new starting step.
     fn restart(&mut self, t: f64, y: &[f64]);
 
+    /// The right-hand side changed at the end of the last step and the method is to carry on
+    /// ([`StepAction::Continue`]): a method that reuses f at that point for its next step
+    /// (Dormand–Prince's first-same-as-last stage) evaluates it afresh; Adams keeps its
+    /// difference table, old values and all, and leaves the jump to its error control.
+    fn rhs_changed<S: OdeSystem + ?Sized>(
+        &mut self,
+        _sys: &mut S,
+        _hist: &History,
+        _stats: &mut Stats,
+    ) -> Result<(), OdeError> {
+        Ok(())
+    }
+
     /// Take one accepted step ending at or before `t_limit` (`t_limit − t() > 4·eps·|t|`).
     fn step<S: OdeSystem + ?Sized>(
         &mut self,
@@ -394,7 +407,10 @@ impl<M: Method> Driver<M> {
             } else {
                 match sys.after_step(self.m.t()) {
                     StepAction::Unchanged => {}
-                    StepAction::Continue => self.stats.step_events += 1,
+                    StepAction::Continue => {
+                        self.stats.step_events += 1;
+                        self.m.rhs_changed(sys, &self.hist, &mut self.stats)?;
+                    }
                     StepAction::Restart => {
                         self.stats.step_events += 1;
                         let t = self.m.t();
