@@ -633,3 +633,67 @@ fn seg_name(segs: &[Seg<'_>]) -> String {
     }
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn noise_of(section: &str) -> Result<Option<NoiseSpec>, String> {
+        let text = format!("[scenario]\nname = \"t\"\nduration = 0.1\n\n[noise]\n{section}\n");
+        Scenario::from_text("t.toml", &text, None, &[], None)
+            .map(|s| s.noise)
+            .map_err(|e| e.to_string())
+    }
+
+    fn redraw_of(section: &str) -> NoiseRedraw {
+        noise_of(section)
+            .expect("valid")
+            .expect("noise enabled")
+            .redraw
+    }
+
+    #[test]
+    fn the_noise_redraw_follows_its_keys() {
+        // Nothing said: the paper's rule, restarting.
+        let paper = NoiseRedraw::Steps {
+            every: 10,
+            restart: true,
+        };
+        assert_eq!(redraw_of(""), paper);
+        // Only a period: time events.
+        assert_eq!(redraw_of("period = 0.005"), NoiseRedraw::Period(0.005));
+        assert_eq!(
+            redraw_of("every_steps = 5\nrestart_at_redraw = false"),
+            NoiseRedraw::Steps {
+                every: 5,
+                restart: false
+            }
+        );
+        // Both numbers: `redraw` says which counts.
+        let both = "period = 0.005\nevery_steps = 5";
+        assert_eq!(
+            redraw_of(&format!("{both}\nredraw = \"period\"")),
+            NoiseRedraw::Period(0.005)
+        );
+        assert_eq!(
+            redraw_of(&format!("{both}\nredraw = \"steps\"")),
+            NoiseRedraw::Steps {
+                every: 5,
+                restart: true
+            }
+        );
+        assert_eq!(redraw_of("redraw = \"period\""), NoiseRedraw::Period(0.01));
+        assert_eq!(noise_of("enabled = false"), Ok(None));
+    }
+
+    #[test]
+    fn bad_noise_redraws_are_named() {
+        let err = |s: &str| noise_of(s).expect_err(s);
+        assert!(err("period = 0.005\nevery_steps = 5").contains("both `period` and `every_steps`"));
+        assert!(err("every_steps = 0").contains("noise.every_steps must be ≥ 1"));
+        assert!(err("redraw = \"period\"\nperiod = -1.0").contains("noise.period must be > 0"));
+        let e = err("redraw = \"stepz\"");
+        assert!(e.starts_with("t.toml") && e.contains("stepz"), "{e}");
+        assert!(err("every_steps = 2.5").starts_with("t.toml"));
+    }
+}
