@@ -295,6 +295,11 @@ impl Scenario {
         model_path: Option<&Path>,
     ) -> Result<Self, SimError> {
         let bad = |m: String| SimError::Scenario(format!("{origin}: {m}"));
+        // The file as written first, so that a problem in it is reported with its line and
+        // field (the tree below, with the overrides applied, has no positions).
+        ModelSource::new(origin, text)
+            .parse::<File>()
+            .map_err(|e| SimError::Scenario(e.to_string()))?;
         let mut tree: Table = toml::from_str(text).map_err(|e| bad(toml_message(&e)))?;
         // Split the command-line overrides into scenario and model keys.
         let mut model_sets: Vec<(String, Value)> = Vec::new();
@@ -692,8 +697,13 @@ mod tests {
         assert!(err("period = 0.005\nevery_steps = 5").contains("both `period` and `every_steps`"));
         assert!(err("every_steps = 0").contains("noise.every_steps must be ≥ 1"));
         assert!(err("redraw = \"period\"\nperiod = -1.0").contains("noise.period must be > 0"));
+        // Problems the deserialiser finds carry the line (the [noise] section starts on 5).
         let e = err("redraw = \"stepz\"");
-        assert!(e.starts_with("t.toml") && e.contains("stepz"), "{e}");
-        assert!(err("every_steps = 2.5").starts_with("t.toml"));
+        assert!(e.starts_with("t.toml:6:") && e.contains("stepz"), "{e}");
+        let e = err("amplitude = 0.5\nevery_steps = 2.5");
+        assert!(
+            e.starts_with("t.toml:7:") && e.contains("every_steps"),
+            "{e}"
+        );
     }
 }
