@@ -55,7 +55,7 @@ use toml::{Table, Value};
 use super::SimError;
 use super::run::{Method, RunOptions, RunResult, run};
 use super::system::{ClosedLoop, NoiseRedraw, NoiseSpec};
-use crate::model::{ModelFile, ModelSource};
+use crate::model::{FieldPath, ModelFile, ModelSource, locate};
 
 /// The built-in scenarios: (name, TOML text).
 pub const BUILT_IN: [(&str, &str); 7] = [
@@ -295,6 +295,21 @@ impl Scenario {
         model_path: Option<&Path>,
     ) -> Result<Self, SimError> {
         let bad = |m: String| SimError::Scenario(format!("{origin}: {m}"));
+        // A check on one field: names its line when the value is the file's own (a value set
+        // on the command line is named by its key).
+        let bad_at = |field: &str, m: String| {
+            let from_cli = sets
+                .iter()
+                .any(|s| s.split_once('=').is_some_and(|(k, _)| k.trim() == field));
+            let path = field.split('.').fold(FieldPath::root(), |p, k| p.key(k));
+            SimError::Scenario(if from_cli {
+                format!("--set {field}: {m}")
+            } else if let Some((line, col)) = locate(text, &path) {
+                format!("{origin}:{line}:{col}: field `{field}`: {m}")
+            } else {
+                format!("{origin}: field `{field}`: {m}")
+            })
+        };
         // The file as written first, so that a problem in it is reported with its line and
         // field (the tree below, with the overrides applied, has no positions).
         ModelSource::new(origin, text)
@@ -337,25 +352,28 @@ impl Scenario {
 
         let h = &file.scenario;
         if !(h.duration >= 0.0 && h.duration.is_finite()) {
-            return Err(bad(format!(
-                "scenario.duration must be finite and ≥ 0 (got {})",
-                h.duration
-            )));
+            return Err(bad_at(
+                "scenario.duration",
+                format!("must be finite and ≥ 0 (got {})", h.duration),
+            ));
         }
         let noise = match &file.noise {
             Some(n) if n.enabled => {
                 if !(n.amplitude >= 0.0 && n.amplitude < 1.0) {
-                    return Err(bad(format!(
-                        "noise.amplitude must lie in [0, 1) (got {})",
-                        n.amplitude
-                    )));
+                    return Err(bad_at(
+                        "noise.amplitude",
+                        format!("must lie in [0, 1) (got {})", n.amplitude),
+                    ));
                 }
                 let kind = match (n.redraw, n.period, n.every_steps) {
                     (Some(k), _, _) => k,
                     (None, Some(_), Some(_)) => {
-                        return Err(bad("noise: both `period` and `every_steps` are given; \
-                             say which one counts with `redraw = \"period\"` or \"steps\""
-                            .to_string()));
+                        return Err(bad_at(
+                            "noise.every_steps",
+                            "both `period` and `every_steps` are given; say which one \
+                             counts with `redraw = \"period\"` or \"steps\""
+                                .to_string(),
+                        ));
                     }
                     (None, Some(_), None) => RedrawKind::Period,
                     (None, None, _) => RedrawKind::Steps,
@@ -364,14 +382,14 @@ impl Scenario {
                     RedrawKind::Period => {
                         let p = n.period.unwrap_or(DEFAULT_NOISE_PERIOD);
                         if !(p > 0.0 && p.is_finite()) {
-                            return Err(bad(format!("noise.period must be > 0 (got {p})")));
+                            return Err(bad_at("noise.period", format!("must be > 0 (got {p})")));
                         }
                         NoiseRedraw::Period(p)
                     }
                     RedrawKind::Steps => {
                         let k = n.every_steps.unwrap_or(DEFAULT_NOISE_EVERY_STEPS);
                         if k == 0 {
-                            return Err(bad("noise.every_steps must be ≥ 1 (got 0)".to_string()));
+                            return Err(bad_at("noise.every_steps", "must be ≥ 1 (got 0)".into()));
                         }
                         NoiseRedraw::Steps {
                             every: k,
@@ -694,9 +712,34 @@ mod tests {
     #[test]
     fn bad_noise_redraws_are_named() {
         let err = |s: &str| noise_of(s).expect_err(s);
-        assert!(err("period = 0.005\nevery_steps = 5").contains("both `period` and `every_steps`"));
-        assert!(err("every_steps = 0").contains("noise.every_steps must be ≥ 1"));
-        assert!(err("redraw = \"period\"\nperiod = -1.0").contains("noise.period must be > 0"));
+        // Checks after parsing name the line of the field they reject.
+        let e = err("period = 0.005\nevery_steps = 5");
+        assert!(
+            e.starts_with("t.toml:7:") && e.contains("both `period` and `every_steps`"),
+            "{e}"
+        );
+        let e = err("every_steps = 0");
+        assert!(
+            e.starts_with("t.toml:6:1: field `noise.every_steps`: must be ≥ 1"),
+            "{e}"
+        );
+        let e = err("redraw = \"period\"\nperiod = -1.0");
+        assert!(
+            e.starts_with("t.toml:7:1: field `noise.period`: must be > 0"),
+            "{e}"
+        );
+        // A value from the command line is named by its key.
+        let e = Scenario::from_text(
+            "t.toml",
+            "[scenario]\nname = \"t\"\nduration = 0.1\n[noise]\nredraw = \"period\"\nperiod = 0.01\n",
+            None,
+            &["noise.period=-1.0".to_string()],
+            None,
+        )
+        .map(|_| ())
+        .expect_err("negative period")
+        .to_string();
+        assert!(e.starts_with("--set noise.period: must be > 0"), "{e}");
         // Problems the deserialiser finds carry the line (the [noise] section starts on 5).
         let e = err("redraw = \"stepz\"");
         assert!(e.starts_with("t.toml:6:") && e.contains("stepz"), "{e}");
