@@ -564,6 +564,55 @@ fn step_noise_run<I: Integrator>(mut ode: I, restart: bool, name: &str) -> (f64,
     ((y[0] - exact).abs(), s.switches.len() as f64 / t_end)
 }
 
+/// The exact solution of [`StepNoise`] at `t` from its recorded change times.
+fn step_noise_exact(switches: &[f64], t: f64) -> f64 {
+    let mut y = 0.0;
+    let mut from = 0.0;
+    for (k, &ts) in switches.iter().enumerate() {
+        if ts >= t {
+            return y + (1.0 + (k as f64).sin()) * (t - from);
+        }
+        y += (1.0 + (k as f64).sin()) * (ts - from);
+        from = ts;
+    }
+    y + (1.0 + (switches.len() as f64).sin()) * (t - from)
+}
+
+/// Outputs that fall inside the step after which the system changes are read from that step
+/// (the right-hand side it was taken with), not from the restarted method.
+#[test]
+fn outputs_inside_a_step_come_before_the_change_at_its_end() {
+    for restart in [true, false] {
+        let mut s = StepNoise {
+            every: 3,
+            restart,
+            steps: 0,
+            k: 0,
+            switches: Vec::new(),
+        };
+        let mut ode = Adams::new(1, capped(1e-8)).expect("valid options");
+        ode.init(&mut s, 0.0, &[0.0]).expect("init");
+        let mut y = [0.0];
+        let mut worst = 0.0f64;
+        // Outputs every 0.37 ms, not aligned with the steps.
+        let outputs: Vec<f64> = (1..=40).map(|i| f64::from(i) * 3.7e-4).collect();
+        let mut got = Vec::new();
+        for &t in &outputs {
+            let _ = ode
+                .advance(&mut s, t, OutputMode::Interpolate, &mut y)
+                .expect("advance");
+            got.push(y[0]);
+        }
+        // The changes are known only now; every output must match the pieces they bound.
+        for (&t, &v) in outputs.iter().zip(&got) {
+            worst = worst.max((v - step_noise_exact(&s.switches, t)).abs());
+        }
+        assert!(s.switches.len() >= 5, "{} changes", s.switches.len());
+        let tol = if restart { 1e-12 } else { 1e-6 };
+        assert!(worst < tol, "restart {restart}: worst output error {worst}");
+    }
+}
+
 #[test]
 fn changes_after_accepted_steps_are_integrated_piece_by_piece() {
     let adams = || Adams::new(1, capped(1e-8)).expect("valid options");

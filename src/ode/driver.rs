@@ -7,6 +7,8 @@
 //! 1. handles a pending event (the last step was cut at an event time `te`): if the output
 //!    time lies before `te` it interpolates and returns; otherwise it takes the state at `te`
 //!    from the interpolant, calls the handlers, and restarts the method at order 1;
+//!    then, after an accepted step without an event, calls the system's `after_step` (outputs
+//!    inside the step first) and restarts if the system asks;
 //! 2. handles a scheduled time event the last step ended on, the same way;
 //! 3. returns y(tout) by interpolation once a step has passed `tout` (DE, block "50"), or by
 //!    the interpolant's extrapolation when `tout` is within 4·eps·|t| ahead (DE, block "60");
@@ -99,6 +101,9 @@ pub(crate) struct Driver<M> {
     started: bool,
     /// Time of a located event still to be handled (the last step is cut there).
     pending: Option<f64>,
+    /// End of the last accepted step, whose [`OdeSystem::after_step`] is still to be called
+    /// (after any output that lies inside the step, which reads the step's interpolant).
+    step_end: Option<f64>,
     /// Next scheduled time event.
     next_time: Option<f64>,
     /// State at an event, handed to the handlers.
@@ -116,6 +121,7 @@ impl<M: Method> Driver<M> {
             ready: false,
             started: false,
             pending: None,
+            step_end: None,
             next_time: None,
             y_ev: vec![0.0; n],
             m,
@@ -158,6 +164,7 @@ impl<M: Method> Driver<M> {
     /// Restart the method at `(t, y_ev)` and refresh events and the time-event schedule.
     fn restart<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, t: f64) -> Result<(), OdeError> {
         self.pending = None;
+        self.step_end = None;
         self.m.restart(t, &self.y_ev);
         self.ev.reset(sys, t, &self.y_ev, &mut self.stats)?;
         self.next_time = match sys.next_time_event(t) {
@@ -332,6 +339,27 @@ impl<M: Method> Driver<M> {
                 }
                 continue;
             }
+            // 1b. The system's turn after the last accepted step: outputs inside the step
+            // first (they belong to the right-hand side the step was taken with).
+            if let Some(ts) = self.step_end {
+                if !single && tout < ts {
+                    self.output(tout, &mut yout);
+                    return Ok(Outcome::Reached { t: tout });
+                }
+                self.step_end = None;
+                match sys.after_step(ts) {
+                    StepAction::Unchanged => {}
+                    StepAction::Continue => {
+                        self.stats.step_events += 1;
+                        self.m.rhs_changed(sys, &self.hist, &mut self.stats)?;
+                    }
+                    StepAction::Restart => {
+                        self.stats.step_events += 1;
+                        self.y_ev.copy_from_slice(self.m.y());
+                        self.restart(sys, ts)?;
+                    }
+                }
+            }
             let t_now = self.m.t();
             // 2. Scheduled time event reached.
             if let Some(tt) = self.next_time
@@ -405,19 +433,7 @@ impl<M: Method> Driver<M> {
                 self.pending = Some(te);
                 self.hist.cut_last(te);
             } else {
-                match sys.after_step(self.m.t()) {
-                    StepAction::Unchanged => {}
-                    StepAction::Continue => {
-                        self.stats.step_events += 1;
-                        self.m.rhs_changed(sys, &self.hist, &mut self.stats)?;
-                    }
-                    StepAction::Restart => {
-                        self.stats.step_events += 1;
-                        let t = self.m.t();
-                        self.y_ev.copy_from_slice(self.m.y());
-                        self.restart(sys, t)?;
-                    }
-                }
+                self.step_end = Some(self.m.t());
             }
         }
     }
