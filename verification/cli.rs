@@ -226,6 +226,23 @@ fn bad_arguments_fail_cleanly() {
 }
 
 #[test]
+fn a_trace_too_large_for_memory_is_refused_before_the_run() {
+    // 30 s at 10 MHz of the default channels is about 0.7 TB: refused at once, naming the
+    // size, the rate and the key that raises the limit; nothing is written.
+    let dir = tmp("huge-trace");
+    let o = synmove(&[
+        "run",
+        "stance",
+        "--set",
+        "output.rate_hz=1e7",
+        "--out",
+        dir.to_str().expect("utf-8"),
+    ]);
+    assert_clean_failure(&o, &["MiB", "10000000 Hz", "max_trace_mib"]);
+    assert!(!dir.join("trace.csv").exists());
+}
+
+#[test]
 fn moment_arms_json_has_every_mtu_with_its_range() {
     let o = synmove(&["model", "show", "--moment-arms", "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));

@@ -46,6 +46,10 @@ pub struct RunOptions {
     pub ode: OdeOptions,
     /// The fall detector's pelvis drop \[m\].
     pub pelvis_drop: f64,
+    /// The largest trace kept in memory \[MiB\]: a run whose samples (duration × rate + 1
+    /// rows of time and the recorded channels, 8 bytes each) would exceed it is refused before
+    /// it starts, instead of running out of memory part-way.
+    pub max_trace_mib: f64,
 }
 
 impl Default for RunOptions {
@@ -63,6 +67,7 @@ impl Default for RunOptions {
                 ..OdeOptions::paper()
             },
             pelvis_drop: 0.25,
+            max_trace_mib: 2048.0,
         }
     }
 }
@@ -495,6 +500,18 @@ fn run_with<I: Integrator>(
         .iter()
         .filter(|(n, _, _)| opts.record.iter().any(|p| glob(p, n)))
         .collect();
+    let rows = (opts.duration * opts.rate_hz).round() + 1.0;
+    let mib = rows * (chosen.len() + 1) as f64 * 8.0 / (1024.0 * 1024.0);
+    if mib.is_nan() || mib > opts.max_trace_mib {
+        return Err(SimError::Scenario(format!(
+            "the trace would take {mib:.0} MiB ({rows:.0} samples at {} Hz × {} channels), more \
+             than the limit of {} MiB: lower the output rate, record fewer channels \
+             ([output] record) or raise [output] max_trace_mib",
+            opts.rate_hz,
+            chosen.len() + 1,
+            opts.max_trace_mib
+        )));
+    }
     let mut trace = Trace::new(
         chosen
             .iter()

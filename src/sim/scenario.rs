@@ -22,6 +22,7 @@
 //! rate_hz = 100.0
 //! record = ["q.*", "f_mtu.*"]   # channel patterns, `*` matches anything
 //! snapshots = [5.0, 17.5]       # times at which J^λθ is kept
+//! max_trace_mib = 2048          # a run whose trace would be larger is refused before it starts
 //!
 //! [solver]
 //! method = "adams"              # or "dormand-prince"
@@ -167,6 +168,8 @@ struct OutputSection {
     record: Option<Vec<String>>,
     #[serde(default)]
     snapshots: Vec<f64>,
+    #[serde(default)]
+    max_trace_mib: Option<f64>,
 }
 
 fn hundred() -> f64 {
@@ -322,7 +325,16 @@ impl Scenario {
             let (k, v) = split_set(s)?;
             let first = k.split(['.', '[']).next().unwrap_or("");
             if SECTIONS.contains(&first) && first != "set" {
-                set_path(&mut tree, &k, v, true)
+                // A scenario key the file does not write (an optional one, or a whole section
+                // such as [solver]) is added; the section's own field list then rejects a
+                // misspelt one, named by the override that brought it.
+                set_scenario_key(&mut tree, &k, v)
+                    .and_then(|()| {
+                        Value::Table(tree.clone())
+                            .try_into::<File>()
+                            .map(|_| ())
+                            .map_err(|e| toml_message(&e))
+                    })
                     .map_err(|m| SimError::Scenario(format!("--set {s}: {m}")))?;
             } else {
                 model_sets.push((k, v));
@@ -416,6 +428,15 @@ impl Scenario {
                 run.record.clone_from(r);
             }
             run.snapshots.clone_from(&o.snapshots);
+            if let Some(m) = o.max_trace_mib {
+                if m.is_nan() || m <= 0.0 {
+                    return Err(bad_at(
+                        "output.max_trace_mib",
+                        format!("must be > 0 (got {m})"),
+                    ));
+                }
+                run.max_trace_mib = m;
+            }
         }
         if let Some(s) = &file.solver {
             run.method = match s.method {
@@ -423,6 +444,13 @@ impl Scenario {
                 _ => Method::Adams,
             };
             let mut o = run.ode.clone();
+            for (field, x) in [("solver.rtol", s.rtol), ("solver.atol", s.atol)] {
+                if let Some(x) = x
+                    && !(x >= 0.0 && x.is_finite())
+                {
+                    return Err(bad_at(field, format!("must be finite and ≥ 0 (got {x})")));
+                }
+            }
             if let Some(x) = s.rtol {
                 o.rtol = crate::ode::Tolerance::Scalar(x);
             }
@@ -430,9 +458,15 @@ impl Scenario {
                 o.atol = crate::ode::Tolerance::Scalar(x);
             }
             if let Some(x) = s.h_max {
+                if x.is_nan() || x <= 0.0 {
+                    return Err(bad_at("solver.h_max", format!("must be > 0 (got {x})")));
+                }
                 o.h_max = x;
             }
             if let Some(x) = s.max_steps {
+                if x == 0 {
+                    return Err(bad_at("solver.max_steps", "must be ≥ 1 (got 0)".into()));
+                }
                 o.max_steps = x;
             }
             run.ode = o;
@@ -577,6 +611,38 @@ fn parse_path(key: &str) -> Result<Vec<Seg<'_>>, String> {
         }
     }
     Ok(out)
+}
+
+/// Sets the scenario key `key` (`section.field`, or deeper into a section's tables) in the
+/// scenario file's `tree`, creating the tables on the way that the file does not have.
+fn set_scenario_key(tree: &mut Table, key: &str, value: Value) -> Result<(), String> {
+    let segs = parse_path(key)?;
+    let mut cur = tree;
+    for (i, seg) in segs.iter().enumerate() {
+        let Seg::Key(k) = seg else {
+            return Err(format!(
+                "`{}`: the scenario's keys are tables and fields, not arrays",
+                seg_name(&segs[..=i])
+            ));
+        };
+        if i + 1 == segs.len() {
+            cur.insert((*k).to_string(), value);
+            return Ok(());
+        }
+        let next = cur.entry((*k).to_string()).or_insert_with(|| {
+            let mut t = Table::new();
+            if i == 0 && *k == "noise" {
+                // A [noise] section switches noise on; one made for an override starts as the
+                // absent section behaves, so that only `noise.enabled = true` switches it on.
+                t.insert("enabled".to_string(), Value::Boolean(false));
+            }
+            Value::Table(t)
+        });
+        cur = next
+            .as_table_mut()
+            .ok_or_else(|| format!("`{}` is not a table", seg_name(&segs[..=i])))?;
+    }
+    Ok(())
 }
 
 /// Sets `key` (dotted path, see the module docs) in `tree` to `value`. A missing final key of a
@@ -748,5 +814,59 @@ mod tests {
             e.starts_with("t.toml:7:") && e.contains("every_steps"),
             "{e}"
         );
+    }
+
+    fn with_sets(sets: &[&str]) -> Result<Scenario, String> {
+        let sets: Vec<String> = sets.iter().map(|s| (*s).to_string()).collect();
+        Scenario::from_text(
+            "t.toml",
+            "[scenario]\nname = \"t\"\nduration = 0.1\n",
+            None,
+            &sets,
+            None,
+        )
+        .map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn overrides_add_scenario_keys_the_file_does_not_write() {
+        // A whole section the file lacks, and an optional field.
+        let s = with_sets(&[
+            "solver.h_max=0.0005",
+            "solver.rtol=1e-8",
+            "output.max_trace_mib=64",
+        ])
+        .expect("valid overrides");
+        assert_eq!(s.run.ode.h_max, 0.0005);
+        assert!(matches!(s.run.ode.rtol, crate::ode::Tolerance::Scalar(x) if x == 1e-8));
+        assert_eq!(s.run.max_trace_mib, 64.0);
+        // A [noise] section made for an override stays off unless switched on.
+        assert!(with_sets(&["noise.seed=7"]).expect("valid").noise.is_none());
+        let on = with_sets(&["noise.seed=7", "noise.enabled=true"]).expect("valid");
+        assert_eq!(on.noise.map(|n| n.seed), Some(7));
+        // A misspelt key is named by the override that brought it, with the fields there are.
+        let e = with_sets(&["solver.rtoll=1e-8"]).expect_err("misspelt");
+        assert!(
+            e.starts_with("--set solver.rtoll=1e-8: unknown field `rtoll`") && e.contains("`rtol`"),
+            "{e}"
+        );
+        let e = with_sets(&["solver.rtol[0]=1"]).expect_err("array index");
+        assert!(e.contains("not arrays"), "{e}");
+        // Values the solver cannot use are refused at load, by their key.
+        for (set, want) in [
+            ("solver.h_max=-1", "--set solver.h_max: must be > 0"),
+            (
+                "solver.rtol=nan",
+                "--set solver.rtol: must be finite and ≥ 0",
+            ),
+            ("solver.max_steps=0", "--set solver.max_steps: must be ≥ 1"),
+            (
+                "output.max_trace_mib=0",
+                "--set output.max_trace_mib: must be > 0",
+            ),
+        ] {
+            let e = with_sets(&[set]).expect_err(set);
+            assert!(e.starts_with(want), "{set}: {e}");
+        }
     }
 }
