@@ -45,6 +45,12 @@ pub fn args() -> Result<Args> {
     if bless && (duration.is_some() || !sets.is_empty()) {
         anyhow::bail!("--bless pins the scenarios as they are: no --duration or --set with it");
     }
+    synmove::report::ensure_writable_dir(&out)
+        .with_context(|| format!("cannot write into {}", out.display()))?;
+    if bless {
+        synmove::report::ensure_writable_dir(&golden_dir())
+            .context("cannot write the golden files")?;
+    }
     Ok(Args {
         out,
         duration,

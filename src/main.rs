@@ -35,7 +35,7 @@ use synmove::plant::kinematics::{
     place_base,
 };
 use synmove::plant::{Data, DofRole, JointKind, Skeleton};
-use synmove::report::{draw, urdf, write_atomic};
+use synmove::report::{draw, ensure_writable_dir, urdf, write_atomic};
 
 /// The paper's reference numbers.
 const PAPER_TOML: &str = include_str!("../golden/paper.toml");
@@ -456,6 +456,7 @@ fn cmd_run(args: &RunArgs) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("target/run").join(&sc.name));
+    ensure_writable_dir(&out).context("cannot write the outputs")?;
     let bar = indicatif::ProgressBar::new((sc.run.duration * 1000.0).round() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{spinner} {bar:40} {msg} (elapsed {elapsed})")

@@ -243,6 +243,28 @@ fn a_trace_too_large_for_memory_is_refused_before_the_run() {
 }
 
 #[test]
+fn an_output_that_cannot_be_written_is_reported_before_the_run() {
+    // A directory below a regular file cannot exist: each command says so before it simulates.
+    let file = tmp("not-a-dir");
+    std::fs::write(&file, "x").expect("temp file");
+    let below = file.join("out");
+    let below = below.to_str().expect("utf-8");
+    let o = synmove(&["run", "stance", "--out", below]);
+    assert_clean_failure(&o, &["cannot write the outputs", "not-a-dir"]);
+    let o = Command::new(env!("CARGO_BIN_EXE_reproduce-fig5"))
+        .args(["--out", below])
+        .output()
+        .expect("the binary runs");
+    assert_clean_failure(&o, &["cannot write into", "not-a-dir"]);
+    assert!(!stderr(&o).contains("running"), "{}", stderr(&o));
+    let grid = write_grid("unwritable.toml", 0.05, "[0.1]");
+    let csv = format!("{below}/rows.csv");
+    let o = synmove(&["sweep", grid.to_str().expect("utf-8"), "--out", &csv]);
+    assert_clean_failure(&o, &["cannot write", "rows.csv"]);
+    assert!(!stderr(&o).contains("[1/"), "{}", stderr(&o));
+}
+
+#[test]
 fn moment_arms_json_has_every_mtu_with_its_range() {
     let o = synmove(&["model", "show", "--moment-arms", "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));

@@ -152,6 +152,14 @@ pub fn bench_scaling(args: &BenchScaling<'_>) -> Result<()> {
         cocontraction_zeta: (!args.no_cocontraction).then_some(0.1),
         ..ScalingOptions::default()
     };
+    let csv_path = args
+        .csv
+        .map_or_else(|| args.out.with_extension("csv"), Path::to_path_buf);
+    for path in [args.out, csv_path.as_path()] {
+        let dir = path.parent().unwrap_or_else(|| Path::new("."));
+        synmove::report::ensure_writable_dir(dir)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
     let points = measure(&base, &opts, |p| {
         println!(
             "{:>5} {:>5} {:>5} {:>6} {:>10.2} {:>12.2} {:>14}",
@@ -165,9 +173,6 @@ pub fn bench_scaling(args: &BenchScaling<'_>) -> Result<()> {
                 .map_or_else(|| "-".to_string(), |v| format!("{v:.2}"))
         );
     })?;
-    let csv_path = args
-        .csv
-        .map_or_else(|| args.out.with_extension("csv"), Path::to_path_buf);
     write_atomic(&csv_path, to_csv(&points).as_bytes())
         .with_context(|| format!("cannot write {}", csv_path.display()))?;
 

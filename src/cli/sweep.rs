@@ -33,6 +33,9 @@ pub fn sweep(
         || default_out(grid_path, shard_given.then_some(shard)),
         Path::to_path_buf,
     );
+    let parent = out.parent().unwrap_or_else(|| Path::new("."));
+    synmove::report::ensure_writable_dir(parent)
+        .with_context(|| format!("cannot write {}", out.display()))?;
     let runs = shard.runs(grid.len());
     let n = runs.len();
     eprintln!(

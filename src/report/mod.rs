@@ -46,6 +46,24 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     result.map_err(|e| annotate(e, path))
 }
 
+/// Makes sure files can be written into `dir` (creating it if need be) by creating and
+/// removing a probe file there: called before a run, so that an output that cannot be written
+/// is reported before the simulation's work, not after it.
+///
+/// # Errors
+/// The I/O error, with the directory in its message.
+pub fn ensure_writable_dir(dir: &Path) -> std::io::Result<()> {
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    std::fs::create_dir_all(dir).map_err(|e| annotate(e, dir))?;
+    let probe = dir.join(format!(".synmove-probe{}", std::process::id()));
+    std::fs::File::create(&probe).map_err(|e| annotate(e, dir))?;
+    std::fs::remove_file(&probe).map_err(|e| annotate(e, dir))
+}
+
 fn annotate(e: std::io::Error, path: &Path) -> std::io::Error {
     std::io::Error::new(e.kind(), format!("{}: {e}", path.display()))
 }
