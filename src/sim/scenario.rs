@@ -539,7 +539,7 @@ pub fn apply_model_overrides(
     let mut tree: Table = toml::from_str(&source.text)
         .map_err(|e| SimError::Scenario(format!("{}: {}", source.origin, toml_message(&e))))?;
     for (k, v) in overrides {
-        set_path(&mut tree, k, v.clone(), false)
+        set_path(&mut tree, k, v.clone())
             .map_err(|m| SimError::Scenario(format!("model override `{k}`: {m}")))?;
     }
     let text =
@@ -646,25 +646,18 @@ fn set_scenario_key(tree: &mut Table, key: &str, value: Value) -> Result<(), Str
 }
 
 /// Sets `key` (dotted path, see the module docs) in `tree` to `value`. A missing final key of a
-/// table is inserted (optional fields); everything before it must exist. With `strict`, a
-/// missing final key is an error too.
-fn set_path(tree: &mut Table, key: &str, value: Value, strict: bool) -> Result<(), String> {
+/// table is inserted (optional fields); everything before it must exist.
+fn set_path(tree: &mut Table, key: &str, value: Value) -> Result<(), String> {
     let segs = parse_path(key)?;
     let mut root = Value::Table(std::mem::take(tree));
-    let result = set_in(&mut root, &segs, 0, value, strict);
+    let result = set_in(&mut root, &segs, 0, value);
     if let Value::Table(t) = root {
         *tree = t;
     }
     result
 }
 
-fn set_in(
-    cur: &mut Value,
-    segs: &[Seg<'_>],
-    i: usize,
-    value: Value,
-    strict: bool,
-) -> Result<(), String> {
+fn set_in(cur: &mut Value, segs: &[Seg<'_>], i: usize, value: Value) -> Result<(), String> {
     let last = i + 1 == segs.len();
     let here = seg_name(&segs[..=i]);
     let parent = seg_name(&segs[..i]);
@@ -674,9 +667,6 @@ fn set_in(
                 .as_table_mut()
                 .ok_or_else(|| format!("`{parent}` is not a table"))?;
             if last {
-                if strict && !t.contains_key(*k) {
-                    return Err(format!("no key `{here}`"));
-                }
                 t.insert((*k).to_string(), value);
                 return Ok(());
             }
@@ -703,7 +693,7 @@ fn set_in(
         *next = value;
         return Ok(());
     }
-    set_in(next, segs, i + 1, value, strict)
+    set_in(next, segs, i + 1, value)
 }
 
 fn seg_name(segs: &[Seg<'_>]) -> String {
