@@ -24,6 +24,10 @@
 //! the file's order: the first parameter varies slowest, the last fastest. Above: run 1 is
 //! (−300, 4.45), run 2 (−300, 7.22), run 3 (−400, 4.45), run 4 (−400, 7.22).
 //!
+//! **Linked keys.** `keys = ["mtu[Kn_Fx_l].l_ce_opt", "mtu[Kn_Fx_r].l_ce_opt"]` in place of
+//! `key` sets every listed key to each value together (one parameter, one CSV column named by
+//! the keys joined with ` & `): the left and right copies of a muscle swept as one.
+//!
 //! **Shards.** [`Shard`] `i/n` (1 ≤ i ≤ n) is the i-th of n contiguous slices of the runs,
 //! runs ⌊(i−1)N/n⌋+1 … ⌊iN/n⌋; the shards 1/n … n/n in order partition 1 … N. Every shard's CSV
 //! carries the header, so the shards joined in order with the header kept once equal the
@@ -71,17 +75,39 @@ struct Head {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ParamSection {
-    key: String,
+    #[serde(default)]
+    key: Option<String>,
+    #[serde(default)]
+    keys: Option<Vec<String>>,
     values: Vec<Value>,
 }
 
-/// One swept parameter: a `--set` key and its values.
+impl ParamSection {
+    fn keys(&self) -> Vec<&str> {
+        match (&self.key, &self.keys) {
+            (Some(k), None) => vec![k.as_str()],
+            (None, Some(ks)) => ks.iter().map(String::as_str).collect(),
+            _ => Vec::new(),
+        }
+    }
+}
+
+/// One swept parameter: one `--set` key, or several set to the same value together (the left
+/// and right copies of a muscle, say), and its values.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Param {
-    /// The override key, e.g. `controller.tip.g_hp`.
-    pub key: String,
+    /// The override keys, e.g. `controller.tip.g_hp`; every one gets each value.
+    pub keys: Vec<String>,
     /// Its values, in the file's order.
     pub values: Vec<Value>,
+}
+
+impl Param {
+    /// Its name in the CSV header: the keys joined by ` & `.
+    #[must_use]
+    pub fn name(&self) -> String {
+        self.keys.join(" & ")
+    }
 }
 
 /// A loaded and validated grid file (module docs).
@@ -150,15 +176,33 @@ impl Grid {
         }
         for (i, p) in file.param.iter().enumerate() {
             let at = FieldPath::root().key("param").index(i);
-            if p.key.trim().is_empty() {
-                v.error(at.key("key"), "the key must not be empty");
-            } else if let Err(m) = check_key(&p.key) {
-                v.error(at.key("key"), m);
-            } else if let Some(j) = file.param[..i].iter().position(|q| q.key == p.key) {
-                v.error(
-                    at.key("key"),
-                    format!("`{}` is swept already by param[{j}]", p.key),
-                );
+            let field = if p.keys.is_some() { "keys" } else { "key" };
+            match (&p.key, &p.keys) {
+                (Some(_), Some(_)) => v.error(
+                    at.key("keys"),
+                    "give `key` or `keys` (several keys set to the same value), not both",
+                ),
+                (None, None) => v.error(at.key("key"), "missing field `key` (or `keys`)"),
+                (None, Some(ks)) if ks.is_empty() => {
+                    v.error(at.key("keys"), "list at least one key");
+                }
+                _ => {}
+            }
+            for (n, key) in p.keys().into_iter().enumerate() {
+                let earlier = file.param[..i]
+                    .iter()
+                    .position(|q| q.keys().contains(&key))
+                    .or_else(|| p.keys()[..n].contains(&key).then_some(i));
+                if key.trim().is_empty() {
+                    v.error(at.key(field), "the key must not be empty");
+                } else if let Err(m) = check_key(key) {
+                    v.error(at.key(field), m);
+                } else if let Some(j) = earlier {
+                    v.error(
+                        at.key(field),
+                        format!("`{key}` is swept already by param[{j}]"),
+                    );
+                }
             }
             v.check(!p.values.is_empty(), at.key("values"), || {
                 "list at least one value".into()
@@ -212,7 +256,7 @@ impl Grid {
                 .param
                 .into_iter()
                 .map(|p| Param {
-                    key: p.key,
+                    keys: p.keys().into_iter().map(str::to_string).collect(),
                     values: p.values,
                 })
                 .collect(),
@@ -252,7 +296,9 @@ impl Grid {
     pub fn sets_of(&self, run: usize) -> Vec<String> {
         let mut sets = self.sets.clone();
         for (p, v) in self.params.iter().zip(self.point(run)) {
-            sets.push(format!("{}={v}", p.key));
+            for k in &p.keys {
+                sets.push(format!("{k}={v}"));
+            }
         }
         sets
     }
@@ -347,7 +393,7 @@ impl Grid {
     pub fn to_csv(&self, rows: &[SweepRow]) -> Result<String, csv::Error> {
         let mut w = csv::Writer::from_writer(Vec::new());
         let mut header = vec!["run".to_string()];
-        header.extend(self.params.iter().map(|p| p.key.clone()));
+        header.extend(self.params.iter().map(Param::name));
         header.extend(CSV_COLUMNS.iter().map(|c| (*c).to_string()));
         w.write_record(&header)?;
         for r in rows {
@@ -571,5 +617,37 @@ mod tests {
             e.to_string().starts_with("grid.toml:2:") && e.to_string().contains("sweep.scenario"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn linked_keys_take_each_value_together() {
+        let g = grid(
+            "[sweep]\nscenario = \"stance\"\n[[param]]\nkeys = [\"a\", \"b\"]\nvalues = [1, 2]\n\
+             [[param]]\nkey = \"c\"\nvalues = [10, 20]\n",
+        )
+        .expect("valid");
+        assert_eq!(g.len(), 4);
+        assert_eq!(g.params[0].name(), "a & b");
+        assert_eq!(g.sets_of(3), ["a=2", "b=2", "c=10"]);
+        let csv = g.to_csv(&[]).expect("csv");
+        assert!(csv.starts_with("run,a & b,c,"), "{csv}");
+        for (text, want) in [
+            ("key = \"a\"\nkeys = [\"b\"]", "not both"),
+            ("keys = []", "list at least one key"),
+            ("values = [3]", "missing field `key`"),
+            ("keys = [\"a\", \"a\"]", "swept already by param[0]"),
+        ] {
+            let text = format!("[sweep]\nscenario = \"stance\"\n[[param]]\n{text}\nvalues = [1]\n");
+            let text = text.replace("\nvalues = [3]\nvalues = [1]", "\nvalues = [3]");
+            let e = grid(&text).expect_err(want).to_string();
+            assert!(e.contains(want) && e.contains("param[0]"), "{want}: {e}");
+        }
+        let e = grid(
+            "[sweep]\nscenario = \"stance\"\n[[param]]\nkey = \"a\"\nvalues = [1]\n\
+             [[param]]\nkeys = [\"b\", \"a\"]\nvalues = [1]\n",
+        )
+        .expect_err("repeated across parameters")
+        .to_string();
+        assert!(e.contains("`a` is swept already by param[0]"), "{e}");
     }
 }
