@@ -521,6 +521,8 @@ fn run_with<I: Integrator>(
             })
             .collect(),
     );
+    // The size check above bounds this reservation.
+    trace.reserve(rows as usize);
     let start = Instant::now();
     let mut y = x0.to_vec();
     let mut row = vec![0.0; chosen.len()];

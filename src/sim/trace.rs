@@ -35,6 +35,13 @@ impl Trace {
         }
     }
 
+    /// Reserves room for `rows` more samples, so that a run of known length grows its trace
+    /// without reallocating.
+    pub fn reserve(&mut self, rows: usize) {
+        self.time.reserve(rows);
+        self.values.reserve(rows.saturating_mul(self.columns.len()));
+    }
+
     /// Appends one row (`row.len()` must equal the number of columns).
     pub fn push(&mut self, t: f64, row: &[f64]) {
         debug_assert_eq!(row.len(), self.columns.len());
