@@ -8,6 +8,7 @@
 //! see_ce_ratio = "quasi-static"             # (74); "sde-corrected" = (76)
 //! joint_stiffness = "constant-moment-arms"  # (86); "full" = (85)
 //! torque_to_angle = "servo"     # (42) with the servo's stiffness; "literal" = as printed
+//! actuation = "muscles"         # "ideal-torques": τ^des acts directly on the torque concepts' DoFs
 //! zeta_u = 0.1                  # ζ^u of every MTU (33), unless [[controller.mtu]] says otherwise
 //! p_lambda_times_l_ce_opt = 1.0 # p_λ,k = this / l_CEopt,k [1/m] (Table 1: 1)
 //! d_lambda = 0.0                # d_λ [s/m]
@@ -100,6 +101,20 @@ pub enum TorqueToAngleSpec {
     Servo,
     /// θ^des = θ − K_θ⁻¹ τ^PID, (42) as printed.
     Literal,
+}
+
+/// `actuation`: what moves the DoFs that a torque concept owns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ActuationSpec {
+    /// The muscles, through the whole hierarchy (the paper).
+    #[default]
+    Muscles,
+    /// A diagnostic: the concept's τ^des acts directly as the generalised force on each DoF
+    /// it owns (ideal joint actuators), in place of the muscles' τ_MTU there; every other DoF,
+    /// and all of the controller and the muscles, run as before. It separates what a concept
+    /// does on the skeleton from what the muscle layer makes of it.
+    IdealTorques,
 }
 
 /// `[controller.tip] convention`: the sign of (43) ([`TipConvention`]).
@@ -282,6 +297,9 @@ pub struct ControllerSpec {
     /// The sign of (42).
     #[serde(default)]
     pub torque_to_angle: TorqueToAngleSpec,
+    /// What moves the torque concepts' DoFs (a diagnostic alternative to the muscles).
+    #[serde(default)]
+    pub actuation: ActuationSpec,
     /// ζ^u of every MTU without an override.
     #[serde(default = "default_zeta_u")]
     pub zeta_u: f64,

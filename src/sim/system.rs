@@ -32,6 +32,7 @@ use super::SimError;
 use super::layout::SimLayout;
 use crate::control::{ControlInputs, ControlLayout, Controller, JointStiffness};
 use crate::model::ModelFile;
+use crate::model::controller::ActuationSpec;
 use crate::ode::{Direction, Event, EventAction, History, OdeSystem, StepAction};
 use crate::plant::assembly::{Plant, PlantData};
 use crate::plant::contact::{ContactOutput, ContactState, EVENTS_PER_CONTACT};
@@ -186,6 +187,9 @@ pub struct ClosedLoop {
     ws: Work,
     delayed: Option<DelayWork>,
     full_stiffness: bool,
+    /// `[controller] actuation = "ideal-torques"`: the torque concepts' τ^des replaces τ_MTU
+    /// in the generalised forces of the DoFs they own.
+    ideal_torques: bool,
     n_contact_events: usize,
     fault: Option<SimError>,
     x_com0: f64,
@@ -376,6 +380,7 @@ impl ClosedLoop {
             ws,
             delayed,
             full_stiffness,
+            ideal_torques: spec.actuation == ActuationSpec::IdealTorques,
             fault: None,
             x_com0,
             events: EventCounts::default(),
@@ -726,12 +731,22 @@ impl ClosedLoop {
 
     /// The plant's rates: `(u, p^rnd, γ, l̇_CE, q̇, T, ż) => dydt`: the noise (44), the
     /// activation dynamics (56), q̈ by the articulated body algorithm (1), and the controller
-    /// state rates ż of the last controller evaluation copied through.
+    /// state rates ż of the last controller evaluation copied through. With ideal torques, T
+    /// carries the last evaluation's τ^des instead of τ_MTU on the torque concepts' DoFs.
     fn plant_rates(&mut self, y: &[f64], dydt: &mut [f64]) -> Result<(), SimError> {
         let l = &self.layout;
         let qd = &y[l.qd.clone()];
         let plant = &self.plant;
         let ws = &mut self.ws;
+        if self.ideal_torques {
+            // The torque concepts' τ^des (of the last controller evaluation) in place of τ_MTU
+            // on the DoFs they own.
+            let tau_des = &self.controller.signals().tau_des;
+            for &d in self.controller.torque_dofs() {
+                let qi = self.actuated[d];
+                ws.tau_q[qi] += tau_des[d] - ws.tau_mtu_q[qi];
+            }
+        }
         let act = &plant.muscles.activation;
         let gamma = &y[l.gamma.clone()];
         for k in 0..ws.u.len() {
