@@ -235,28 +235,60 @@ fn with_ideal_torques_both_squats_stand_and_track_their_ramps() {
     // plan itself (45–47 with k doubled) is sound, apart from the muscle layer (README, "Is it
     // the concept or the muscles?"). Stands 30 s and tracks within the paper's RMS claims;
     // the hip stays within 5 cm of its initial x (measured 4.0 / 3.2 cm: paper.toml's 3 cm is
-    // missed by the slow squat even with ideal torques).
-    let sets = ["controller.actuation=ideal-torques".to_string()];
-    let go = |n: &str| run_scenario(n, &sets, None, &mut |_| {}).expect(n);
-    let (slow, fast) = (go("squat-slow"), go("squat-fast"));
-    let (dofs, mtus) = controller_names(&slow).expect("names");
-    let fig = fig8(&slow, &fast, &dofs, &mtus);
+    // missed by the slow squat even with ideal torques). Ideal torques on the knees alone, the
+    // ankles and hips muscle-driven, are enough for both squats to stand: the muscle-driven
+    // squats fail in the knees' muscle layer.
     let claims: toml::Table =
         toml::from_str(synmove::report::paper::PAPER_TOML).expect("paper.toml");
     let claims = claims["claims"].as_table().expect("claims");
-    let m = |k: &str| fig.metrics.get(k).unwrap_or(f64::NAN);
-    for s in ["_slow", "_fast"] {
-        assert_eq!(m(&format!("stood_s{s}")), 30.0, "squat{s} stands");
-        let lim = claims[&format!("squat_angle_rms_max_deg{s}")]
-            .as_float()
-            .expect("limit");
-        for j in ["hp", "kn", "an"] {
-            let e = m(&format!("angle_rms_err_{j}_deg{s}"));
-            assert!(e <= lim, "squat{s} {j}: RMS {e}° against {lim}°");
+    for (dofs, tracks) in [(None, true), (Some(r#"["Kn_FE_l", "Kn_FE_r"]"#), false)] {
+        let mut sets = vec!["controller.actuation=ideal-torques".to_string()];
+        sets.extend(dofs.map(|d| format!("controller.ideal_torque_dofs={d}")));
+        let go = |n: &str| run_scenario(n, &sets, None, &mut |_| {}).expect(n);
+        let (slow, fast) = (go("squat-slow"), go("squat-fast"));
+        let (names, mtus) = controller_names(&slow).expect("names");
+        let fig = fig8(&slow, &fast, &names, &mtus);
+        let m = |k: &str| fig.metrics.get(k).unwrap_or(f64::NAN);
+        for s in ["_slow", "_fast"] {
+            assert_eq!(m(&format!("stood_s{s}")), 30.0, "{dofs:?}: squat{s} stands");
+            if !tracks {
+                continue;
+            }
+            let lim = claims[&format!("squat_angle_rms_max_deg{s}")]
+                .as_float()
+                .expect("limit");
+            for j in ["hp", "kn", "an"] {
+                let e = m(&format!("angle_rms_err_{j}_deg{s}"));
+                assert!(e <= lim, "squat{s} {j}: RMS {e}° against {lim}°");
+            }
+            let h = m(&format!("hip_x_drift_max_m{s}"));
+            assert!(h <= 0.05, "squat{s}: hip {h} m from its initial x");
         }
-        let h = m(&format!("hip_x_drift_max_m{s}"));
-        assert!(h <= 0.05, "squat{s}: hip {h} m from its initial x");
     }
+}
+
+#[test]
+fn ideal_torque_dofs_must_be_owned_by_a_torque_concept() {
+    let load = |sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|s| (*s).to_string()).collect();
+        let sc = Scenario::load("stance", &sets, None).expect("scenario");
+        ClosedLoop::new(&sc.model, None)
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    };
+    let e = load(&[r#"controller.ideal_torque_dofs=["Kn_FE_l"]"#]).expect_err("no actuation");
+    assert!(e.contains("needs controller.actuation"), "{e}");
+    let e = load(&[
+        "controller.actuation=ideal-torques",
+        r#"controller.ideal_torque_dofs=["Sh_FE_l"]"#,
+    ])
+    .expect_err("not a torque DoF");
+    assert!(e.contains("`Sh_FE_l`") && e.contains("Kn_FE_l"), "{e}");
+    load(&[
+        "controller.actuation=ideal-torques",
+        r#"controller.ideal_torque_dofs=["Kn_FE_l", "Kn_FE_r"]"#,
+    ])
+    .expect("the knees");
 }
 
 #[test]

@@ -9,6 +9,7 @@
 //! joint_stiffness = "constant-moment-arms"  # (86); "full" = (85)
 //! torque_to_angle = "servo"     # (42) with the servo's stiffness; "literal" = as printed
 //! actuation = "muscles"         # "ideal-torques": τ^des acts directly on the torque concepts' DoFs
+//! # ideal_torque_dofs = ["Kn_FE_l", "Kn_FE_r"]  # with "ideal-torques": only these (default all)
 //! zeta_u = 0.1                  # ζ^u of every MTU (33), unless [[controller.mtu]] says otherwise
 //! p_lambda_times_l_ce_opt = 1.0 # p_λ,k = this / l_CEopt,k [1/m] (Table 1: 1)
 //! d_lambda = 0.0                # d_λ [s/m]
@@ -300,6 +301,10 @@ pub struct ControllerSpec {
     /// What moves the torque concepts' DoFs (a diagnostic alternative to the muscles).
     #[serde(default)]
     pub actuation: ActuationSpec,
+    /// With `actuation = "ideal-torques"`: only these DoFs (each owned by a torque concept)
+    /// get τ^des; absent, all the torque concepts' DoFs do.
+    #[serde(default)]
+    pub ideal_torque_dofs: Option<Vec<String>>,
     /// ζ^u of every MTU without an override.
     #[serde(default = "default_zeta_u")]
     pub zeta_u: f64,

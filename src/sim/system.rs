@@ -187,9 +187,9 @@ pub struct ClosedLoop {
     ws: Work,
     delayed: Option<DelayWork>,
     full_stiffness: bool,
-    /// `[controller] actuation = "ideal-torques"`: the torque concepts' τ^des replaces τ_MTU
-    /// in the generalised forces of the DoFs they own.
-    ideal_torques: bool,
+    /// `[controller] actuation = "ideal-torques"`: the controlled DoFs (torque-concept DoFs)
+    /// whose generalised force carries τ^des in place of τ_MTU; empty with the muscles.
+    ideal_torques: Vec<usize>,
     n_contact_events: usize,
     fault: Option<SimError>,
     x_com0: f64,
@@ -304,6 +304,41 @@ impl ClosedLoop {
         }
         let controller = Controller::new(&cfg, &clayout, concepts)
             .map_err(|e| SimError::Setup(e.to_string()))?;
+        let ideal_torques = match (spec.actuation, &spec.ideal_torque_dofs) {
+            (ActuationSpec::Muscles, None) => Vec::new(),
+            (ActuationSpec::Muscles, Some(_)) => {
+                return Err(SimError::Setup(
+                    "controller.ideal_torque_dofs needs controller.actuation = \"ideal-torques\""
+                        .into(),
+                ));
+            }
+            (ActuationSpec::IdealTorques, None) => controller.torque_dofs().to_vec(),
+            (ActuationSpec::IdealTorques, Some(names)) => {
+                let mut dofs = Vec::with_capacity(names.len());
+                for n in names {
+                    let d = theta_names
+                        .iter()
+                        .position(|t| t == n)
+                        .filter(|d| controller.torque_dofs().contains(d))
+                        .ok_or_else(|| {
+                            let owned: Vec<&str> = controller
+                                .torque_dofs()
+                                .iter()
+                                .map(|&d| theta_names[d].as_str())
+                                .collect();
+                            SimError::Setup(format!(
+                                "controller.ideal_torque_dofs: `{n}` is not a DoF a torque \
+                                 concept owns ({})",
+                                owned.join(", ")
+                            ))
+                        })?;
+                    if !dofs.contains(&d) {
+                        dofs.push(d);
+                    }
+                }
+                dofs
+            }
+        };
 
         let zeros = vec![0.0; nq];
         forward_kinematics_velocity(skel, &mut data.skel, &q, &zeros)
@@ -380,7 +415,7 @@ impl ClosedLoop {
             ws,
             delayed,
             full_stiffness,
-            ideal_torques: spec.actuation == ActuationSpec::IdealTorques,
+            ideal_torques,
             fault: None,
             x_com0,
             events: EventCounts::default(),
@@ -738,11 +773,11 @@ impl ClosedLoop {
         let qd = &y[l.qd.clone()];
         let plant = &self.plant;
         let ws = &mut self.ws;
-        if self.ideal_torques {
+        if !self.ideal_torques.is_empty() {
             // The torque concepts' τ^des (of the last controller evaluation) in place of τ_MTU
-            // on the DoFs they own.
+            // on the chosen DoFs they own.
             let tau_des = &self.controller.signals().tau_des;
-            for &d in self.controller.torque_dofs() {
+            for &d in &self.ideal_torques {
                 let qi = self.actuated[d];
                 ws.tau_q[qi] += tau_des[d] - ws.tau_mtu_q[qi];
             }
