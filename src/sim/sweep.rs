@@ -188,11 +188,12 @@ impl Grid {
                 }
                 _ => {}
             }
-            for (n, key) in p.keys().into_iter().enumerate() {
+            let keys = p.keys();
+            for (n, &key) in keys.iter().enumerate() {
                 let earlier = file.param[..i]
                     .iter()
                     .position(|q| q.keys().contains(&key))
-                    .or_else(|| p.keys()[..n].contains(&key).then_some(i));
+                    .or_else(|| keys[..n].contains(&key).then_some(i));
                 if key.trim().is_empty() {
                     v.error(at.key(field), "the key must not be empty");
                 } else if let Err(m) = check_key(key) {
