@@ -82,6 +82,7 @@ pub fn bench(req: &BenchRequest<'_>) -> Result<()> {
             "f_evals_per_s": s.f_evals_per_s,
             "steps": s.steps,
             "rejected_steps": s.rejected_steps,
+            "steps_by_order": s.steps_by_order,
             "restarts": s.restarts,
             "events": s.events,
             "events_by_kind": {

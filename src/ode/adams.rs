@@ -326,8 +326,13 @@ impl Method for AdamsCore {
         let capped = self.h >= self.h_max;
         self.h = self.h.min(self.h_max).min(dist);
         let mut clipped = self.h == dist;
-        for l in 0..n {
-            self.wt[l] = self.rtol[l] * self.yy[l].abs() + self.atol[l];
+        for ((w, y), (r, a)) in self
+            .wt
+            .iter_mut()
+            .zip(&self.yy)
+            .zip(self.rtol.iter().zip(&self.atol))
+        {
+            *w = r * y.abs() + a;
         }
 
         // ***  Block 0: step size and tolerance against round-off; first-step initialisation.
@@ -393,32 +398,40 @@ impl Method for AdamsCore {
                     *v *= b;
                 }
             }
-            // Predict solution and differences.
-            for l in 0..n {
-                self.phi[kp2 * n + l] = self.phi[kp1 * n + l];
-                self.phi[kp1 * n + l] = 0.0;
-                self.p[l] = 0.0;
-            }
+            // Predict solution and differences. (Element-wise loops over slices, so that they
+            // vectorise; no reduction is reordered.)
+            self.phi.copy_within(kp1 * n..(kp1 + 1) * n, kp2 * n);
+            self.phi[kp1 * n..(kp1 + 1) * n].fill(0.0);
+            self.p.fill(0.0);
             for j in 1..=k {
                 let i = kp1 - j;
                 let gi = self.g[i];
                 let (lo, hi) = self.phi.split_at_mut((i + 1) * n);
                 let phi_i = &mut lo[i * n..];
                 let phi_ip1 = &hi[..n];
-                for l in 0..n {
-                    self.p[l] += gi * phi_i[l];
-                    phi_i[l] += phi_ip1[l];
+                for ((p, ph), pn) in self.p.iter_mut().zip(phi_i.iter_mut()).zip(phi_ip1) {
+                    *p += gi * *ph;
+                    *ph += pn;
                 }
             }
             if self.nornd {
-                for l in 0..n {
-                    self.p[l] = self.yy[l] + h * self.p[l];
+                for (p, y) in self.p.iter_mut().zip(&self.yy) {
+                    *p = y + h * *p;
                 }
             } else {
-                for l in 0..n {
-                    let tau = h * self.p[l] - self.phi[15 * n + l];
-                    self.p[l] = self.yy[l] + tau;
-                    self.phi[16 * n + l] = (self.p[l] - self.yy[l]) - tau;
+                let (lo, hi) = self.phi.split_at_mut(16 * n);
+                let phi15 = &lo[15 * n..];
+                let phi16 = &mut hi[..n];
+                for (((p, y), c15), c16) in self
+                    .p
+                    .iter_mut()
+                    .zip(&self.yy)
+                    .zip(phi15)
+                    .zip(phi16.iter_mut())
+                {
+                    let tau = h * *p - c15;
+                    *p = y + tau;
+                    *c16 = (*p - y) - tau;
                 }
             }
             self.xold = self.x;
@@ -434,22 +447,36 @@ impl Method for AdamsCore {
             // Errors at orders k, k−1, k−2.
             let (mut s_km2, mut s_km1, mut s_k) = (0.0f64, 0.0f64, 0.0f64);
             let mut worst = (0.0f64, 0usize);
-            for l in 0..n {
-                let temp3 = 1.0 / self.wt[l];
-                let temp4 = self.yp[l] - self.phi[n + l];
-                if k >= 3 {
-                    let e = (self.phi[(k - 1) * n + l] + temp4) * temp3;
-                    s_km2 += e * e;
-                }
-                if k >= 2 {
-                    let e = (self.phi[k * n + l] + temp4) * temp3;
-                    s_km1 += e * e;
-                }
-                let e = temp4 * temp3;
-                let e2 = e * e;
-                s_k += e2;
-                if e2 > worst.0 {
-                    worst = (e2, l);
+            {
+                // The same sums in the same order as one indexed loop, without bounds checks.
+                let phi1 = &self.phi[n..2 * n];
+                let phi_km1 = &self.phi[(k - 1) * n..k * n];
+                let phi_k = &self.phi[k * n..(k + 1) * n];
+                for (l, ((((wt, yp), c1), ckm1), ck)) in self
+                    .wt
+                    .iter()
+                    .zip(&self.yp)
+                    .zip(phi1)
+                    .zip(phi_km1)
+                    .zip(phi_k)
+                    .enumerate()
+                {
+                    let temp3 = 1.0 / wt;
+                    let temp4 = yp - c1;
+                    if k >= 3 {
+                        let e = (ckm1 + temp4) * temp3;
+                        s_km2 += e * e;
+                    }
+                    if k >= 2 {
+                        let e = (ck + temp4) * temp3;
+                        s_km1 += e * e;
+                    }
+                    let e = temp4 * temp3;
+                    let e2 = e * e;
+                    s_k += e2;
+                    if e2 > worst.0 {
+                        worst = (e2, l);
+                    }
                 }
             }
             self.worst = worst.1;
@@ -528,14 +555,27 @@ impl Method for AdamsCore {
         let h = self.h;
         let temp1 = h * self.g[kp1];
         if self.nornd {
-            for l in 0..n {
-                self.yy[l] = self.p[l] + temp1 * (self.yp[l] - self.phi[n + l]);
+            let phi1 = &self.phi[n..2 * n];
+            for (((y, p), yp), c1) in self.yy.iter_mut().zip(&self.p).zip(&self.yp).zip(phi1) {
+                *y = p + temp1 * (yp - c1);
             }
         } else {
-            for l in 0..n {
-                let rho = temp1 * (self.yp[l] - self.phi[n + l]) - self.phi[16 * n + l];
-                self.yy[l] = self.p[l] + rho;
-                self.phi[15 * n + l] = (self.yy[l] - self.p[l]) - rho;
+            let (lo, hi) = self.phi.split_at_mut(15 * n);
+            let phi1 = &lo[n..2 * n];
+            let (phi15, rest) = hi.split_at_mut(n);
+            let phi16 = &rest[..n];
+            for (((((y, p), yp), c1), c15), c16) in self
+                .yy
+                .iter_mut()
+                .zip(&self.p)
+                .zip(&self.yp)
+                .zip(phi1)
+                .zip(phi15.iter_mut())
+                .zip(phi16)
+            {
+                let rho = temp1 * (yp - c1) - c16;
+                *y = p + rho;
+                *c15 = (*y - p) - rho;
             }
         }
         if clipped {
@@ -555,17 +595,29 @@ impl Method for AdamsCore {
             eval_rhs(sys, self.x, yy, yp, hist, stats)?;
         }
         // Update differences for the next step.
-        for l in 0..n {
-            let d = self.yp[l] - self.phi[n + l];
-            self.phi[kp1 * n + l] = d;
-            self.phi[kp2 * n + l] = d - self.phi[kp2 * n + l];
+        {
+            let (lo, hi) = self.phi.split_at_mut(kp1 * n);
+            let phi1 = &lo[n..2 * n];
+            let (phi_kp1, rest) = hi.split_at_mut(n);
+            let phi_kp2 = &mut rest[..n];
+            for (((yp, c1), ckp1), ckp2) in self
+                .yp
+                .iter()
+                .zip(phi1)
+                .zip(phi_kp1.iter_mut())
+                .zip(phi_kp2.iter_mut())
+            {
+                let d = yp - c1;
+                *ckp1 = d;
+                *ckp2 = d - *ckp2;
+            }
         }
         for i in 1..=k {
             let (lo, hi) = self.phi.split_at_mut(kp1 * n);
             let phi_i = &mut lo[i * n..(i + 1) * n];
             let phi_kp1 = &hi[..n];
-            for l in 0..n {
-                phi_i[l] += phi_kp1[l];
+            for (a, b) in phi_i.iter_mut().zip(phi_kp1) {
+                *a += b;
             }
         }
         // Estimate the error at order k+1 unless in phase 1 (always raise), already decided to

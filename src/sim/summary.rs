@@ -89,6 +89,9 @@ pub struct RunSummary {
     pub steps: u64,
     /// Rejected step attempts.
     pub rejected_steps: u64,
+    /// Accepted steps by the order of the method used: `steps_by_order[k - 1]` for order k
+    /// (Dormand–Prince steps count as order 5).
+    pub steps_by_order: [u64; crate::ode::MAX_ORDER],
     /// Right-hand-side evaluations by the integrator.
     pub f_evals: u64,
     /// f-evaluations per simulated second.
@@ -164,6 +167,7 @@ impl RunSummary {
             },
             steps: r.stats.steps,
             rejected_steps: r.stats.rejected,
+            steps_by_order: r.stats.order_histogram,
             f_evals: r.stats.f_evals,
             f_evals_per_s: per_s(r.stats.f_evals),
             events: r.events.total(),
@@ -195,6 +199,7 @@ impl RunSummary {
             realtime_factor: f64::NAN,
             steps: 0,
             rejected_steps: 0,
+            steps_by_order: [0; crate::ode::MAX_ORDER],
             f_evals: 0,
             f_evals_per_s: f64::NAN,
             events: 0,
