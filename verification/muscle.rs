@@ -19,7 +19,8 @@
 use proptest::prelude::*;
 use synmove::plant::activation::{ActivationParams, j_u_lambda};
 use synmove::plant::muscle::{
-    Branch, MtuError, MtuParams, MuscleParameterSet, SdeHill, SeeCeRatio, l_see0_for_optimal_length,
+    Branch, MtuError, MtuParams, MuscleParameterSet, SdeHill, SeeCeRatio, l_see0_for_length,
+    l_see0_for_optimal_length,
 };
 
 const F_MAX: f64 = 3000.0;
@@ -527,6 +528,51 @@ fn l_see0_rule_puts_the_ce_at_its_optimal_length() {
         0.1,
     )
     .expect_err("shorter than l_CEopt");
+    assert!(matches!(err, MtuError::MtuShorterThanOptimalCe { .. }));
+}
+
+/// The generalised rule (`fit_l_ce_rel`) against the equilibrium solver: its closed form puts
+/// the CE at the asked fraction of l_CEopt, on both limbs of the force–length relation, to the
+/// solver's precision; at 1 it is MODEL.md's rule bit for bit; a non-positive fraction or a
+/// path too short for the asked CE are errors.
+#[test]
+fn l_see0_rule_puts_the_ce_at_the_asked_length() {
+    let act = ActivationParams::default();
+    for set in sets() {
+        for &l_mtu in &[0.2, 0.4, 0.6] {
+            for &u in &[0.05, 0.1, 0.5] {
+                let l1 = l_see0_for_length(&set, &act, F_MAX, L_OPT, l_mtu, u, 1.0).expect("rule");
+                let l_opt_rule =
+                    l_see0_for_optimal_length(&set, &act, F_MAX, L_OPT, l_mtu, u).expect("rule");
+                assert_eq!(l1.to_bits(), l_opt_rule.to_bits());
+                for &r in &[0.9, 0.95, 0.99, 1.01, 1.05, 1.1] {
+                    let l0 = l_see0_for_length(&set, &act, F_MAX, L_OPT, l_mtu, u, r)
+                        .expect("rule applies");
+                    let m = MtuParams::new(set, F_MAX, L_OPT, l0).expect("valid");
+                    let l = m.static_equilibrium(&act, l_mtu, u).expect("equilibrium");
+                    assert!(
+                        (l - r * L_OPT).abs() <= 1e-9 * L_OPT,
+                        "l_MTU {l_mtu}, u {u}, rel {r}: l_CE {l}"
+                    );
+                }
+            }
+        }
+    }
+    let set = MuscleParameterSet::STANDARD;
+    for r in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let err = l_see0_for_length(&set, &act, F_MAX, L_OPT, 0.4, 0.1, r).expect_err("bad rel");
+        assert!(
+            matches!(
+                err,
+                MtuError::InvalidParameter {
+                    name: "fit_l_ce_rel"
+                }
+            ),
+            "{err}"
+        );
+    }
+    let err = l_see0_for_length(&set, &act, F_MAX, L_OPT, 1.05 * L_OPT, 0.1, 1.1)
+        .expect_err("path shorter than the asked CE");
     assert!(matches!(err, MtuError::MtuShorterThanOptimalCe { .. }));
 }
 

@@ -11,6 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use synmove::model::{ModelFile, ModelSource};
 use synmove::plant::assembly::{Plant, PlantData};
 use synmove::plant::kinematics::{forward_kinematics_velocity, point_velocity_at};
+use synmove::plant::muscle::MtuParams;
 use synmove::plant::skeleton::DofRole;
 
 #[global_allocator]
@@ -304,6 +305,74 @@ fn a_bi_articular_path_from_the_model_file_works() {
     assert!(
         r0[0] < 0.0 && r0[1] < 0.0,
         "knee-flexor and plantarflexor: {r0:?}"
+    );
+}
+
+/// `fit_l_ce_rel` from the model file, model-wide and per MTU (the MTU's own wins): the plant's
+/// fitted tendons put each CE at its fraction of l_CEopt in static equilibrium at the initial
+/// posture (the rule's closed form against the equilibrium solver, on the DHM's paths); the
+/// MTUs without a value of their own keep the model-wide one; a bad value is named by its key.
+#[test]
+fn fitted_tendons_put_each_ce_at_its_asked_length() {
+    let mut file = ModelFile::default_dhm().expect("default model");
+    file.muscle_model.fit_l_ce_rel = Some(1.03);
+    let own = file
+        .mtu
+        .iter()
+        .position(|m| m.name == "Kn_Ex_l")
+        .expect("Kn_Ex_l");
+    file.mtu[own].fit_l_ce_rel = Some(0.96);
+    let plant = Plant::from_model(&file).expect("assembles");
+    let fitted = plant.fit_tendon_slack_lengths(0.1).expect("fits");
+    let mut data = plant.data();
+    plant
+        .update_paths(&mut data, &plant.q_initial, false)
+        .expect("dims");
+    for (k, (mtu, (l_see0, l_mtu))) in plant
+        .muscles
+        .mtus
+        .iter()
+        .zip(fitted.iter().zip(&data.routing.l_mtu))
+        .enumerate()
+    {
+        let want = if k == own { 0.96 } else { 1.03 };
+        assert_eq!(mtu.fit_l_ce_rel, want, "{}", mtu.name);
+        let p = MtuParams::new(
+            plant.muscles.set,
+            mtu.params.f_max(),
+            mtu.params.l_ce_opt(),
+            *l_see0,
+        )
+        .expect("valid");
+        let l_ce = p
+            .static_equilibrium(&plant.muscles.activation, *l_mtu, 0.1)
+            .expect("equilibrium");
+        let rel = l_ce / mtu.params.l_ce_opt();
+        assert!(
+            (rel - want).abs() <= 1e-9,
+            "{}: l_CE = {rel} l_CEopt",
+            mtu.name
+        );
+    }
+    let text = ModelFile::default_source().text.replacen(
+        "fit_l_ce_rel = 1.0\n",
+        "fit_l_ce_rel = -0.5\n",
+        1,
+    );
+    assert!(
+        text.contains("fit_l_ce_rel = -0.5"),
+        "the default model sets the key"
+    );
+    let src = ModelSource {
+        origin: "bad.toml".into(),
+        text,
+    };
+    let err = ModelFile::load(&src)
+        .expect_err("negative fraction")
+        .to_string();
+    assert!(
+        err.contains("bad.toml") && err.contains("muscle_model.fit_l_ce_rel"),
+        "{err}"
     );
 }
 

@@ -88,7 +88,7 @@ pub fn fit_tendons(path: Option<&Path>, u_ref: f64, write: Option<&Path>) -> Res
     let mut data = plant.data();
     plant.update_paths(&mut data, &plant.q_initial, false)?;
     println!(
-        "l_SEE0 such that l_CE = l_CEopt in static equilibrium at the initial posture, u = {u_ref} in steady state"
+        "l_SEE0 such that l_CE = l_CEopt (x fit_l_ce_rel where the model sets one) in static equilibrium at the initial posture, u = {u_ref} in steady state"
     );
     println!(
         "{:<14} {:>11} {:>13} {:>12} {:>12}",

@@ -633,6 +633,7 @@ fn mtu(name: String, path: Vec<PathPointSpec>, p: &ChainBodyParams) -> MtuSpec {
         l_ce_opt,
         l_see0: len - l_ce_opt,
         path,
+        fit_l_ce_rel: None,
     }
 }
 

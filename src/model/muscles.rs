@@ -12,12 +12,14 @@
 //! a0 = 0.005
 //! nu = 3.0
 //! varpi_opt = 4.45
+//! fit_l_ce_rel = 1.0           # l_CE/l_CEopt of the l_SEE0 rule (MODEL.md: 1), optional
 //!
 //! [[mtu]]
 //! name = "An_Ex_l"
 //! f_max = 3000.0               # N
 //! l_ce_opt = 0.05              # m
 //! l_see0 = 0.342               # m
+//! # fit_l_ce_rel = 1.02        # this MTU's own, optional
 //! ```
 //!
 //! Relative parameters keep the units of `MODEL.md` §2: `l_pee0` in l_CEopt, `f_pee` and
@@ -122,6 +124,10 @@ pub struct MuscleModelSpec {
     /// ϖ_opt [–] of (57).
     #[serde(default = "default_varpi_opt")]
     pub varpi_opt: f64,
+    /// l_CE / l_CEopt at which the l_SEE0 rule (MODEL.md §2) puts every CE in the initial
+    /// posture, unless an `[[mtu]]` table sets its own; MODEL.md's rule is 1 (the default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit_l_ce_rel: Option<f64>,
 }
 
 impl Default for MuscleModelSpec {
@@ -149,6 +155,7 @@ impl Default for MuscleModelSpec {
             a0: default_a0(),
             nu: default_nu(),
             varpi_opt: default_varpi_opt(),
+            fit_l_ce_rel: None,
         }
     }
 }
@@ -237,6 +244,9 @@ impl MuscleModelSpec {
         );
         v.positive(self.nu, base.key("nu"), "nu");
         v.positive(self.varpi_opt, base.key("varpi_opt"), "varpi_opt");
+        if let Some(r) = self.fit_l_ce_rel {
+            v.positive(r, base.key("fit_l_ce_rel"), "fit_l_ce_rel");
+        }
     }
 }
 
@@ -256,6 +266,11 @@ pub struct MtuSpec {
     /// top-level model file; a muscles-only file may leave it out).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub path: Vec<crate::model::paths::PathPointSpec>,
+    /// l_CE / l_CEopt at which the l_SEE0 rule puts this CE in the initial posture (default:
+    /// `[muscle_model] fit_l_ce_rel`, else 1 as in MODEL.md). Used only when the tendon slack
+    /// lengths are fitted (`synmove model fit-tendons`, scenarios with `fit_tendons`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit_l_ce_rel: Option<f64>,
 }
 
 impl MtuSpec {
@@ -268,6 +283,9 @@ impl MtuSpec {
         v.positive(self.f_max, base.key("f_max"), "f_max");
         v.positive(self.l_ce_opt, base.key("l_ce_opt"), "l_ce_opt");
         v.positive(self.l_see0, base.key("l_see0"), "l_see0");
+        if let Some(r) = self.fit_l_ce_rel {
+            v.positive(r, base.key("fit_l_ce_rel"), "fit_l_ce_rel");
+        }
     }
 }
 
@@ -300,6 +318,7 @@ impl MuscleSet {
                     .map(|params| Mtu {
                         name: m.name.clone(),
                         params,
+                        fit_l_ce_rel: m.fit_l_ce_rel.or(model.fit_l_ce_rel).unwrap_or(1.0),
                     })
                     .map_err(|e| InvalidParameter {
                         name: e.name,

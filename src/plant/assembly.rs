@@ -12,7 +12,7 @@ use super::contact::{
     ContactKinematics, ContactOutput, ContactParams, ContactState, EVENTS_PER_CONTACT,
 };
 use super::kinematics::{body_pose_at, forward_kinematics, point_position_at};
-use super::muscle::{InvalidParameter, MtuError, MuscleSet, l_see0_for_optimal_length};
+use super::muscle::{InvalidParameter, MtuError, MuscleSet, l_see0_for_length};
 use super::passive::{DofLimits, PassiveParams};
 use super::routing::{PathPoint, Routing, RoutingData, RoutingError, RoutingTopology, TreeFrames};
 use super::skeleton::{Data, DofRole, JointKind, Skeleton, SkeletonError};
@@ -222,7 +222,8 @@ impl Plant {
 
     /// MODEL.md's tendon-slack-length rule for every MTU: the l_SEE0 at which, at the initial
     /// posture with stimulation `u_ref` in steady state, the static force equilibrium puts l_CE at
-    /// l_CEopt. Returns one value per MTU, in MTU order \[m\].
+    /// l_CEopt (at `fit_l_ce_rel` · l_CEopt where the model sets that). Returns one value per
+    /// MTU, in MTU order \[m\].
     ///
     /// # Errors
     /// An MTU whose path is too short for the rule (shorter than l_CEopt).
@@ -234,13 +235,14 @@ impl Plant {
             .iter()
             .zip(&data.routing.l_mtu)
             .map(|(m, &l_mtu)| {
-                l_see0_for_optimal_length(
+                l_see0_for_length(
                     &self.muscles.set,
                     &self.muscles.activation,
                     m.params.f_max(),
                     m.params.l_ce_opt(),
                     l_mtu,
                     u_ref,
+                    m.fit_l_ce_rel,
                 )
                 .map_err(|source| PlantError::Mtu {
                     mtu: m.name.clone(),

@@ -106,7 +106,7 @@
 mod equilibrium;
 mod parameters;
 
-pub use equilibrium::l_see0_for_optimal_length;
+pub use equilibrium::{l_see0_for_length, l_see0_for_optimal_length};
 pub use parameters::{InvalidParameter, MuscleParameterSet, SdeHill};
 
 use crate::plant::activation::{ActivationParams, Activity, pow_real};
@@ -185,12 +185,15 @@ pub enum MtuError {
         /// The parameter's model-file name.
         name: &'static str,
     },
-    /// The MTU is not longer than l_CEopt, so the l_SEE0 rule has no positive solution.
-    #[error("MTU length {l_mtu} m is not longer than l_CEopt = {l_ce_opt} m")]
+    /// The MTU is not longer than the CE length the l_SEE0 rule asks for (l_CEopt, or
+    /// `fit_l_ce_rel` · l_CEopt), so the rule has no positive solution.
+    #[error(
+        "MTU length {l_mtu} m is not longer than the CE length of the l_SEE0 rule, {l_ce_opt} m"
+    )]
     MtuShorterThanOptimalCe {
         /// l_MTU \[m\].
         l_mtu: f64,
-        /// l_CEopt \[m\].
+        /// The rule's CE length (l_CEopt unless `fit_l_ce_rel` ≠ 1) \[m\].
         l_ce_opt: f64,
     },
 }
@@ -886,6 +889,9 @@ pub struct Mtu {
     pub name: String,
     /// Its resolved parameters.
     pub params: MtuParams,
+    /// l_CE / l_CEopt at which the l_SEE0 rule puts this CE in the initial posture
+    /// (`fit_l_ce_rel` of its `[[mtu]]` table, else of `[muscle_model]`; MODEL.md's rule: 1).
+    pub fit_l_ce_rel: f64,
 }
 
 /// The muscles of a model: the activation parameters and the MTUs in model-file order.

@@ -131,7 +131,7 @@ impl MtuParams {
 
 /// The tendon slack length rule of `MODEL.md` §2: the l_SEE0 \[m\] for which, at MTU length
 /// `l_mtu` \[m\] and stimulation `u_ref` in steady state (γ = u_ref), the static equilibrium
-/// gives l_CE = l_CEopt exactly.
+/// gives l_CE = l_CEopt exactly. [`l_see0_for_length`] with `l_ce_rel = 1`.
 ///
 /// Closed form: at l_CE = l_CEopt the required SEE force is
 /// S* = F_max a_ss(u_ref, l_CEopt) + F_PEE(l_CEopt); with the SEE law (53) written in the
@@ -151,6 +151,27 @@ pub fn l_see0_for_optimal_length(
     l_mtu: f64,
     u_ref: f64,
 ) -> Result<f64, MtuError> {
+    l_see0_for_length(set, act, f_max, l_ce_opt, l_mtu, u_ref, 1.0)
+}
+
+/// The rule of [`l_see0_for_optimal_length`] for a CE length other than l_CEopt: the l_SEE0
+/// \[m\] for which the static equilibrium at `l_mtu` and `u_ref` (steady state) gives
+/// l_CE = `l_ce_rel` · l_CEopt. The required SEE force is then
+/// S* = F_max a_ss(u_ref, l_CE) F_isom(l_CE) + F_PEE(l_CE) and l_SEE0 = (l_MTU − l_CE)/(1 + ε*).
+/// With `l_ce_rel` = 1 the same operations as MODEL.md's rule (F_isom = 1 is not evaluated).
+///
+/// # Errors
+/// As [`l_see0_for_optimal_length`], with l_CE in place of l_CEopt;
+/// [`MtuError::InvalidParameter`] (`fit_l_ce_rel`) for a `l_ce_rel` that is not finite and > 0.
+pub fn l_see0_for_length(
+    set: &MuscleParameterSet,
+    act: &ActivationParams,
+    f_max: f64,
+    l_ce_opt: f64,
+    l_mtu: f64,
+    u_ref: f64,
+    l_ce_rel: f64,
+) -> Result<f64, MtuError> {
     for (what, value) in [
         ("F_max", f_max),
         ("l_CEopt", l_ce_opt),
@@ -161,19 +182,36 @@ pub fn l_see0_for_optimal_length(
             return Err(MtuError::NonFinite { what, value });
         }
     }
-    if !(l_mtu > l_ce_opt) {
-        return Err(MtuError::MtuShorterThanOptimalCe { l_mtu, l_ce_opt });
+    if !(l_ce_rel.is_finite() && l_ce_rel > 0.0) {
+        return Err(MtuError::InvalidParameter {
+            name: "fit_l_ce_rel",
+        });
     }
-    // Any l_SEE0 will do to evaluate F_PEE(l_CEopt): it does not depend on the tendon.
+    let l_ce = if l_ce_rel == 1.0 {
+        l_ce_opt
+    } else {
+        l_ce_rel * l_ce_opt
+    };
+    if !(l_mtu > l_ce) {
+        return Err(MtuError::MtuShorterThanOptimalCe {
+            l_mtu,
+            l_ce_opt: l_ce,
+        });
+    }
+    // Any l_SEE0 will do to evaluate F_isom and F_PEE: they do not depend on the tendon.
     let probe = MtuParams::new(*set, f_max, l_ce_opt, 1.0)
         .map_err(|e| MtuError::InvalidParameter { name: e.name })?;
-    let a = act.steady_state(u_ref, l_ce_opt, l_ce_opt).a;
-    let s_star = f_max * a + probe.pee(l_ce_opt).0;
+    let a = act.steady_state(u_ref, l_ce, l_ce_opt).a;
+    let s_star = if l_ce_rel == 1.0 {
+        f_max * a + probe.pee(l_ce).0
+    } else {
+        f_max * a * probe.isometric(l_ce).0 + probe.pee(l_ce).0
+    };
     let ratio = s_star / probe.delta_f_see0();
     let eps = if ratio < 1.0 {
         set.delta_u_see_nll * ratio.powf(1.0 / set.nu_see())
     } else {
         set.delta_u_see_nll + set.delta_u_see_l * (ratio - 1.0)
     };
-    Ok((l_mtu - l_ce_opt) / (1.0 + eps))
+    Ok((l_mtu - l_ce) / (1.0 + eps))
 }
