@@ -308,6 +308,19 @@ fn a_bi_articular_path_from_the_model_file_works() {
     );
 }
 
+/// The plant of `file`, its tendon slack lengths fitted by the rule at u = 0.1, and each MTU's
+/// length at the initial posture.
+fn fitted_at_initial_posture(file: &ModelFile) -> (Plant, Vec<f64>, Vec<f64>) {
+    let plant = Plant::from_model(file).expect("assembles");
+    let fitted = plant.fit_tendon_slack_lengths(0.1).expect("fits");
+    let mut data = plant.data();
+    plant
+        .update_paths(&mut data, &plant.q_initial, false)
+        .expect("dims");
+    let l_mtu = data.routing.l_mtu.clone();
+    (plant, fitted, l_mtu)
+}
+
 /// `fit_l_ce_rel` from the model file, model-wide and per MTU (the MTU's own wins): the plant's
 /// fitted tendons put each CE at its fraction of l_CEopt in static equilibrium at the initial
 /// posture (the rule's closed form against the equilibrium solver, on the DHM's paths); the
@@ -322,17 +335,12 @@ fn fitted_tendons_put_each_ce_at_its_asked_length() {
         .position(|m| m.name == "Kn_Ex_l")
         .expect("Kn_Ex_l");
     file.mtu[own].fit_l_ce_rel = Some(0.96);
-    let plant = Plant::from_model(&file).expect("assembles");
-    let fitted = plant.fit_tendon_slack_lengths(0.1).expect("fits");
-    let mut data = plant.data();
-    plant
-        .update_paths(&mut data, &plant.q_initial, false)
-        .expect("dims");
+    let (plant, fitted, l_mtus) = fitted_at_initial_posture(&file);
     for (k, (mtu, (l_see0, l_mtu))) in plant
         .muscles
         .mtus
         .iter()
-        .zip(fitted.iter().zip(&data.routing.l_mtu))
+        .zip(fitted.iter().zip(&l_mtus))
         .enumerate()
     {
         let want = if k == own { 0.96 } else { 1.03 };
@@ -382,17 +390,12 @@ fn fitted_tendons_put_each_ce_at_its_asked_length() {
 #[test]
 fn default_tendon_slack_lengths_are_fitted_to_the_paths() {
     let file = ModelFile::default_dhm().expect("default model");
-    let plant = Plant::from_model(&file).expect("assembles");
-    let fitted = plant.fit_tendon_slack_lengths(0.1).expect("fits");
-    let mut data = plant.data();
-    plant
-        .update_paths(&mut data, &plant.q_initial, false)
-        .expect("dims");
+    let (plant, fitted, l_mtus) = fitted_at_initial_posture(&file);
     for ((spec, mtu), (l_see0, l_mtu)) in file
         .mtu
         .iter()
         .zip(&plant.muscles.mtus)
-        .zip(fitted.iter().zip(&data.routing.l_mtu))
+        .zip(fitted.iter().zip(&l_mtus))
     {
         assert!(
             (spec.l_see0 - l_see0).abs() <= 5e-7,
