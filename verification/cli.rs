@@ -364,6 +364,15 @@ fn bench_json_has_the_documented_keys_with_sensible_numbers() {
     for k in ["rejected_steps", "events"] {
         assert!(v[k].as_u64().is_some(), "{k} = {}", v[k]);
     }
+    // Steps by order: one count per Adams order 1..=12, summing to the accepted steps.
+    let by_order: Vec<u64> = v["steps_by_order"]
+        .as_array()
+        .expect("steps_by_order is an array")
+        .iter()
+        .map(|c| c.as_u64().expect("whole counts"))
+        .collect();
+    assert_eq!(by_order.len(), 12);
+    assert_eq!(by_order.iter().sum::<u64>() as f64, num("steps"));
     assert!((num("simulated_s") - 0.05).abs() < 1e-9);
     assert_eq!(v["scenario"], "stance");
     assert_eq!(v["completed"], true);

@@ -133,6 +133,10 @@ pub fn bench(req: &BenchRequest<'_>) -> Result<()> {
         ("steps", s.steps.to_string()),
         ("rejected steps", s.rejected_steps.to_string()),
         (
+            "accepted steps by order 1, 2, …",
+            steps_by_order(&s.steps_by_order),
+        ),
+        (
             "events (contact / joint limit / noise)",
             format!(
                 "{} ({} / {} / {})",
@@ -152,4 +156,17 @@ pub fn bench(req: &BenchRequest<'_>) -> Result<()> {
         println!("  {k}{:pad$}  {v}", "");
     }
     Ok(())
+}
+
+/// The per-order step counts up to the highest order used, e.g. `2, 28, 315, 11503`.
+fn steps_by_order(counts: &[u64]) -> String {
+    let last = counts.iter().rposition(|&c| c > 0).map_or(0, |i| i + 1);
+    if last == 0 {
+        return "none".to_string();
+    }
+    counts[..last]
+        .iter()
+        .map(u64::to_string)
+        .collect::<Vec<_>>()
+        .join(", ")
 }
