@@ -1,8 +1,11 @@
 //! Evaluates the closed-loop right-hand side of the default model at its initial state many
-//! times: a small driver for profilers (`perf record`, `valgrind --tool=callgrind`).
+//! times: a small driver for profilers (`perf record`, `valgrind --tool=callgrind`). A second
+//! argument T evaluates it instead at the state quiet stance reaches at T seconds (the angles
+//! no longer zero, as inside a run).
 //!
 //! ```sh
 //! cargo run --release --example rhs_loop -- 100000
+//! cargo run --release --example rhs_loop -- 100000 15
 //! valgrind --tool=callgrind target/release/examples/rhs_loop 20000
 //! ```
 
@@ -10,7 +13,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use synmove::model::ModelFile;
-use synmove::ode::{Adams, Integrator, OdeOptions};
+use synmove::ode::{Adams, Integrator, OdeOptions, OutputMode};
 use synmove::sim::system::ClosedLoop;
 
 /// This thread's CPU time \[s\].
@@ -32,8 +35,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let model = ModelFile::default_dhm()?;
     let (mut sys, y0) = ClosedLoop::new(&model, None)?;
+    let at: f64 = match std::env::args().nth(2) {
+        Some(s) => s.parse()?,
+        None => 0.0,
+    };
     let mut ode = Adams::new(y0.len(), OdeOptions::paper())?;
     ode.init(&mut sys, 0.0, &y0)?;
+    let mut y0 = y0;
+    if at > 0.0 {
+        let mut y = vec![0.0; y0.len()];
+        let _reached = ode.advance(&mut sys, at, OutputMode::Interpolate, &mut y)?;
+        y0 = y;
+    }
     let mut dydt = vec![0.0; y0.len()];
     // Twenty batches, timed by this thread's CPU time (not wall time, which counts the time
     // other work on the machine holds the core); the fastest batch is the least disturbed.
@@ -42,7 +55,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for _ in 0..20 {
         let (start, start_wall) = (thread_cpu_time(), Instant::now());
         for _ in 0..batch {
-            sys.derivative(0.0, black_box(&y0), &mut dydt, ode.history())?;
+            sys.derivative(at, black_box(&y0), &mut dydt, ode.history())?;
             black_box(&dydt);
         }
         let dt = thread_cpu_time() - start;
