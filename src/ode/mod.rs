@@ -652,3 +652,36 @@ pub trait Integrator {
     /// Reset the counters to zero.
     fn reset_stats(&mut self);
 }
+
+#[cfg(test)]
+mod tests {
+    use super::first_non_finite;
+
+    /// Every length around the eight-lane blocks, a non-finite value at every position (NaN,
+    /// ±∞, the first one reported when there are two), and signed zeros and huge finite values
+    /// that must not count.
+    #[test]
+    fn first_non_finite_finds_the_first_bad_entry_at_any_length() {
+        for n in 0..27 {
+            let clean: Vec<f64> = (0..n)
+                .map(|i| match i % 4 {
+                    0 => -0.0,
+                    1 => f64::MAX,
+                    2 => -f64::MAX,
+                    _ => 1e-300,
+                })
+                .collect();
+            assert_eq!(first_non_finite(&clean), None, "n = {n}");
+            for i in 0..n {
+                for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    let mut v = clean.clone();
+                    v[i] = bad;
+                    if i + 3 < n {
+                        v[i + 3] = f64::NAN;
+                    }
+                    assert_eq!(first_non_finite(&v), Some(i), "n = {n}, i = {i}, {bad}");
+                }
+            }
+        }
+    }
+}
