@@ -24,7 +24,7 @@ use synmove::control::{
     JointStiffness, MovementConcept, PidGains,
 };
 use synmove::plant::activation::ActivationParams;
-use synmove::plant::muscle::{MtuParams, MuscleParameterSet, l_see0_for_optimal_length};
+use synmove::plant::muscle::{MtuParams, MuscleParameterSet, l_see0_for_length};
 use synmove::plant::routing::{PathPoint, Routing, RoutingData, RoutingTopology, TreeFrames};
 
 const U_REF: f64 = 0.1;
@@ -261,7 +261,7 @@ impl Plant {
         for (k, (_, _, _, f_max, frac)) in specs.iter().enumerate() {
             let l_mtu = d0.l_mtu[k];
             let l_opt = frac * l_mtu;
-            let l_see0 = l_see0_for_optimal_length(&set, &act, *f_max, l_opt, l_mtu, U_REF)
+            let l_see0 = l_see0_for_length(&set, &act, *f_max, l_opt, l_mtu, U_REF, 1.0)
                 .expect("slack length");
             plant
                 .mtus

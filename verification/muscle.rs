@@ -20,7 +20,6 @@ use proptest::prelude::*;
 use synmove::plant::activation::{ActivationParams, j_u_lambda};
 use synmove::plant::muscle::{
     Branch, MtuError, MtuParams, MuscleParameterSet, SdeHill, SeeCeRatio, l_see0_for_length,
-    l_see0_for_optimal_length,
 };
 
 const F_MAX: f64 = 3000.0;
@@ -508,7 +507,7 @@ fn l_see0_rule_puts_the_ce_at_its_optimal_length() {
     for set in sets() {
         for &l_mtu in &[0.1, 0.2, 0.4, 0.6] {
             for &u in &[0.05, 0.1, 0.5, 1.0] {
-                let l0 = l_see0_for_optimal_length(&set, &act, F_MAX, L_OPT, l_mtu, u)
+                let l0 = l_see0_for_length(&set, &act, F_MAX, L_OPT, l_mtu, u, 1.0)
                     .expect("rule applies");
                 let m = MtuParams::new(set, F_MAX, L_OPT, l0).expect("valid");
                 let l = m.static_equilibrium(&act, l_mtu, u).expect("equilibrium");
@@ -519,13 +518,14 @@ fn l_see0_rule_puts_the_ce_at_its_optimal_length() {
             }
         }
     }
-    let err = l_see0_for_optimal_length(
+    let err = l_see0_for_length(
         &MuscleParameterSet::STANDARD,
         &act,
         F_MAX,
         L_OPT,
         0.9 * L_OPT,
         0.1,
+        1.0,
     )
     .expect_err("shorter than l_CEopt");
     assert!(matches!(err, MtuError::MtuShorterThanOptimalCe { .. }));
@@ -533,18 +533,14 @@ fn l_see0_rule_puts_the_ce_at_its_optimal_length() {
 
 /// The generalised rule (`fit_l_ce_rel`) against the equilibrium solver: its closed form puts
 /// the CE at the asked fraction of l_CEopt, on both limbs of the force–length relation, to the
-/// solver's precision; at 1 it is MODEL.md's rule bit for bit; a non-positive fraction or a
-/// path too short for the asked CE are errors.
+/// solver's precision; a non-positive fraction or a path too short for the asked CE are
+/// errors.
 #[test]
 fn l_see0_rule_puts_the_ce_at_the_asked_length() {
     let act = ActivationParams::default();
     for set in sets() {
         for &l_mtu in &[0.2, 0.4, 0.6] {
             for &u in &[0.05, 0.1, 0.5] {
-                let l1 = l_see0_for_length(&set, &act, F_MAX, L_OPT, l_mtu, u, 1.0).expect("rule");
-                let l_opt_rule =
-                    l_see0_for_optimal_length(&set, &act, F_MAX, L_OPT, l_mtu, u).expect("rule");
-                assert_eq!(l1.to_bits(), l_opt_rule.to_bits());
                 for &r in &[0.9, 0.95, 0.99, 1.01, 1.05, 1.1] {
                     let l0 = l_see0_for_length(&set, &act, F_MAX, L_OPT, l_mtu, u, r)
                         .expect("rule applies");

@@ -7,7 +7,7 @@ use synmove::model::muscles::MuscleSections;
 /// l_see0 computed from stated path lengths), for the loader and validation tests.
 const DHM_MUSCLES_TOML: &str = include_str!("fixtures/muscles_standalone.toml");
 use synmove::model::{ModelError, ModelSource};
-use synmove::plant::muscle::{MuscleParameterSet, SdeHill, l_see0_for_optimal_length};
+use synmove::plant::muscle::{MuscleParameterSet, SdeHill, l_see0_for_length};
 
 fn load(text: &str) -> Result<synmove::plant::muscle::MuscleSet, ModelError> {
     MuscleSections::load(&ModelSource::new("t.toml", text))
@@ -94,13 +94,14 @@ fn fixture_l_see0_values_follow_the_rule_from_the_stated_path_lengths() {
             .and_then(|s| s.parse().ok())
             .unwrap_or_else(|| panic!("{name}: no l_MTU in the comment"));
         let mtu = set.get(&name).expect("listed");
-        let computed = l_see0_for_optimal_length(
+        let computed = l_see0_for_length(
             &set.set,
             &set.activation,
             mtu.params.f_max(),
             mtu.params.l_ce_opt(),
             l_mtu,
             0.1,
+            1.0,
         )
         .expect("rule applies");
         assert!(

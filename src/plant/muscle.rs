@@ -106,7 +106,7 @@
 mod equilibrium;
 mod parameters;
 
-pub use equilibrium::{l_see0_for_length, l_see0_for_optimal_length};
+pub use equilibrium::l_see0_for_length;
 pub use parameters::{InvalidParameter, MuscleParameterSet, SdeHill};
 
 use crate::plant::activation::{ActivationParams, Activity, pow_real};

@@ -131,38 +131,19 @@ impl MtuParams {
 
 /// The tendon slack length rule of `MODEL.md` §2: the l_SEE0 \[m\] for which, at MTU length
 /// `l_mtu` \[m\] and stimulation `u_ref` in steady state (γ = u_ref), the static equilibrium
-/// gives l_CE = l_CEopt exactly. [`l_see0_for_length`] with `l_ce_rel = 1`.
+/// gives l_CE = `l_ce_rel` · l_CEopt exactly (MODEL.md's rule: `l_ce_rel` = 1, the model
+/// file's `fit_l_ce_rel`).
 ///
-/// Closed form: at l_CE = l_CEopt the required SEE force is
-/// S* = F_max a_ss(u_ref, l_CEopt) + F_PEE(l_CEopt); with the SEE law (53) written in the
-/// strain ε = (l_SEE − l_SEE0)/l_SEE0, S*/ΔF_SEE0 = (ε/ΔU_SEEnll)^ν_SEE (nonlinear part) or
-/// 1 + (ε − ΔU_SEEnll)/ΔU_SEEl (linear part), which gives ε*, and then
-/// l_SEE0 = (l_MTU − l_CEopt)/(1 + ε*).
-///
-/// # Errors
-/// [`MtuError::MtuShorterThanOptimalCe`] when l_MTU ≤ l_CEopt,
-/// [`MtuError::InvalidParameter`] for a non-physical set, F_max or l_CEopt,
-/// [`MtuError::NonFinite`] for a non-finite input.
-pub fn l_see0_for_optimal_length(
-    set: &MuscleParameterSet,
-    act: &ActivationParams,
-    f_max: f64,
-    l_ce_opt: f64,
-    l_mtu: f64,
-    u_ref: f64,
-) -> Result<f64, MtuError> {
-    l_see0_for_length(set, act, f_max, l_ce_opt, l_mtu, u_ref, 1.0)
-}
-
-/// The rule of [`l_see0_for_optimal_length`] for a CE length other than l_CEopt: the l_SEE0
-/// \[m\] for which the static equilibrium at `l_mtu` and `u_ref` (steady state) gives
-/// l_CE = `l_ce_rel` · l_CEopt. The required SEE force is then
-/// S* = F_max a_ss(u_ref, l_CE) F_isom(l_CE) + F_PEE(l_CE) and l_SEE0 = (l_MTU − l_CE)/(1 + ε*).
-/// With `l_ce_rel` = 1 the same operations as MODEL.md's rule (F_isom = 1 is not evaluated).
+/// Closed form: at that l_CE the required SEE force is
+/// S* = F_max a_ss(u_ref, l_CE) F_isom(l_CE) + F_PEE(l_CE) (F_isom = 1 at l_CEopt, not
+/// evaluated there); with the SEE law (53) written in the strain ε = (l_SEE − l_SEE0)/l_SEE0,
+/// S*/ΔF_SEE0 = (ε/ΔU_SEEnll)^ν_SEE (nonlinear part) or 1 + (ε − ΔU_SEEnll)/ΔU_SEEl (linear
+/// part), which gives ε*, and then l_SEE0 = (l_MTU − l_CE)/(1 + ε*).
 ///
 /// # Errors
-/// As [`l_see0_for_optimal_length`], with l_CE in place of l_CEopt;
-/// [`MtuError::InvalidParameter`] (`fit_l_ce_rel`) for a `l_ce_rel` that is not finite and > 0.
+/// [`MtuError::MtuShorterThanOptimalCe`] when l_MTU ≤ l_CE,
+/// [`MtuError::InvalidParameter`] for a non-physical set, F_max or l_CEopt, or (`fit_l_ce_rel`)
+/// a `l_ce_rel` that is not finite and > 0, [`MtuError::NonFinite`] for a non-finite input.
 pub fn l_see0_for_length(
     set: &MuscleParameterSet,
     act: &ActivationParams,
