@@ -283,7 +283,8 @@ enum ModelCommand {
     /// Print the default model file (a starting point for your own).
     Dump,
     /// Fit the tendon slack lengths l_SEE0 to the paths: at the initial posture, with `u_ref`
-    /// in steady state, each CE sits at l_CEopt in static equilibrium (MODEL.md's rule).
+    /// in steady state, each CE sits at l_CEopt in static equilibrium (MODEL.md's rule; at
+    /// fit_l_ce_rel · l_CEopt where the model file sets that).
     FitTendons {
         #[command(flatten)]
         model: ModelArg,
