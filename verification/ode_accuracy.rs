@@ -338,3 +338,15 @@ fn per_component_tolerances() {
     // The decay keeps its tight tolerance in both runs.
     assert!(tight.0 < 1e-8 && loose.0 < 1e-8, "{tight:?} {loose:?}");
 }
+
+/// Near round-off (rtol = atol = 1e-14, where DE switches on its propagated round-off control:
+/// `p5eps ≤ 100 · round`), Adams still completes and stays near the limiting precision, on the
+/// decay and the oscillator (the compensated predictor and corrector sums of that mode).
+#[test]
+fn adams_near_round_off_uses_compensated_sums() {
+    for p in [Problem::decay(), Problem::oscillator()] {
+        let (e, s) = global_error(&mut adams(&p, 1e-14), &p);
+        println!("{}: error {e:e} at 1e-14, {} steps", p.name, s.steps);
+        assert!(e < 1e-11, "{}: error {e:e}", p.name);
+    }
+}
