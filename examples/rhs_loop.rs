@@ -41,12 +41,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let mut ode = Adams::new(y0.len(), OdeOptions::paper())?;
     ode.init(&mut sys, 0.0, &y0)?;
-    let mut y0 = y0;
-    if at > 0.0 {
+    let y0 = if at > 0.0 {
         let mut y = vec![0.0; y0.len()];
         let _reached = ode.advance(&mut sys, at, OutputMode::Interpolate, &mut y)?;
-        y0 = y;
-    }
+        y
+    } else {
+        y0
+    };
     let mut dydt = vec![0.0; y0.len()];
     // Twenty batches, timed by this thread's CPU time (not wall time, which counts the time
     // other work on the machine holds the core); the fastest batch is the least disturbed.

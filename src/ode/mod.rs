@@ -657,9 +657,9 @@ pub trait Integrator {
 mod tests {
     use super::first_non_finite;
 
-    /// Every length around the eight-lane blocks, a non-finite value at every position (NaN,
-    /// ±∞, the first one reported when there are two), and signed zeros and huge finite values
-    /// that must not count.
+    /// Every length up to 26, a non-finite value at every position (NaN, ±∞, the first one
+    /// reported when there are two), and signed zeros and huge finite values that must not
+    /// count.
     #[test]
     fn first_non_finite_finds_the_first_bad_entry_at_any_length() {
         for n in 0..27 {

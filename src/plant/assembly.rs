@@ -226,7 +226,7 @@ impl Plant {
     /// MTU, in MTU order \[m\].
     ///
     /// # Errors
-    /// An MTU whose path is too short for the rule (shorter than l_CEopt).
+    /// An MTU whose path is too short for the rule (not longer than the CE length it asks for).
     pub fn fit_tendon_slack_lengths(&self, u_ref: f64) -> Result<Vec<f64>, PlantError> {
         let mut data = self.data();
         self.update_paths(&mut data, &self.q_initial, false)?;

@@ -168,11 +168,7 @@ pub fn l_see0_for_length(
             name: "fit_l_ce_rel",
         });
     }
-    let l_ce = if l_ce_rel == 1.0 {
-        l_ce_opt
-    } else {
-        l_ce_rel * l_ce_opt
-    };
+    let l_ce = l_ce_rel * l_ce_opt;
     if !(l_mtu > l_ce) {
         return Err(MtuError::MtuShorterThanOptimalCe {
             l_mtu,
@@ -183,6 +179,7 @@ pub fn l_see0_for_length(
     let probe = MtuParams::new(*set, f_max, l_ce_opt, 1.0)
         .map_err(|e| MtuError::InvalidParameter { name: e.name })?;
     let a = act.steady_state(u_ref, l_ce, l_ce_opt).a;
+    // F_isom(l_CEopt) = 1 by definition: MODEL.md's rule does not evaluate it.
     let s_star = if l_ce_rel == 1.0 {
         f_max * a + probe.pee(l_ce).0
     } else {
