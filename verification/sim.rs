@@ -21,6 +21,8 @@ mod alloc_counter;
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
+use synmove::control::concepts::{ConceptInputs, ConceptKind, MovementConcept};
+use synmove::control::{ControlError, ControlLayout};
 use synmove::model::ModelFile;
 use synmove::ode::{Adams, Integrator, OdeOptions};
 use synmove::plant::contact::ContactPhase;
@@ -643,4 +645,120 @@ fn the_linearised_stance_sways_at_the_simulated_frequency() {
         "linearised {f_lin} Hz, simulated {f_sim} Hz"
     );
     assert!(sway.growth_rate < 0.0, "σ = {} 1/s", sway.growth_rate);
+}
+
+/// A movement concept of one's own (as `examples/own_concept.rs` writes one): the left
+/// shoulder FE angle ramped linearly from `a0` at `t0` to `a1` at `t1` \[rad\], held outside;
+/// written here without the library's trajectory code.
+#[derive(Debug)]
+struct ShoulderRamp {
+    dofs: [usize; 1],
+    t0: f64,
+    t1: f64,
+    a0: f64,
+    a1: f64,
+}
+
+impl MovementConcept for ShoulderRamp {
+    fn name(&self) -> &str {
+        "shoulder-ramp"
+    }
+    fn kind(&self) -> ConceptKind {
+        ConceptKind::Angle
+    }
+    fn dofs(&self) -> &[usize] {
+        &self.dofs
+    }
+    fn evaluate(&self, input: &ConceptInputs<'_>, out: &mut [f64]) {
+        let t = input.t;
+        out[0] = if t <= self.t0 {
+            self.a0
+        } else if t >= self.t1 {
+            self.a1
+        } else {
+            self.a0 + (t - self.t0) / (self.t1 - self.t0) * (self.a1 - self.a0)
+        };
+    }
+}
+
+fn arm_raise_scenario(sets: &[&str]) -> Scenario {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/arm-raise.toml");
+    let mut sets: Vec<String> = sets.iter().map(|s| (*s).to_string()).collect();
+    sets.push("scenario.duration=3.0".into());
+    Scenario::load(path, &sets, None).expect("examples/arm-raise.toml")
+}
+
+fn shoulder_ramp(layout: &ControlLayout, dof: &str) -> Result<ShoulderRamp, ControlError> {
+    let d = layout
+        .dof_index(dof)
+        .ok_or_else(|| ControlError::Config(format!("no DoF `{dof}`")))?;
+    Ok(ShoulderRamp {
+        dofs: [d],
+        t0: 0.5,
+        t1: 2.0,
+        a0: 0.0,
+        a1: (-10.0f64).to_radians(),
+    })
+}
+
+#[test]
+fn a_concept_of_ones_own_runs_as_the_built_in_concept_it_reimplements() {
+    // The same plan twice: the built-in `trajectory` concept named in the scenario, and the
+    // test's own ShoulderRamp passed through `simulate_with_concepts`. The two take different
+    // roads into the controller (model file → ControllerSpec::concepts, and the closure), so
+    // identical traces, bit for bit, show that an own concept is treated exactly as a
+    // file's one. The shoulder moving by most of its plan shows the concept acts at all.
+    let built_in = arm_raise_scenario(&[
+        r#"controller.concepts=["tip", "trajectory"]"#,
+        r#"controller.trajectory={ dofs = ["Sh_FE_l"], times = [0.5, 2.0], angles_deg = [[0.0], [-10.0]] }"#,
+    ])
+    .simulate(&mut |_| {})
+    .expect("built-in trajectory");
+    let own = arm_raise_scenario(&[r#"controller.concepts=["tip"]"#])
+        .simulate_with_concepts(
+            |layout| Ok(vec![Box::new(shoulder_ramp(layout, "Sh_FE_l")?)]),
+            &mut |_| {},
+        )
+        .expect("own concept");
+    for r in [&built_in, &own] {
+        assert!(
+            r.fall.is_none() && r.error.is_none(),
+            "{:?} {:?}",
+            r.fall,
+            r.error
+        );
+        assert!((r.t_end - 3.0).abs() < 1e-12, "t_end {}", r.t_end);
+    }
+    assert_eq!(built_in.trace.columns, own.trace.columns);
+    assert_eq!(built_in.trace.time, own.trace.time);
+    let bits = |t: &Trace| t.values.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert!(bits(&built_in.trace) == bits(&own.trace), "traces differ");
+    let sh = own.trace.column("q.Sh_FE_l").expect("q.Sh_FE_l");
+    let end = sh.last().copied().unwrap_or(f64::NAN).to_degrees();
+    assert!(
+        (-11.0..-7.0).contains(&end),
+        "shoulder at {end}° for a plan of −10°"
+    );
+}
+
+#[test]
+fn a_concept_of_ones_own_cannot_take_a_dof_the_file_already_gives() {
+    let sc = arm_raise_scenario(&[]);
+    let e = ClosedLoop::with_concepts(&sc.model, None, |layout| {
+        Ok(vec![Box::new(shoulder_ramp(layout, "Kn_FE_l")?)])
+    })
+    .map(|_| ())
+    .expect_err("Kn_FE_l belongs to tip");
+    let e = e.to_string();
+    assert!(
+        e.contains("Kn_FE_l") && e.contains("`tip`") && e.contains("`shoulder-ramp`"),
+        "{e}"
+    );
+    let e = ClosedLoop::with_concepts(&sc.model, None, |layout| {
+        Ok(vec![Box::new(shoulder_ramp(layout, "Sh_FE_x")?)])
+    })
+    .map(|_| ())
+    .expect_err("no such DoF")
+    .to_string();
+    assert!(e.contains("own concepts") && e.contains("`Sh_FE_x`"), "{e}");
 }

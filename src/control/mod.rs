@@ -748,7 +748,8 @@ impl Controller {
     ///
     /// # Errors
     /// [`ControlError::Layout`] / [`ControlError::Config`] for inconsistent inputs, a concept
-    /// DoF out of range, or a DoF owned by two concepts.
+    /// DoF out of range, a DoF owned by two concepts, or a torque concept's DoF without
+    /// τ-PID gains (all three zero: its τ^des would act on nothing).
     pub fn new(
         config: &ControllerConfig,
         layout: &ControlLayout,
@@ -768,14 +769,27 @@ impl Controller {
                         c.name()
                     )));
                 }
-                if owner[d] != Owner::None {
+                if let Owner::Torque { concept, .. } | Owner::Angle { concept, .. } = owner[d] {
                     return Err(ControlError::Config(format!(
-                        "DoF {} is owned by two concepts",
-                        layout.dof_names[d]
+                        "DoF {} is owned by two concepts, `{}` and `{}`",
+                        layout.dof_names[d],
+                        concepts[concept].name(),
+                        c.name()
                     )));
                 }
                 owner[d] = match c.kind() {
                     ConceptKind::Torque => {
+                        let g = &config.tau;
+                        if g.p[d] == 0.0 && g.i[d] == 0.0 && g.d[d] == 0.0 {
+                            return Err(ControlError::Config(format!(
+                                "concept `{}` gives torques for DoF {}, whose τ-PID gains \
+                                 (controller.dof[{}].tau) are all zero: its τ^des would not \
+                                 reach the muscles",
+                                c.name(),
+                                layout.dof_names[d],
+                                layout.dof_names[d]
+                            )));
+                        }
                         torque_dofs.push(d);
                         Owner::Torque { concept: ci, slot }
                     }

@@ -503,6 +503,30 @@ impl Scenario {
         let (mut sys, x0) = ClosedLoop::new(&self.model, self.noise)?;
         run(&mut sys, &x0, &self.run, progress)
     }
+
+    /// [`Scenario::simulate`] with movement concepts of one's own beside the model file's
+    /// (see [`ClosedLoop::with_concepts`]): the scenario file sets the body, the gains, the
+    /// noise, the recording and the solver; `extra` builds the concepts from the controller's
+    /// layout. `examples/own_concept.rs` runs one.
+    ///
+    /// # Errors
+    /// As [`Scenario::simulate`], and the error `extra` returns.
+    pub fn simulate_with_concepts<F>(
+        &self,
+        extra: F,
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<RunResult, SimError>
+    where
+        F: FnOnce(
+            &crate::control::ControlLayout,
+        ) -> Result<
+            Vec<Box<dyn crate::control::concepts::MovementConcept>>,
+            crate::control::ControlError,
+        >,
+    {
+        let (mut sys, x0) = ClosedLoop::with_concepts(&self.model, self.noise, extra)?;
+        run(&mut sys, &x0, &self.run, progress)
+    }
 }
 
 /// Replaces every MTU's l_SEE0 by MODEL.md §2's rule (l_CE = l_CEopt in the static

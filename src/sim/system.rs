@@ -30,7 +30,8 @@ use rand_chacha::ChaCha8Rng;
 
 use super::SimError;
 use super::layout::SimLayout;
-use crate::control::{ControlInputs, ControlLayout, Controller, JointStiffness};
+use crate::control::concepts::MovementConcept;
+use crate::control::{ControlError, ControlInputs, ControlLayout, Controller, JointStiffness};
 use crate::model::ModelFile;
 use crate::model::controller::ActuationSpec;
 use crate::ode::{Direction, Event, EventAction, History, OdeSystem, StepAction};
@@ -221,6 +222,27 @@ impl ClosedLoop {
     /// A [`SimError`] naming what is missing or inconsistent (no `[controller]`, a DoF the
     /// controller does not know, an MTU without static equilibrium, …).
     pub fn new(model: &ModelFile, noise: Option<NoiseSpec>) -> Result<(Self, Vec<f64>), SimError> {
+        Self::with_concepts(model, noise, |_| Ok(Vec::new()))
+    }
+
+    /// [`ClosedLoop::new`] with movement concepts of one's own beside those the model file
+    /// names (`[controller] concepts`). `extra` receives the controller's DoF and MTU layout
+    /// (find a DoF's index with [`ControlLayout::dof_index`]) and returns the concepts; they
+    /// follow the file's concepts, and every DoF may have one owner only (a DoF a file's
+    /// concept already owns is an error naming both). To let a concept of one's own take DoFs
+    /// a built-in one would own, leave that one out of the file's list
+    /// (`--set 'controller.concepts=["tip"]'`).
+    ///
+    /// # Errors
+    /// As [`ClosedLoop::new`], and the error `extra` returns, as a [`SimError::Setup`].
+    pub fn with_concepts<F>(
+        model: &ModelFile,
+        noise: Option<NoiseSpec>,
+        extra: F,
+    ) -> Result<(Self, Vec<f64>), SimError>
+    where
+        F: FnOnce(&ControlLayout) -> Result<Vec<Box<dyn MovementConcept>>, ControlError>,
+    {
         let plant = Plant::from_model(model).map_err(|e| SimError::Setup(e.to_string()))?;
         let spec = model
             .controller
@@ -291,9 +313,11 @@ impl ClosedLoop {
         let x_com0 = com[0] - x_ankle;
         // Without ankle joints there is no model value of x_COM,0 (a stance concept then needs
         // it in the file and says so).
-        let concepts = spec
+        let mut concepts = spec
             .concepts(&clayout, ankles.map(|_| x_com0))
             .map_err(|e| SimError::Setup(e.to_string()))?;
+        concepts
+            .extend(extra(&clayout).map_err(|e| SimError::Setup(format!("own concepts: {e}")))?);
         let full_stiffness = cfg.joint_stiffness == JointStiffness::Full;
         let delays_zero = cfg.delays.all_zero();
         let mut distinct: Vec<f64> = Vec::new();
