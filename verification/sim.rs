@@ -762,3 +762,44 @@ fn a_concept_of_ones_own_cannot_take_a_dof_the_file_already_gives() {
     .to_string();
     assert!(e.contains("own concepts") && e.contains("`Sh_FE_x`"), "{e}");
 }
+
+/// A torque concept that asks for nothing: τ^des = 0 on its DoF.
+#[derive(Debug)]
+struct ZeroTorque([usize; 1]);
+
+impl MovementConcept for ZeroTorque {
+    fn name(&self) -> &str {
+        "zero-torque"
+    }
+    fn kind(&self) -> ConceptKind {
+        ConceptKind::Torque
+    }
+    fn dofs(&self) -> &[usize] {
+        &self.0
+    }
+    fn evaluate(&self, _input: &ConceptInputs<'_>, out: &mut [f64]) {
+        out[0] = 0.0;
+    }
+}
+
+#[test]
+fn a_torque_concept_needs_tau_gains_on_its_dofs() {
+    // Table 1 gives τ-PID gains to the leg FE DoFs only: a torque concept on a shoulder would
+    // feed a τ-controller with p = I = d = 0 and act on nothing, so it is refused by name;
+    // with gains in the scenario it is accepted.
+    let build = |sets: &[&str]| {
+        let sc = arm_raise_scenario(sets);
+        ClosedLoop::with_concepts(&sc.model, None, |layout| {
+            let d = layout.dof_index("Sh_FE_l").expect("Sh_FE_l");
+            Ok(vec![Box::new(ZeroTorque([d]))])
+        })
+        .map(|_| ())
+        .map_err(|e| e.to_string())
+    };
+    let e = build(&[]).expect_err("no tau gains");
+    assert!(
+        e.contains("`zero-torque`") && e.contains("controller.dof[Sh_FE_l].tau"),
+        "{e}"
+    );
+    build(&["controller.dof[Sh_FE_l].tau={ p = 1.0, i = 0.0, d = 0.0 }"]).expect("with gains");
+}
