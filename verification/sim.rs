@@ -539,7 +539,7 @@ fn the_papers_stance_claims_hold() {
 /// torque-error RMS (0.63 N m, the paper's 0.75) is 27× the unperturbed stance's, whose sway
 /// decays here (0.023 N m against the paper's 0.148): beyond the claimed 2–10×; and the pelvis
 /// wanders 7.3 cm from its start against paper.toml's 5 cm. Both stay with the ignored test
-/// below. With MODEL.md's 10 ms redraw the run falls (README, "Noise: the redraw").
+/// below. With MODEL.md's 10 ms redraw the run falls (FINDINGS.md, "Noise: the redraw").
 #[test]
 fn the_noise_run_keeps_its_stance_and_angle_claims() {
     assert_claims(&Claims::new().noise(false, false));
