@@ -480,10 +480,29 @@ fn cmd_run(args: &RunArgs) -> Result<()> {
 
     let tr = &result.trace;
     write_atomic(&out.join("trace.csv"), tr.to_csv().as_bytes())?;
+    let model = format!(
+        "# The model of this run as it was simulated: {} with the overrides below applied{}.\n\
+         # Repeat the run with `synmove run <the same scenario> --model model.toml`; the\n\
+         # settings are in metrics.json, `provenance`.\n{}{}",
+        sc.origin,
+        if sc.model.mtu.is_empty() {
+            ""
+        } else {
+            " and l_SEE0 as simulated"
+        },
+        sc.model_overrides
+            .iter()
+            .map(|(k, v)| format!("#   {k} = {v}\n"))
+            .collect::<String>(),
+        toml::to_string(&sc.model).context("cannot write the model as TOML")?
+    );
+    write_atomic(&out.join("model.toml"), model.as_bytes())?;
     let summary = RunSummary::new(&sc, &result);
     let mut metrics = json!({
         "origin": sc.origin,
         "overrides": sc.model_overrides.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>(),
+        "provenance": sc.provenance(),
+        "model_file": "model.toml",
         "fall": result.fall.as_ref().map(|f| json!({"t_s": f.t, "what": f.what})),
         "error": result.error.as_ref().map(ToString::to_string),
         "time_events": result.stats.time_events,
@@ -544,7 +563,7 @@ fn cmd_run(args: &RunArgs) -> Result<()> {
     let svg = render(&title, &panels, 2).map_err(|e| anyhow::anyhow!("drawing: {e}"))?;
     write_atomic(&out.join("overview.svg"), svg.as_bytes())?;
     eprintln!(
-        "{}: {:.2} s simulated in {:.1} s (real-time factor {:.2}, {} f-evaluations); wrote trace.csv, metrics.json, overview.svg in {}",
+        "{}: {:.2} s simulated in {:.1} s (real-time factor {:.2}, {} f-evaluations); wrote trace.csv, metrics.json, model.toml, overview.svg in {}",
         sc.name,
         result.t_end,
         result.wall_s,

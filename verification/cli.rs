@@ -545,3 +545,71 @@ fn sweep_rejects_bad_grids_and_shards_cleanly() {
     assert_clean_failure(&synmove(&["sweep", g, "--shard", "1"]), &["i/n"]);
     assert_clean_failure(&synmove(&["sweep", g, "--threads", "0"]), &["--threads"]);
 }
+
+#[test]
+fn run_writes_its_outputs_and_a_model_that_repeats_the_run() {
+    // `synmove run` writes trace.csv (time and named columns, units in the header),
+    // metrics.json (with the settings that made the run), model.toml (the model as it was
+    // simulated, overrides applied) and overview.svg, each atomically; running the same
+    // scenario on that model.toml repeats the trace byte for byte, without the override.
+    let (a, b) = (tmp("run-a"), tmp("run-b"));
+    let (a_s, b_s) = (a.to_str().expect("utf-8"), b.to_str().expect("utf-8"));
+    let o = synmove(&[
+        "run",
+        "stance",
+        "--duration",
+        "1",
+        "--set",
+        "mtu[Kn_Ex_l].f_max=3500",
+        "--out",
+        a_s,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let trace = std::fs::read_to_string(a.join("trace.csv")).expect("trace.csv");
+    let header: Vec<&str> = trace.lines().next().expect("header").split(',').collect();
+    assert_eq!(header[0], "t [s]");
+    assert!(header.contains(&"q.Kn_FE_l [rad]") && header.contains(&"f_mtu.Kn_Ex_l [N]"));
+    assert_eq!(trace.lines().count(), 1 + 101, "1 s at 100 Hz, both ends");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("metrics.json")).expect("json"))
+            .expect("metrics.json parses");
+    assert_eq!(m["stood_s"], 1.0);
+    assert_eq!(m["model_file"], "model.toml");
+    let p = &m["provenance"];
+    assert_eq!(p["scenario"], "stance");
+    assert_eq!(p["solver"]["rtol"], 1e-6);
+    assert_eq!(p["solver"]["h_max"], 1e-3);
+    assert_eq!(p["noise"], serde_json::Value::Null);
+    assert_eq!(p["overrides"][0], "mtu[Kn_Ex_l].f_max=3500");
+    let model = std::fs::read_to_string(a.join("model.toml")).expect("model.toml");
+    assert!(
+        model.contains("f_max = 3500.0"),
+        "the override is in the model"
+    );
+    let svg = std::fs::read_to_string(a.join("overview.svg")).expect("overview.svg");
+    assert!(svg.contains("<svg") && svg.trim_end().ends_with("</svg>"));
+    let names: Vec<String> = std::fs::read_dir(&a)
+        .expect("dir")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        names.len(),
+        4,
+        "only the four outputs, no temporary files: {names:?}"
+    );
+
+    let model_path = a.join("model.toml");
+    let o = synmove(&[
+        "run",
+        "stance",
+        "--duration",
+        "1",
+        "--model",
+        model_path.to_str().expect("utf-8"),
+        "--out",
+        b_s,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let again = std::fs::read_to_string(b.join("trace.csv")).expect("trace.csv");
+    assert!(again == trace, "the written model repeats the run");
+}

@@ -504,6 +504,55 @@ impl Scenario {
         run(&mut sys, &x0, &self.run, progress)
     }
 
+    /// What a run of this scenario was made from, for its `metrics.json`: the program's
+    /// version, the scenario and its origin, the overrides, and every run setting that
+    /// changes the numbers (duration, output rate and channels, solver, noise, fall limit).
+    /// With the model itself (written beside it by `synmove run` as `model.toml`) it is
+    /// enough to repeat the run.
+    #[must_use]
+    pub fn provenance(&self) -> serde_json::Value {
+        use crate::ode::Tolerance;
+        let tol = |t: &Tolerance| match t {
+            Tolerance::Scalar(x) => serde_json::json!(x),
+            Tolerance::PerComponent(v) => serde_json::json!(v),
+        };
+        let o = &self.run.ode;
+        let noise = self.noise.map(|n| {
+            let redraw = match n.redraw {
+                NoiseRedraw::Period(p) => serde_json::json!({ "period_s": p }),
+                NoiseRedraw::Steps { every, restart } => {
+                    serde_json::json!({ "every_steps": every, "restart": restart })
+                }
+            };
+            serde_json::json!({ "amplitude": n.amplitude, "seed": n.seed, "redraw": redraw })
+        });
+        serde_json::json!({
+            "synmove_version": env!("CARGO_PKG_VERSION"),
+            "scenario": self.name,
+            "origin": self.origin,
+            "overrides": self
+                .model_overrides
+                .iter()
+                .map(|(k, v)| format!("{k}={v}"))
+                .collect::<Vec<_>>(),
+            "duration_s": self.run.duration,
+            "rate_hz": self.run.rate_hz,
+            "record": self.run.record,
+            "solver": {
+                "method": match self.run.method {
+                    Method::Adams => "adams",
+                    Method::DormandPrince => "dormand-prince",
+                },
+                "rtol": tol(&o.rtol),
+                "atol": tol(&o.atol),
+                "h_max": o.h_max,
+                "max_steps": o.max_steps,
+            },
+            "noise": noise,
+            "pelvis_drop_m": self.run.pelvis_drop,
+        })
+    }
+
     /// [`Scenario::simulate`] with movement concepts of one's own beside the model file's
     /// (see [`ClosedLoop::with_concepts`]): the scenario file sets the body, the gains, the
     /// noise, the recording and the solver; `extra` builds the concepts from the controller's
