@@ -16,7 +16,7 @@ use super::muscle::{InvalidParameter, MtuError, MuscleSet, l_see0_for_length};
 use super::passive::{DofLimits, PassiveParams};
 use super::routing::{PathPoint, Routing, RoutingData, RoutingError, RoutingTopology, TreeFrames};
 use super::skeleton::{Data, DofRole, JointKind, Skeleton, SkeletonError};
-use super::spatial::Force;
+use super::spatial::{Force, Pose};
 use crate::model::ModelFile;
 use crate::model::contact::ContactPoint;
 
@@ -280,8 +280,14 @@ impl Plant {
     /// in `data.skel`.
     #[must_use]
     pub fn contact_kinematics(&self, data: &PlantData, i: usize) -> ContactKinematics {
+        let pose = body_pose_at(&self.skeleton, &data.skel, self.contacts[i].body);
+        self.contact_kinematics_in(data, i, &pose)
+    }
+
+    /// [`Plant::contact_kinematics`] with the world pose of the contact's body given (the same
+    /// `body_pose_at`, computed once for the contacts that share a body).
+    fn contact_kinematics_in(&self, data: &PlantData, i: usize, pose: &Pose) -> ContactKinematics {
         let c = &self.contacts[i];
-        let pose = body_pose_at(&self.skeleton, &data.skel, c.body);
         let p = pose.act_point(&c.point);
         let v_body = data.skel.v[self.skeleton.body(c.body).joint];
         ContactKinematics {
@@ -311,8 +317,9 @@ impl Plant {
         let Some(params) = &self.contact_params else {
             return;
         };
+        let mut pose = BodyPoses::default();
         for (i, (state, o)) in states.iter().zip(out.iter_mut()).enumerate() {
-            let kin = self.contact_kinematics(data, i);
+            let kin = self.contact_kinematics_in(data, i, pose.of(self, data, i));
             *o = state.output(params, &kin);
             if !state.in_contact() {
                 continue;
@@ -333,8 +340,9 @@ impl Plant {
         let Some(params) = &self.contact_params else {
             return;
         };
+        let mut pose = BodyPoses::default();
         for (i, state) in states.iter().enumerate() {
-            let kin = self.contact_kinematics(data, i);
+            let kin = self.contact_kinematics_in(data, i, pose.of(self, data, i));
             let slot = &mut g[i * EVENTS_PER_CONTACT..(i + 1) * EVENTS_PER_CONTACT];
             state.event_values(params, &kin, slot);
         }
@@ -355,6 +363,24 @@ impl Plant {
                 }
             })
             .collect()
+    }
+}
+
+/// The world pose of the last contact's body, so that the contacts of one body (listed
+/// together, four per foot in the DHM) compose it once.
+#[derive(Default)]
+struct BodyPoses(Option<(usize, Pose)>);
+
+impl BodyPoses {
+    fn of(&mut self, plant: &Plant, data: &PlantData, contact: usize) -> &Pose {
+        let body = plant.contacts[contact].body;
+        if self.0.as_ref().is_some_and(|(b, _)| *b != body) {
+            self.0 = None;
+        }
+        &self
+            .0
+            .get_or_insert_with(|| (body, body_pose_at(&plant.skeleton, &data.skel, body)))
+            .1
     }
 }
 
