@@ -482,14 +482,14 @@ fn cmd_run(args: &RunArgs) -> Result<()> {
     write_atomic(&out.join("trace.csv"), tr.to_csv().as_bytes())?;
     let model = format!(
         "# The model of this run as it was simulated: {} with the overrides below applied{}.\n\
-         # Repeat the run with `synmove run <the same scenario> --model model.toml`; the\n\
-         # settings are in metrics.json, `provenance`.\n{}{}",
+         # Repeat the run: {} (metrics.json, `provenance`, has every setting).\n{}{}",
         sc.origin,
         if sc.model.mtu.is_empty() {
             ""
         } else {
             " and l_SEE0 as simulated"
         },
+        sc.provenance()["repeat"].as_str().unwrap_or_default(),
         sc.model_overrides
             .iter()
             .map(|(k, v)| format!("#   {k} = {v}\n"))

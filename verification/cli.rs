@@ -550,8 +550,9 @@ fn sweep_rejects_bad_grids_and_shards_cleanly() {
 fn run_writes_its_outputs_and_a_model_that_repeats_the_run() {
     // `synmove run` writes trace.csv (time and named columns, units in the header),
     // metrics.json (with the settings that made the run), model.toml (the model as it was
-    // simulated, overrides applied) and overview.svg, each atomically; running the same
-    // scenario on that model.toml repeats the trace byte for byte, without the override.
+    // simulated, overrides applied) and overview.svg, each atomically; the command line that
+    // metrics.json gives (the same scenario on that model.toml, the scenario-key overrides,
+    // the duration) repeats the trace byte for byte, without the model override.
     let (a, b) = (tmp("run-a"), tmp("run-b"));
     let (a_s, b_s) = (a.to_str().expect("utf-8"), b.to_str().expect("utf-8"));
     let o = synmove(&[
@@ -561,6 +562,8 @@ fn run_writes_its_outputs_and_a_model_that_repeats_the_run() {
         "1",
         "--set",
         "mtu[Kn_Ex_l].f_max=3500",
+        "--set",
+        "solver.rtol=1e-6",
         "--out",
         a_s,
     ]);
@@ -581,6 +584,14 @@ fn run_writes_its_outputs_and_a_model_that_repeats_the_run() {
     assert_eq!(p["solver"]["h_max"], 1e-3);
     assert_eq!(p["noise"], serde_json::Value::Null);
     assert_eq!(p["overrides"][0], "mtu[Kn_Ex_l].f_max=3500");
+    assert_eq!(
+        p["scenario_overrides"],
+        serde_json::json!(["solver.rtol=1e-6"])
+    );
+    assert_eq!(
+        p["repeat"],
+        "synmove run stance --model model.toml --set 'solver.rtol=1e-6' --duration 1"
+    );
     let model = std::fs::read_to_string(a.join("model.toml")).expect("model.toml");
     assert!(
         model.contains("f_max = 3500.0"),
@@ -606,6 +617,8 @@ fn run_writes_its_outputs_and_a_model_that_repeats_the_run() {
         "1",
         "--model",
         model_path.to_str().expect("utf-8"),
+        "--set",
+        "solver.rtol=1e-6",
         "--out",
         b_s,
     ]);

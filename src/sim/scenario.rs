@@ -222,6 +222,9 @@ pub struct Scenario {
     pub model: ModelFile,
     /// The overrides that were applied to the model, in order (key, value as TOML).
     pub model_overrides: Vec<(String, String)>,
+    /// The command-line overrides of scenario keys (`noise.seed=7`, `solver.rtol=1e-8`, …),
+    /// as given: they are part of a run's settings but not of its model.
+    pub scenario_overrides: Vec<String>,
 }
 
 /// Names of the built-in scenarios.
@@ -321,6 +324,7 @@ impl Scenario {
         let mut tree: Table = toml::from_str(text).map_err(|e| bad(toml_message(&e)))?;
         // Split the command-line overrides into scenario and model keys.
         let mut model_sets: Vec<(String, Value)> = Vec::new();
+        let mut scenario_overrides = Vec::new();
         for s in sets {
             let (k, v) = split_set(s)?;
             let first = k.split(['.', '[']).next().unwrap_or("");
@@ -336,6 +340,7 @@ impl Scenario {
                             .map_err(|e| toml_message(&e))
                     })
                     .map_err(|m| SimError::Scenario(format!("--set {s}: {m}")))?;
+                scenario_overrides.push(s.clone());
             } else {
                 model_sets.push((k, v));
             }
@@ -487,6 +492,7 @@ impl Scenario {
                 .iter()
                 .map(|(k, v)| (k.clone(), v.to_string()))
                 .collect(),
+            scenario_overrides,
         })
     }
 }
@@ -505,10 +511,10 @@ impl Scenario {
     }
 
     /// What a run of this scenario was made from, for its `metrics.json`: the program's
-    /// version, the scenario and its origin, the overrides, and every run setting that
-    /// changes the numbers (duration, output rate and channels, solver, noise, fall limit).
-    /// With the model itself (written beside it by `synmove run` as `model.toml`) it is
-    /// enough to repeat the run.
+    /// version, the scenario and its origin, the model and scenario overrides, every run
+    /// setting that changes the numbers (duration, output rate and channels, solver, noise,
+    /// fall limit), and `repeat`, the command line that repeats the run on the model
+    /// `synmove run` writes beside it (`model.toml`).
     #[must_use]
     pub fn provenance(&self) -> serde_json::Value {
         use crate::ode::Tolerance;
@@ -526,8 +532,21 @@ impl Scenario {
             };
             serde_json::json!({ "amplitude": n.amplitude, "seed": n.seed, "redraw": redraw })
         });
+        // The command that repeats the run on the model it wrote (`model.toml`): the same
+        // scenario, its scenario-key overrides, and the duration as run.
+        let scenario = match self.origin.strip_prefix("<built-in ") {
+            Some(_) => self.name.clone(),
+            None => self.origin.clone(),
+        };
+        let mut repeat = format!("synmove run {scenario} --model model.toml");
+        for s in &self.scenario_overrides {
+            repeat.push_str(&format!(" --set '{s}'"));
+        }
+        repeat.push_str(&format!(" --duration {}", self.run.duration));
         serde_json::json!({
             "synmove_version": env!("CARGO_PKG_VERSION"),
+            "repeat": repeat,
+            "scenario_overrides": self.scenario_overrides,
             "scenario": self.name,
             "origin": self.origin,
             "overrides": self
