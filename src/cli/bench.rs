@@ -8,7 +8,6 @@ use serde_json::json;
 use synmove::ode::Tolerance;
 use synmove::sim::Scenario;
 use synmove::sim::perf::time_rhs;
-use synmove::sim::run::Method;
 use synmove::sim::summary::RunSummary;
 
 /// What `synmove bench` was asked for.
@@ -25,13 +24,6 @@ pub struct BenchRequest<'a> {
     pub rhs_evals: u64,
     /// One JSON object instead of the table.
     pub json: bool,
-}
-
-fn tolerance(t: &Tolerance) -> serde_json::Value {
-    match t {
-        Tolerance::Scalar(x) => json!(x),
-        Tolerance::PerComponent(v) => json!(v),
-    }
 }
 
 /// Runs the benchmark and prints its numbers. A fall or a failed integration is reported, not
@@ -58,17 +50,14 @@ pub fn bench(req: &BenchRequest<'_>) -> Result<()> {
     } else {
         f64::NAN
     };
-    let method = match sc.run.method {
-        Method::Adams => "adams",
-        Method::DormandPrince => "dormand-prince",
-    };
+    let method = sc.run.method.name();
     let o = &sc.run.ode;
     if req.json {
         let v = json!({
             "scenario": s.scenario,
             "origin": sc.origin,
             "overrides": sc.model_overrides.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>(),
-            "solver": {"method": method, "rtol": tolerance(&o.rtol), "atol": tolerance(&o.atol), "h_max": o.h_max},
+            "solver": sc.provenance()["solver"],
             "threads": 1,
             "duration_s": s.duration_s,
             "simulated_s": s.simulated_s,

@@ -29,6 +29,17 @@ pub enum Method {
     DormandPrince,
 }
 
+impl Method {
+    /// Its name in scenario files and reports (`adams`, `dormand-prince`).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Adams => "adams",
+            Self::DormandPrince => "dormand-prince",
+        }
+    }
+}
+
 /// How a run is carried out.
 #[derive(Debug, Clone)]
 pub struct RunOptions {

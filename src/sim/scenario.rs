@@ -558,10 +558,7 @@ impl Scenario {
             "rate_hz": self.run.rate_hz,
             "record": self.run.record,
             "solver": {
-                "method": match self.run.method {
-                    Method::Adams => "adams",
-                    Method::DormandPrince => "dormand-prince",
-                },
+                "method": self.run.method.name(),
                 "rtol": tol(&o.rtol),
                 "atol": tol(&o.atol),
                 "h_max": o.h_max,
