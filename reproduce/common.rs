@@ -93,7 +93,7 @@ pub fn finish(fig: &Figure, a: &Args) -> Result<()> {
         .with_context(|| format!("writing {} into {}", fig.name, a.out.display()))?;
     println!("{md}");
     println!(
-        "wrote {0}.svg, {0}.csv, {0}-metrics.json, {0}-compare.md in {1}",
+        "wrote {0}.svg, {0}.csv, {0}-metrics.json, {0}-compare.md, {0}-provenance.json in {1}",
         fig.name,
         a.out.display()
     );

@@ -489,7 +489,7 @@ fn cmd_run(args: &RunArgs) -> Result<()> {
         } else {
             " and l_SEE0 as simulated"
         },
-        sc.provenance()["repeat"].as_str().unwrap_or_default(),
+        sc.repeat_command(),
         sc.model_overrides
             .iter()
             .map(|(k, v)| format!("#   {k} = {v}\n"))
@@ -498,10 +498,14 @@ fn cmd_run(args: &RunArgs) -> Result<()> {
     );
     write_atomic(&out.join("model.toml"), model.as_bytes())?;
     let summary = RunSummary::new(&sc, &result);
+    let mut provenance = sc.provenance();
+    if let Some(p) = provenance.as_object_mut() {
+        p.insert("repeat".into(), json!(sc.repeat_command()));
+    }
     let mut metrics = json!({
         "origin": sc.origin,
         "overrides": sc.model_overrides.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>(),
-        "provenance": sc.provenance(),
+        "provenance": provenance,
         "model_file": "model.toml",
         "fall": result.fall.as_ref().map(|f| json!({"t_s": f.t, "what": f.what})),
         "error": result.error.as_ref().map(ToString::to_string),

@@ -626,3 +626,34 @@ fn run_writes_its_outputs_and_a_model_that_repeats_the_run() {
     let again = std::fs::read_to_string(b.join("trace.csv")).expect("trace.csv");
     assert!(again == trace, "the written model repeats the run");
 }
+
+#[test]
+fn a_figure_binary_writes_its_runs_settings_beside_the_figure() {
+    let dir = tmp("fig5-quick");
+    let o = Command::new(env!("CARGO_BIN_EXE_reproduce-fig5"))
+        .args(["--duration", "1", "--set", "noise.seed=4", "--out"])
+        .arg(&dir)
+        .output()
+        .expect("the binary runs");
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in [
+        "fig5.svg",
+        "fig5.csv",
+        "fig5-metrics.json",
+        "fig5-compare.md",
+    ] {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    let p: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("fig5-provenance.json")).expect("provenance"),
+    )
+    .expect("provenance parses");
+    assert_eq!(p.as_array().map(Vec::len), Some(1), "one run: stance");
+    assert_eq!(p[0]["scenario"], "stance");
+    assert_eq!(p[0]["duration_s"], 1.0);
+    assert_eq!(
+        p[0]["scenario_overrides"],
+        serde_json::json!(["noise.seed=4"])
+    );
+    assert_eq!(p[0]["synmove_version"], env!("CARGO_PKG_VERSION"));
+}

@@ -83,6 +83,8 @@ pub struct Figure {
     pub metrics: Metrics,
     /// How each run ended, one line per run.
     pub endings: Vec<String>,
+    /// Each run's settings ([`Scenario::provenance`]), written as `figN-provenance.json`.
+    pub provenance: Vec<serde_json::Value>,
 }
 
 fn col(r: &ScenarioRun, name: &str) -> Vec<f64> {
@@ -343,6 +345,7 @@ pub fn fig5(stance: &ScenarioRun) -> Figure {
         data: trace,
         metrics: m,
         endings: vec![ending(r)],
+        provenance: vec![r.scenario.provenance()],
     }
 }
 
@@ -452,6 +455,7 @@ pub fn fig6(noise: &ScenarioRun, stance: &ScenarioRun) -> Figure {
         data: trace,
         metrics: m,
         endings: vec![ending(noise), ending(stance)],
+        provenance: vec![noise.scenario.provenance(), stance.scenario.provenance()],
     }
 }
 
@@ -550,6 +554,7 @@ pub fn fig7(runs: &[&ScenarioRun; 3]) -> Figure {
         data: trace,
         metrics: m,
         endings,
+        provenance: runs.iter().map(|r| r.scenario.provenance()).collect(),
     }
 }
 
@@ -705,6 +710,7 @@ pub fn fig8(slow: &ScenarioRun, fast: &ScenarioRun, dofs: &[String], mtus: &[Str
         data: trace,
         metrics: m,
         endings,
+        provenance: vec![slow.scenario.provenance(), fast.scenario.provenance()],
     }
 }
 
@@ -746,7 +752,8 @@ pub fn compare(fig: &Figure, golden: Option<&Metrics>) -> String {
     s
 }
 
-/// Writes `figN.svg`, `figN.csv`, `figN-metrics.json` and `figN-compare.md` into `dir`.
+/// Writes `figN.svg`, `figN.csv`, `figN-metrics.json`, `figN-compare.md` and
+/// `figN-provenance.json` (each run's settings, not pinned by the goldens) into `dir`.
 ///
 /// # Errors
 /// The I/O error of the first file that cannot be written.
@@ -762,6 +769,12 @@ pub fn write_figure(dir: &Path, fig: &Figure, golden: Option<&Metrics>) -> std::
         fig.metrics.to_json().as_bytes(),
     )?;
     write_atomic(&dir.join(format!("{}-compare.md", fig.name)), md.as_bytes())?;
+    let provenance =
+        serde_json::to_string_pretty(&fig.provenance).map_err(std::io::Error::other)?;
+    write_atomic(
+        &dir.join(format!("{}-provenance.json", fig.name)),
+        provenance.as_bytes(),
+    )?;
     Ok(md)
 }
 

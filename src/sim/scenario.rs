@@ -511,10 +511,9 @@ impl Scenario {
     }
 
     /// What a run of this scenario was made from, for its `metrics.json`: the program's
-    /// version, the scenario and its origin, the model and scenario overrides, every run
+    /// version, the scenario and its origin, the model and scenario overrides, and every run
     /// setting that changes the numbers (duration, output rate and channels, solver, noise,
-    /// fall limit), and `repeat`, the command line that repeats the run on the model
-    /// `synmove run` writes beside it (`model.toml`).
+    /// fall limit).
     #[must_use]
     pub fn provenance(&self) -> serde_json::Value {
         use crate::ode::Tolerance;
@@ -532,20 +531,8 @@ impl Scenario {
             };
             serde_json::json!({ "amplitude": n.amplitude, "seed": n.seed, "redraw": redraw })
         });
-        // The command that repeats the run on the model it wrote (`model.toml`): the same
-        // scenario, its scenario-key overrides, and the duration as run.
-        let scenario = match self.origin.strip_prefix("<built-in ") {
-            Some(_) => self.name.clone(),
-            None => self.origin.clone(),
-        };
-        let mut repeat = format!("synmove run {scenario} --model model.toml");
-        for s in &self.scenario_overrides {
-            repeat.push_str(&format!(" --set '{s}'"));
-        }
-        repeat.push_str(&format!(" --duration {}", self.run.duration));
         serde_json::json!({
             "synmove_version": env!("CARGO_PKG_VERSION"),
-            "repeat": repeat,
             "scenario_overrides": self.scenario_overrides,
             "scenario": self.name,
             "origin": self.origin,
@@ -567,6 +554,23 @@ impl Scenario {
             "noise": noise,
             "pelvis_drop_m": self.run.pelvis_drop,
         })
+    }
+
+    /// The command line that repeats a run of this scenario on the model `synmove run` writes
+    /// beside it (`model.toml`): the same scenario, its scenario-key overrides (the model
+    /// overrides are in the model), and the duration as run.
+    #[must_use]
+    pub fn repeat_command(&self) -> String {
+        let scenario = match self.origin.strip_prefix("<built-in ") {
+            Some(_) => self.name.clone(),
+            None => self.origin.clone(),
+        };
+        let mut repeat = format!("synmove run {scenario} --model model.toml");
+        for s in &self.scenario_overrides {
+            repeat.push_str(&format!(" --set '{s}'"));
+        }
+        repeat.push_str(&format!(" --duration {}", self.run.duration));
+        repeat
     }
 
     /// [`Scenario::simulate`] with movement concepts of one's own beside the model file's
