@@ -60,7 +60,7 @@ enum Command {
     Draw(DrawArgs),
     /// Draw an MTU's characteristic curves (force–length, force–velocity, SEE, activation).
     Curves(CurvesArgs),
-    /// Simulate a scenario (built-in name or TOML file): trace.csv, metrics.json, overview.svg.
+    /// Simulate a scenario (built-in name or TOML file): trace.csv, metrics.json (with the run's settings), model.toml (the model as simulated), overview.svg.
     Run(RunArgs),
     /// Linear stability of a scenario's closed loop at its initial state (or at `--at T` along
     /// its run): the fastest-growing eigenvalues of ∂f/∂y and the states that carry them.
