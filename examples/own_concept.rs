@@ -25,23 +25,29 @@ use synmove::control::{ControlError, ControlLayout};
 use synmove::report::write_atomic;
 use synmove::sim::Scenario;
 
-/// Both shoulders flexed by `amplitude` \[rad\] (negative: the hand moves forward in the
-/// default model, `dhm.toml`'s sign convention), along s(x) = 10x³ − 15x⁴ + 6x⁵ from `start`
-/// over `ramp` seconds, then held.
-#[derive(Debug)]
-struct ArmRaise {
-    dofs: Vec<usize>,
+/// A shoulder flexed by `amplitude` \[rad\] (negative: the hand moves forward in the default
+/// model, `dhm.toml`'s sign convention), along s(x) = 10x³ − 15x⁴ + 6x⁵ from `start` over
+/// `ramp` seconds, then held.
+#[derive(Debug, Clone, Copy)]
+struct Plan {
     start: f64,
     ramp: f64,
     amplitude: f64,
 }
 
-impl ArmRaise {
+impl Plan {
     /// The planned angle at time `t` \[rad\].
-    fn plan(&self, t: f64) -> f64 {
+    fn at(&self, t: f64) -> f64 {
         let x = ((t - self.start) / self.ramp).clamp(0.0, 1.0);
         self.amplitude * x * x * x * (10.0 + x * (-15.0 + 6.0 * x))
     }
+}
+
+/// The concept: both shoulders follow one [`Plan`].
+#[derive(Debug)]
+struct ArmRaise {
+    dofs: Vec<usize>,
+    plan: Plan,
 }
 
 impl MovementConcept for ArmRaise {
@@ -56,7 +62,7 @@ impl MovementConcept for ArmRaise {
     }
     // Called inside the right-hand side: reads its inputs, writes `out`, allocates nothing.
     fn evaluate(&self, input: &ConceptInputs<'_>, out: &mut [f64]) {
-        out.fill(self.plan(input.t));
+        out.fill(self.plan.at(input.t));
     }
 }
 
@@ -129,7 +135,11 @@ fn run() -> Result<()> {
         }
         sc.run.duration = d;
     }
-    let (start, ramp, amplitude) = (args.start, args.ramp, args.amplitude_deg.to_radians());
+    let plan = Plan {
+        start: args.start,
+        ramp: args.ramp,
+        amplitude: args.amplitude_deg.to_radians(),
+    };
     let concept = |layout: &ControlLayout| -> Result<Vec<Box<dyn MovementConcept>>, ControlError> {
         let dof = |name: &str| {
             layout
@@ -138,9 +148,7 @@ fn run() -> Result<()> {
         };
         Ok(vec![Box::new(ArmRaise {
             dofs: vec![dof("Sh_FE_l")?, dof("Sh_FE_r")?],
-            start,
-            ramp,
-            amplitude,
+            plan,
         })])
     };
     std::fs::create_dir_all(&args.out)
@@ -158,17 +166,11 @@ fn run() -> Result<()> {
             .with_context(|| format!("the trace has no `{n}`"))
     };
     let (sh, an, com) = (col("q.Sh_FE_l")?, col("q.An_FE_l")?, col("com.x")?);
-    let plan = ArmRaise {
-        dofs: Vec::new(),
-        start,
-        ramp,
-        amplitude,
-    };
     let err_max = tr
         .time
         .iter()
         .zip(&sh)
-        .map(|(&t, &q)| (q - plan.plan(t)).abs())
+        .map(|(&t, &q)| (q - plan.at(t)).abs())
         .fold(0.0, f64::max);
     let last = tr.time.len() - 1;
     println!(
@@ -184,7 +186,7 @@ fn run() -> Result<()> {
     );
     println!(
         "left shoulder FE: planned {:.1}°, reached {:.1}°, largest deviation from the plan {:.1}°",
-        plan.plan(result.t_end).to_degrees(),
+        plan.at(result.t_end).to_degrees(),
         sh[last].to_degrees(),
         err_max.to_degrees()
     );
