@@ -483,7 +483,28 @@ fn the_wiring_sums_to_14_and_integrates_the_errors() {
             synmove::control::SignalDomain::Mtu => s.layout.n_mtu(),
         };
         assert_eq!(v.len(), len, "{name}");
+        // The name reaches its own field (by address: several signals share a length).
+        let field: &[f64] = match name {
+            "tau_des" => &sig.tau_des,
+            "tau_err" => &sig.tau_err,
+            "tau_pid" => &sig.tau_pid,
+            "theta_des" => &sig.theta_des,
+            "theta_err" => &sig.theta_err,
+            "theta_pid_theta_lambda" => &sig.theta_pid_theta_lambda,
+            "theta_pid_theta" => &sig.theta_pid_theta,
+            "lambda_theta" => &sig.lambda_theta,
+            "u_theta_lambda" => &sig.u_theta_lambda,
+            "u_theta" => &sig.u_theta,
+            "u_ref_coc" => &sig.u_ref_coc,
+            "u_theta_coc" => &sig.u_theta_coc,
+            "u_unclipped" => &sig.u_unclipped,
+            "u" => &sig.u,
+            other => panic!("SIGNALS names `{other}`, which this test does not know"),
+        };
+        assert!(std::ptr::eq(v, field), "{name} reads another signal");
     }
+    assert!(sig.get("no_such_signal").is_none());
+    assert!(sig.get_at(SIGNALS.len()).is_none());
 }
 
 #[test]

@@ -667,21 +667,31 @@ impl Signals {
     /// A vector signal by its name in [`SIGNALS`].
     #[must_use]
     pub fn get(&self, name: &str) -> Option<&[f64]> {
-        Some(match name {
-            "tau_des" => &self.tau_des,
-            "tau_err" => &self.tau_err,
-            "tau_pid" => &self.tau_pid,
-            "theta_des" => &self.theta_des,
-            "theta_err" => &self.theta_err,
-            "theta_pid_theta_lambda" => &self.theta_pid_theta_lambda,
-            "theta_pid_theta" => &self.theta_pid_theta,
-            "lambda_theta" => &self.lambda_theta,
-            "u_theta_lambda" => &self.u_theta_lambda,
-            "u_theta" => &self.u_theta,
-            "u_ref_coc" => &self.u_ref_coc,
-            "u_theta_coc" => &self.u_theta_coc,
-            "u_unclipped" => &self.u_unclipped,
-            "u" => &self.u,
+        SIGNALS
+            .iter()
+            .position(|(n, _)| *n == name)
+            .and_then(|slot| self.get_at(slot))
+    }
+
+    /// A vector signal by its position in [`SIGNALS`] (what a recorder resolves a name to once,
+    /// instead of comparing names at every sample).
+    #[must_use]
+    pub fn get_at(&self, slot: usize) -> Option<&[f64]> {
+        Some(match slot {
+            0 => &self.tau_des,
+            1 => &self.tau_err,
+            2 => &self.tau_pid,
+            3 => &self.theta_des,
+            4 => &self.theta_err,
+            5 => &self.theta_pid_theta_lambda,
+            6 => &self.theta_pid_theta,
+            7 => &self.lambda_theta,
+            8 => &self.u_theta_lambda,
+            9 => &self.u_theta,
+            10 => &self.u_ref_coc,
+            11 => &self.u_theta_coc,
+            12 => &self.u_unclipped,
+            13 => &self.u,
             _ => return None,
         })
     }

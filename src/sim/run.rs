@@ -173,7 +173,8 @@ enum Source {
     Ksee(usize),
     TauMtu(usize),
     KthetaDiag(usize),
-    Signal(&'static str, usize),
+    /// A controller signal: its position in [`SIGNALS`] and the element.
+    Signal(usize, usize),
     Com(usize),
     XComDes,
     ComErr,
@@ -247,8 +248,8 @@ fn catalog(sys: &ClosedLoop) -> Vec<(String, &'static str, Source)> {
             Source::KthetaDiag(i),
         ));
     }
-    for (name, domain) in SIGNALS {
-        if name == "u" {
+    for (slot, (name, domain)) in SIGNALS.iter().enumerate() {
+        if *name == "u" {
             continue;
         }
         match domain {
@@ -259,13 +260,13 @@ fn catalog(sys: &ClosedLoop) -> Vec<(String, &'static str, Source)> {
                     "rad"
                 };
                 for (j, d) in dofs.iter().enumerate() {
-                    out.push((format!("{name}.{d}"), unit, Source::Signal(name, j)));
+                    out.push((format!("{name}.{d}"), unit, Source::Signal(slot, j)));
                 }
             }
             SignalDomain::Mtu => {
-                let unit = if name == "lambda_theta" { "m" } else { "-" };
+                let unit = if *name == "lambda_theta" { "m" } else { "-" };
                 for (k, m) in mtus.iter().enumerate() {
-                    out.push((format!("{name}.{m}"), unit, Source::Signal(name, k)));
+                    out.push((format!("{name}.{m}"), unit, Source::Signal(slot, k)));
                 }
             }
         }
@@ -428,10 +429,10 @@ fn value(sys: &ClosedLoop, probe: &Probe, y: &[f64], s: Source) -> f64 {
             let c = sys.controller.torque_dofs().len();
             sys.controller.signals().k_theta[i * c + i]
         }
-        Source::Signal(name, i) => sys
+        Source::Signal(slot, i) => sys
             .controller
             .signals()
-            .get(name)
+            .get_at(slot)
             .map_or(f64::NAN, |v| v[i]),
         Source::Com(a) => com[a],
         Source::XComDes => x_com_des,

@@ -765,7 +765,7 @@ impl ClosedLoop {
         self.plant_forces(t, y, history)?;
         // Controller: sensed signals => u, ż (14).
         self.run_controller(t, y)?;
-        self.plant_rates(y, dydt)
+        self.plant_rates(y, dydt, true)
     }
 
     /// The plant's forces: `(t, y, contact states) => τ_MTU, sensed (and delayed) signals,
@@ -792,7 +792,15 @@ impl ClosedLoop {
     /// activation dynamics (56), q̈ by the articulated body algorithm (1), and the controller
     /// state rates ż of the last controller evaluation copied through. With ideal torques, T
     /// carries the last evaluation's τ^des instead of τ_MTU on the torque concepts' DoFs.
-    fn plant_rates(&mut self, y: &[f64], dydt: &mut [f64]) -> Result<(), SimError> {
+    ///
+    /// Without `accelerations` the ABA is skipped and `dydt`'s q̈ part is left as it was (for
+    /// [`observe`](Self::observe), whose signals need no q̈).
+    fn plant_rates(
+        &mut self,
+        y: &[f64],
+        dydt: &mut [f64],
+        accelerations: bool,
+    ) -> Result<(), SimError> {
         let l = &self.layout;
         let qd = &y[l.qd.clone()];
         let plant = &self.plant;
@@ -814,10 +822,12 @@ impl ClosedLoop {
         }
         dydt[l.l_ce.clone()].copy_from_slice(&ws.l_ce_dot);
         dydt[l.q.clone()].copy_from_slice(qd);
-        // Eq. (1): q̈ by the articulated body algorithm, on the kinematics of `sense`.
-        let ddq = aba_at(&plant.skeleton, &mut self.data.skel, qd, &ws.tau_q, None)
-            .map_err(|e| SimError::Setup(e.to_string()))?;
-        dydt[l.qd.clone()].copy_from_slice(ddq.as_slice());
+        if accelerations {
+            // Eq. (1): q̈ by the articulated body algorithm, on the kinematics of `sense`.
+            let ddq = aba_at(&plant.skeleton, &mut self.data.skel, qd, &ws.tau_q, None)
+                .map_err(|e| SimError::Setup(e.to_string()))?;
+            dydt[l.qd.clone()].copy_from_slice(ddq.as_slice());
+        }
         dydt[l.ctrl.clone()].copy_from_slice(&ws.ctrl_dot);
         Ok(())
     }
@@ -839,17 +849,24 @@ impl ClosedLoop {
         history: &History,
     ) -> Result<(), SimError> {
         self.plant_forces(t, y, history)?;
-        self.plant_rates(y, dydt)
+        self.plant_rates(y, dydt, true)
     }
 
     /// Evaluates the right-hand side at `(t, y)` outside the integrator (for recorders and
-    /// checks), leaving every signal of that evaluation readable.
+    /// checks), leaving every signal of that evaluation readable: the kinematics, paths, MTU
+    /// values, contact forces, the controller's signals and the noisy stimulation. It skips
+    /// the articulated body algorithm, as no recorded signal needs q̈ (the accelerations in
+    /// [`plant_data`](Self::plant_data) stay those of the last full evaluation); use
+    /// [`derivative`](Self::derivative) for the rates.
     ///
     /// # Errors
     /// The [`SimError`] of the evaluation.
     pub fn observe(&mut self, t: f64, y: &[f64], history: &History) -> Result<(), SimError> {
         let mut dydt = std::mem::take(&mut self.scratch);
-        let r = self.evaluate(t, y, &mut dydt, history);
+        let r = self
+            .plant_forces(t, y, history)
+            .and_then(|()| self.run_controller(t, y))
+            .and_then(|()| self.plant_rates(y, &mut dydt, false));
         self.scratch = dydt;
         r
     }
