@@ -688,8 +688,10 @@ fn the_default_controller_section_resolves_to_table_1() {
         "anti-windup off"
     );
     // x_COM,0 comes from the model when the file leaves it out.
-    assert!(spec.concepts(&s.layout, None).is_err());
-    let concepts = spec.concepts(&s.layout, Some(0.038)).expect("concepts");
+    assert!(spec.concepts(&s.layout, None, None).is_err());
+    let concepts = spec
+        .concepts(&s.layout, Some(0.038), None)
+        .expect("concepts");
     assert_eq!(concepts.len(), 1);
     assert_eq!(concepts[0].dofs().len(), 6);
     let mut c = Controller::new(&cfg, &s.layout, concepts).expect("controller");
@@ -697,9 +699,35 @@ fn the_default_controller_section_resolves_to_table_1() {
     evaluate(&mut c, &s, &x).expect("evaluate");
     // The squat variant builds from the same file.
     let squat = DHM_CONTROLLER_TOML.replace("concepts = [\"tip\"]", "concepts = [\"squat\"]");
-    let spec = ControllerSection::load(&ModelSource::new("squat.toml", squat)).expect("squat");
-    let concepts = spec.concepts(&s.layout, Some(0.038)).expect("concepts");
+    let spec =
+        ControllerSection::load(&ModelSource::new("squat.toml", squat.clone())).expect("squat");
+    // Its COM set-point follows the nominal posture by default, which needs the body's COM.
+    let err = spec
+        .concepts(&s.layout, Some(0.038), None)
+        .expect_err("no COM");
+    assert!(err.to_string().contains("com_setpoint"), "{err}");
+    // A body whose COM moves 1 mm ahead per degree of ankle dorsiflexion (θ_An < 0).
+    let an = s.layout.dof_index("An_FE_l").expect("An_FE_l");
+    let mut com = |moved: &[(usize, f64)]| {
+        let a = moved
+            .iter()
+            .find(|(d, _)| *d == an)
+            .map_or(0.0, |&(_, x)| x);
+        0.038 - 0.001 * a.to_degrees()
+    };
+    let concepts = spec
+        .concepts(&s.layout, Some(0.038), Some(&mut com))
+        .expect("concepts");
     assert_eq!(concepts[0].name(), "squat");
+    // Stance before t* = 10 s; the bottom (15° more dorsiflexion) from 15 to 20 s.
+    assert_eq!(concepts[0].x_com_offset(5.0), Some(0.038));
+    let bottom = concepts[0].x_com_offset(17.5).expect("offset");
+    assert!((bottom - 0.053).abs() < 1e-12, "{bottom}");
+    let fixed = squat.replace("com_setpoint = \"nominal\"", "com_setpoint = \"fixed\"");
+    assert_ne!(fixed, squat);
+    let spec = ControllerSection::load(&ModelSource::new("fixed.toml", fixed)).expect("fixed");
+    let concepts = spec.concepts(&s.layout, Some(0.038), None).expect("fixed");
+    assert_eq!(concepts[0].x_com_offset(17.5), Some(0.038));
 }
 
 #[test]

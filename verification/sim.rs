@@ -232,14 +232,78 @@ fn ideal_torques_put_the_concepts_torque_on_its_dofs_and_nothing_else() {
 }
 
 #[test]
+fn the_squats_com_set_point_is_the_com_of_its_nominal_posture() {
+    // Two computations of x_COM,0(t): the concept's table (sampled when the concept is built,
+    // interpolated linearly in the ramp) against the forward kinematics of the body put
+    // directly into the plan's nominal posture at t. Between samples (Δs = 0.01) the linear
+    // interpolation is off by at most Δs²/8 · |∂²x/∂s²|; x moves 1.8 cm over the ramp and
+    // bends little (|∂²x/∂s²| < 1 mm here), so 1e-6 m bounds it with a margin, and at the
+    // samples (stance, the hold) the two agree to round-off.
+    let sc = Scenario::load("squat-slow", &[], None).expect("scenario");
+    let plan = synmove::report::paper::squat_plan(&sc).expect("plan");
+    let (sys, y0) = ClosedLoop::new(&sc.model, None).expect("closed loop");
+    let skel = &sys.plant.skeleton;
+    let q0 = y0[sys.layout().q.clone()].to_vec();
+    let dof = |n: &str| skel.dof_index(n).expect(n);
+    let legs = [
+        [dof("Hp_FE_l"), dof("Kn_FE_l"), dof("An_FE_l")],
+        [dof("Hp_FE_r"), dof("Kn_FE_r"), dof("An_FE_r")],
+    ];
+    let ankle0 = (-5f64).to_radians();
+    let mut data = synmove::plant::skeleton::Data::new(skel);
+    let direct = |t: f64, data: &mut synmove::plant::skeleton::Data| {
+        let mut q = q0.clone();
+        for leg in legs {
+            let nom = plan.nominal(t, ankle0);
+            for a in 0..3 {
+                q[leg[a]] = nom[a];
+            }
+        }
+        synmove::plant::kinematics::forward_kinematics(skel, data, &q).expect("dims");
+        let (m, mx) = data
+            .o_inertia
+            .iter()
+            .fold((0.0, 0.0), |(m, mx), i| (m + i.mass, mx + i.mass * i.com.x));
+        let ankle = 0.5 * (data.o_m_i[legs[0][2]].pos.x + data.o_m_i[legs[1][2]].pos.x);
+        mx / m - ankle
+    };
+    let stance = direct(0.0, &mut data);
+    assert!((sys.x_com_offset(0.0) - stance).abs() < 1e-12);
+    assert_eq!(
+        sys.x_com_offset(5.0),
+        sys.x_com0(),
+        "the stance value before t*"
+    );
+    let mut bottom = 0.0;
+    for t in [
+        10.37, 11.0, 12.345, 14.99, 15.0, 17.5, 20.0, 21.7, 24.2, 26.0,
+    ] {
+        let (table, fk) = (sys.x_com_offset(t), direct(t, &mut data));
+        assert!((table - fk).abs() < 1e-6, "t = {t}: {table} against {fk}");
+        bottom = f64::max(bottom, fk - stance);
+    }
+    // It moves ahead with the squat (1.8 cm at the slow squat's bottom).
+    assert!(bottom > 0.015 && bottom < 0.025, "{bottom}");
+    // With `com_setpoint = "fixed"` it stays.
+    let fixed = Scenario::load(
+        "squat-slow",
+        &["controller.squat.com_setpoint=fixed".to_string()],
+        None,
+    )
+    .expect("fixed");
+    let (sys, _) = ClosedLoop::new(&fixed.model, None).expect("closed loop");
+    assert_eq!(sys.x_com_offset(17.5), sys.x_com0());
+}
+
+#[test]
 fn with_ideal_torques_both_squats_stand_and_track_their_ramps() {
     // The squat concept on the skeleton with ideal actuators on the leg FE DoFs: whether the
     // plan itself (45–47 with k doubled) is sound, apart from the muscle layer (README, "Is it
-    // the concept or the muscles?"). Stands 30 s and tracks within the paper's RMS claims;
-    // the hip stays within 5 cm of its initial x (measured 4.0 / 3.2 cm: paper.toml's 3 cm is
-    // missed by the slow squat even with ideal torques). Ideal torques on the knees alone, the
-    // ankles and hips muscle-driven, are enough for both squats to stand: the muscle-driven
-    // squats fail in the knees' muscle layer.
+    // the concept or the muscles?"). Stands 30 s, tracks within the paper's RMS claims and
+    // keeps the hip within paper.toml's 3 cm of its initial x (measured 2.9 / 2.1 cm; with the
+    // COM set-point fixed at its stance value, 4.0 / 3.2 cm). Ideal torques on the knees
+    // alone, the ankles and hips muscle-driven, are enough for both squats to stand: the
+    // muscle-driven squats fail in the knees' muscle layer.
     let claims: toml::Table =
         toml::from_str(synmove::report::paper::PAPER_TOML).expect("paper.toml");
     let claims = claims["claims"].as_table().expect("claims");
@@ -264,7 +328,8 @@ fn with_ideal_torques_both_squats_stand_and_track_their_ramps() {
                 assert!(e <= lim, "squat{s} {j}: RMS {e}° against {lim}°");
             }
             let h = m(&format!("hip_x_drift_max_m{s}"));
-            assert!(h <= 0.05, "squat{s}: hip {h} m from its initial x");
+            let hip = claims["squat_hip_x_drift_max_m"].as_float().expect("limit");
+            assert!(h <= hip, "squat{s}: hip {h} m from its initial x");
         }
     }
 }

@@ -1198,6 +1198,13 @@ impl Controller {
         Ok(())
     }
 
+    /// The COM set-point offset x_COM,0 \[m\] at time t of the first concept that has one
+    /// ([`MovementConcept::x_com_offset`]).
+    #[must_use]
+    pub fn x_com_offset(&self, t: f64) -> Option<f64> {
+        self.concepts.iter().find_map(|c| c.x_com_offset(t))
+    }
+
     /// J^λθ of the last evaluation as a dense n_MTU × n_θ matrix. Allocates.
     #[must_use]
     pub fn j_lambda_theta_dense(&self) -> nalgebra::DMatrix<f64> {

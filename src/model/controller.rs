@@ -49,6 +49,7 @@
 //! k_factor = 2.0
 //! shank_length = 0.4426         # m
 //! thigh_length = 0.4244         # m
+//! com_setpoint = "nominal"      # x_COM,0 follows the nominal posture; "fixed": stays
 //!
 //! [controller.trajectory]
 //! dofs = ["Eb_FE_l"]
@@ -63,7 +64,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::control::concepts::{
-    SquatConcept, SquatPlan, TipConcept, TipConvention, TipLeg, TrajectoryConcept,
+    SquatComShift, SquatConcept, SquatPlan, TipConcept, TipConvention, TipLeg, TrajectoryConcept,
 };
 use crate::control::{
     ControlError, ControlLayout, ControllerConfig, JointStiffness, MovementConcept, PidGains,
@@ -127,6 +128,18 @@ pub enum TipConventionSpec {
     Restoring,
     /// τ^des = (43) as printed.
     Literal,
+}
+
+/// `[controller.squat] com_setpoint`: whether (43)'s x_COM,0 follows the squat's nominal
+/// posture ([`SquatComShift`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ComSetpointSpec {
+    /// x_COM,0 is the COM offset of the nominal posture at each instant (the default).
+    #[default]
+    Nominal,
+    /// x_COM,0 stays at its stance value.
+    Fixed,
 }
 
 /// A movement concept's name in `concepts`.
@@ -255,6 +268,9 @@ pub struct SquatSpec {
     pub shank_length: f64,
     /// L_thigh \[m\].
     pub thigh_length: f64,
+    /// Whether x_COM,0 follows the nominal posture.
+    #[serde(default)]
+    pub com_setpoint: ComSetpointSpec,
 }
 
 /// `[controller.trajectory]`.
@@ -592,15 +608,20 @@ impl ControllerSpec {
 
     /// The movement concepts of `concepts` for a layout. `x_com0_model` \[m\] is the model's COM
     /// offset ahead of the mean ankle position at the nominal posture, used when
-    /// `[controller.tip]` has no `x_com0`.
+    /// `[controller.tip]` has no `x_com0`. `com_offset` evaluates the body's COM offset ahead
+    /// of the mean ankle position \[m\] with the given DoFs (controller indices) at the given
+    /// angles \[rad\] and every other DoF as in the initial posture; the squat with
+    /// `com_setpoint = "nominal"` needs it for its [`SquatComShift`] (sampled at
+    /// [`SQUAT_COM_SAMPLES`] ramp values).
     ///
     /// # Errors
-    /// [`ControlError::Config`] for an unknown DoF name, a missing table, no x_COM,0 at all, or
-    /// an infeasible squat or trajectory.
+    /// [`ControlError::Config`] for an unknown DoF name, a missing table, no x_COM,0 at all, an
+    /// infeasible squat or trajectory, or a nominal COM set-point without `com_offset`.
     pub fn concepts(
         &self,
         layout: &ControlLayout,
         x_com0_model: Option<f64>,
+        mut com_offset: Option<&mut ComOffsetFn<'_>>,
     ) -> Result<Vec<Box<dyn MovementConcept>>, ControlError> {
         let dof = |name: &str| {
             layout.dof_index(name).ok_or_else(|| {
@@ -645,7 +666,21 @@ impl ControllerSpec {
                         shank_thigh_ratio: s.shank_length / s.thigh_length,
                         k_factor: s.k_factor,
                     };
-                    out.push(Box::new(SquatConcept::new(tip()?, plan)?));
+                    let tip = tip()?;
+                    let shift = match s.com_setpoint {
+                        ComSetpointSpec::Fixed => None,
+                        ComSetpointSpec::Nominal => {
+                            let f = com_offset.as_deref_mut().ok_or_else(|| {
+                                ControlError::Config(
+                                    "[controller.squat] com_setpoint = \"nominal\" needs the \
+                                     body's COM (use \"fixed\" without one)"
+                                        .into(),
+                                )
+                            })?;
+                            Some(squat_com_shift(&tip, &plan, f)?)
+                        }
+                    };
+                    out.push(Box::new(SquatConcept::new(tip, plan, shift)?));
                 }
                 ConceptName::Trajectory => {
                     let t = self
@@ -672,6 +707,46 @@ impl ControllerSpec {
         }
         Ok(out)
     }
+}
+
+/// The body's COM offset ahead of the mean ankle position \[m\] with the given DoFs
+/// (controller indices) at the given angles \[rad\], the others as in the initial posture
+/// ([`ControllerSpec::concepts`]).
+pub type ComOffsetFn<'a> = dyn FnMut(&[(usize, f64)]) -> f64 + 'a;
+
+/// The number of ramp values at which the squat's COM shift is sampled (0, 1/100, …, 1).
+pub const SQUAT_COM_SAMPLES: usize = 101;
+
+/// Δ(s) of the squat plan on `tip`'s legs: the COM offset of the nominal posture at ramp s
+/// less its value at s = 0, from the body's `com_offset`.
+fn squat_com_shift(
+    tip: &TipConcept,
+    plan: &SquatPlan,
+    com_offset: &mut ComOffsetFn<'_>,
+) -> Result<SquatComShift, ControlError> {
+    let n = SQUAT_COM_SAMPLES;
+    // The ramp reaches s at t = t* + s Δt.
+    let posture = |s: f64| -> Vec<(usize, f64)> {
+        let t = plan.t_start + s * plan.phase_duration;
+        tip.legs()
+            .iter()
+            .flat_map(|leg| {
+                let nom = plan.nominal(t, leg.nominal[2]);
+                (0..3).map(move |a| (leg.dofs[a], nom[a]))
+            })
+            .collect()
+    };
+    let c0 = com_offset(&posture(0.0));
+    let samples = (0..n)
+        .map(|i| {
+            if i == 0 {
+                0.0
+            } else {
+                com_offset(&posture(i as f64 / (n - 1) as f64)) - c0
+            }
+        })
+        .collect();
+    SquatComShift::new(samples)
 }
 
 /// The controller section of a model file read on its own; other top-level tables are

@@ -368,7 +368,7 @@ impl Probe {
             return SimError::Ode(e);
         }
         let z = sys.plant_data().skel.o_m_i[self.pelvis_joint].pos.z;
-        let com_err = value(sys, self, &y, Source::ComErr);
+        let com_err = value(sys, self, t, &y, Source::ComErr);
         let mut state = format!(
             "the pelvis was {:.3} m below its start and the COM {:+.3} m ahead of its set-point",
             self.z0_pelvis - z,
@@ -410,11 +410,12 @@ impl Probe {
     }
 }
 
-fn value(sys: &ClosedLoop, probe: &Probe, y: &[f64], s: Source) -> f64 {
+/// Channel `s` at time `t` of the state `y` that `sys` last evaluated.
+fn value(sys: &ClosedLoop, probe: &Probe, t: f64, y: &[f64], s: Source) -> f64 {
     let mv = sys.mtu_values();
     let data = &sys.plant_data().skel;
     let (com, ankles) = sys.com();
-    let x_com_des = 0.5 * (ankles[0] + ankles[1]) + sys.x_com0();
+    let x_com_des = || 0.5 * (ankles[0] + ankles[1]) + sys.x_com_offset(t);
     match s {
         Source::State(i) => y[i],
         Source::LceDot(k) => mv.l_ce_dot[k],
@@ -435,8 +436,8 @@ fn value(sys: &ClosedLoop, probe: &Probe, y: &[f64], s: Source) -> f64 {
             .get_at(slot)
             .map_or(f64::NAN, |v| v[i]),
         Source::Com(a) => com[a],
-        Source::XComDes => x_com_des,
-        Source::ComErr => com[0] - x_com_des,
+        Source::XComDes => x_com_des(),
+        Source::ComErr => com[0] - x_com_des(),
         Source::PelvisX => data.o_m_i[probe.pelvis_joint].pos.x,
         Source::PelvisZ => data.o_m_i[probe.pelvis_joint].pos.z,
         Source::HipX => {
@@ -566,7 +567,7 @@ fn run_with<I: Integrator>(
     let probe = Probe::new(sys);
     let mut sample = |t: f64, y: &[f64], sys: &ClosedLoop, trace: &mut Trace| {
         for (o, (_, _, s)) in row.iter_mut().zip(&chosen) {
-            *o = value(sys, &probe, y, *s);
+            *o = value(sys, &probe, t, y, *s);
         }
         trace.push(t, &row);
     };

@@ -311,10 +311,31 @@ impl ClosedLoop {
             0.5 * (data.skel.o_m_i[l].pos.x + data.skel.o_m_i[r].pos.x)
         });
         let x_com0 = com[0] - x_ankle;
+        // The COM offset ahead of the mean ankle position with some DoFs moved from the initial
+        // posture (the base as placed there): for the squat's set-point, which follows its
+        // nominal posture.
+        let mut scratch = plant.data();
+        let mut q_moved = q.clone();
+        let mut com_offset = |moved: &[(usize, f64)]| -> f64 {
+            q_moved.copy_from_slice(&q);
+            for &(d, angle) in moved {
+                q_moved[actuated[d]] = angle;
+            }
+            crate::plant::kinematics::position_pass(skel, &mut scratch.skel, &q_moved);
+            let c = com_of(&scratch.skel);
+            let x_a = ankles.map_or(0.0, |[l, r]| {
+                0.5 * (scratch.skel.o_m_i[l].pos.x + scratch.skel.o_m_i[r].pos.x)
+            });
+            c[0] - x_a
+        };
         // Without ankle joints there is no model value of x_COM,0 (a stance concept then needs
         // it in the file and says so).
         let mut concepts = spec
-            .concepts(&clayout, ankles.map(|_| x_com0))
+            .concepts(
+                &clayout,
+                ankles.map(|_| x_com0),
+                ankles.map(|_| &mut com_offset as &mut crate::model::controller::ComOffsetFn<'_>),
+            )
             .map_err(|e| SimError::Setup(e.to_string()))?;
         concepts
             .extend(extra(&clayout).map_err(|e| SimError::Setup(format!("own concepts: {e}")))?);
@@ -522,6 +543,14 @@ impl ClosedLoop {
     #[must_use]
     pub fn x_com0(&self) -> f64 {
         self.x_com0
+    }
+
+    /// The offset x_COM,0 \[m\] of the COM set-point ahead of the mean ankle position at time
+    /// t that the controller's concepts use (the squat's follows its nominal posture; a file's
+    /// `[controller.tip] x_com0` overrides the model's), else the model's [`x_com0`](Self::x_com0).
+    #[must_use]
+    pub fn x_com_offset(&self, t: f64) -> f64 {
+        self.controller.x_com_offset(t).unwrap_or(self.x_com0)
     }
 
     /// The last evaluation's per-MTU values: l̇_CE \[m/s\], f_MTU \[N\], activity a, u before

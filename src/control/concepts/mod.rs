@@ -15,7 +15,7 @@ pub mod squat;
 pub mod tip;
 pub mod trajectory;
 
-pub use squat::{SquatConcept, SquatPlan};
+pub use squat::{SquatComShift, SquatConcept, SquatPlan};
 pub use tip::{TipConcept, TipConvention, TipLeg};
 pub use trajectory::TrajectoryConcept;
 
@@ -56,4 +56,10 @@ pub trait MovementConcept: std::fmt::Debug + Send + Sync {
     /// Writes τ^des or θ^des of `dofs()\[i\]` into `out\[i\]` (`out.len() == dofs().len()`).
     /// Must not allocate.
     fn evaluate(&self, input: &ConceptInputs<'_>, out: &mut [f64]);
+    /// The offset x_COM,0 \[m\] of the centre-of-mass set-point anterior to the mean ankle
+    /// position that the concept uses at time `t`, if it has one (the stance law and the squat
+    /// do). The recorder's `x_com_des` and `com_err` channels read it. The default: none.
+    fn x_com_offset(&self, _t: f64) -> Option<f64> {
+        None
+    }
 }

@@ -17,6 +17,17 @@
 //! The paper's printed (46), asin(−r sin θ_An,0) − θ_An,0 − θ_An,0(0), does not return the
 //! initial knee angle at t = 0 (it gives 15.2° instead of 5° for the DHM); the form above is the
 //! one implemented. It reproduces the stance nominal angles (Hp 0°, Kn 5°, An −5°) before t*.
+//!
+//! # The centre-of-mass set-point
+//! (43)'s x_COM,0 is the COM's offset ahead of the ankles "in accordance to" the nominal
+//! posture (Sect. 3.2; MODEL.md §4: the model's offset at the nominal posture), so that the
+//! nominal posture is the law's equilibrium. The squat moves the nominal posture: with the hip
+//! kept over its initial x, the shanks and thighs lean forward and the COM of the nominal
+//! posture moves ahead of the ankles (by 1.8 cm at the slow squat's bottom on the DHM). With a
+//! [`SquatComShift`] the set-point follows it, x_COM,0(t) = x_COM,0 + Δ(s(t)), Δ the COM shift
+//! of the nominal posture at ramp s (tabulated from the body when the concept is built);
+//! without one x_COM,0 stays at its stance value and the COM term pulls the body back from the
+//! nominal posture (`[controller.squat] com_setpoint = "fixed"`).
 
 use super::{ConceptInputs, ConceptKind, MovementConcept, TipConcept, TipLeg};
 use crate::control::ControlError;
@@ -66,20 +77,71 @@ impl SquatPlan {
     }
 }
 
-/// The squat: [`TipConcept`] with the nominal angles of [`SquatPlan`] and k scaled.
+/// Δ(s), the antero-posterior shift of the COM of the squat's nominal posture relative to the
+/// mean ankle position, from s = 0 (the stance posture) to s = 1 (the bottom) \[m\], sampled at
+/// equal steps of the ramp s and interpolated linearly.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SquatComShift {
+    samples: Vec<f64>,
+}
+
+impl SquatComShift {
+    /// The shift from `samples` Δ(s_i), s_i = i/(n − 1), with Δ(0) = 0.
+    ///
+    /// # Errors
+    /// [`ControlError::Config`] with fewer than two samples, a non-finite one, or Δ(0) ≠ 0.
+    pub fn new(samples: Vec<f64>) -> Result<Self, ControlError> {
+        if samples.len() < 2 || samples.iter().any(|x| !x.is_finite()) || samples[0] != 0.0 {
+            return Err(ControlError::Config(format!(
+                "squat COM shift: need ≥ 2 finite samples starting at 0 (got {samples:?})"
+            )));
+        }
+        Ok(Self { samples })
+    }
+
+    /// Δ(s) \[m\] for s in [0, 1] (clamped), linear between the samples; exactly 0 at s = 0.
+    #[must_use]
+    pub fn at(&self, s: f64) -> f64 {
+        let n = self.samples.len() - 1;
+        let x = s.clamp(0.0, 1.0) * n as f64;
+        // x ≥ 0, so the cast truncates towards zero; the last interval takes s = 1.
+        let i = (x as usize).min(n - 1);
+        let w = x - i as f64;
+        if w == 0.0 {
+            self.samples[i]
+        } else {
+            self.samples[i] + w * (self.samples[i + 1] - self.samples[i])
+        }
+    }
+
+    /// The samples Δ(s_i).
+    #[must_use]
+    pub fn samples(&self) -> &[f64] {
+        &self.samples
+    }
+}
+
+/// The squat: [`TipConcept`] with the nominal angles of [`SquatPlan`] and k scaled, and the COM
+/// set-point moved with the nominal posture when a [`SquatComShift`] is given.
 #[derive(Debug, Clone)]
 pub struct SquatConcept {
     tip: TipConcept,
     plan: SquatPlan,
+    com_shift: Option<SquatComShift>,
 }
 
 impl SquatConcept {
-    /// The squat on top of a stance law.
+    /// The squat on top of a stance law; `com_shift`: the set-point's shift with the nominal
+    /// posture (module docs), `None` for a fixed x_COM,0.
     ///
     /// # Errors
     /// [`ControlError::Config`] when a plan value is not finite or not positive, or when the
     /// bottom of the squat has no knee angle (|r (sin α − sin α(0))| > 1).
-    pub fn new(tip: TipConcept, plan: SquatPlan) -> Result<Self, ControlError> {
+    pub fn new(
+        tip: TipConcept,
+        plan: SquatPlan,
+        com_shift: Option<SquatComShift>,
+    ) -> Result<Self, ControlError> {
         let ok = plan.t_start.is_finite()
             && plan.phase_duration > 0.0
             && plan.phase_duration.is_finite()
@@ -104,7 +166,11 @@ impl SquatConcept {
                 )));
             }
         }
-        Ok(Self { tip, plan })
+        Ok(Self {
+            tip,
+            plan,
+            com_shift,
+        })
     }
 
     /// The plan.
@@ -117,6 +183,16 @@ impl SquatConcept {
     #[must_use]
     pub fn nominal(&self, t: f64, leg: &TipLeg) -> [f64; 3] {
         self.plan.nominal(t, leg.nominal[2])
+    }
+
+    /// x_COM,0 at time t \[m\]: the stance law's, shifted with the nominal posture if the
+    /// concept has a [`SquatComShift`].
+    #[must_use]
+    pub fn x_com0_at(&self, t: f64) -> f64 {
+        match &self.com_shift {
+            Some(d) => self.tip.x_com0() + d.at(self.plan.ramp(t)),
+            None => self.tip.x_com0(),
+        }
     }
 }
 
@@ -135,8 +211,12 @@ impl MovementConcept for SquatConcept {
             input,
             |_, leg| self.plan.nominal(input.t, leg.nominal[2]),
             self.plan.k_factor,
+            self.x_com0_at(input.t),
             out,
         );
+    }
+    fn x_com_offset(&self, t: f64) -> Option<f64> {
+        Some(self.x_com0_at(t))
     }
 }
 
@@ -175,5 +255,20 @@ mod tests {
             assert!((hp + kn + an).abs() < 1e-15);
         }
         assert!((p.nominal(17.5, a0)[2] - (-20f64).to_radians()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn com_shift_interpolates_its_samples_and_is_zero_in_stance() {
+        let d = SquatComShift::new(vec![0.0, 0.004, 0.010]).expect("valid");
+        assert_eq!(d.at(0.0).to_bits(), 0f64.to_bits());
+        assert_eq!(d.at(-1.0), 0.0);
+        assert_eq!(d.at(0.5), 0.004);
+        assert_eq!(d.at(1.0), 0.010);
+        assert_eq!(d.at(2.0), 0.010);
+        assert!((d.at(0.25) - 0.002).abs() < 1e-18);
+        assert!((d.at(0.75) - 0.007).abs() < 1e-17);
+        assert!(SquatComShift::new(vec![0.0]).is_err());
+        assert!(SquatComShift::new(vec![0.001, 0.002]).is_err());
+        assert!(SquatComShift::new(vec![0.0, f64::NAN]).is_err());
     }
 }

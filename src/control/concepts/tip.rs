@@ -83,15 +83,24 @@ impl TipConcept {
         0.5 * (input.x_ankle_l + input.x_ankle_r) + self.x_com0
     }
 
-    /// (43) with the given nominal angles and stiffness factor per leg (used by the squat).
+    /// x_COM,0 \[m\], the set-point's offset anterior to the mean ankle position.
+    #[must_use]
+    pub fn x_com0(&self) -> f64 {
+        self.x_com0
+    }
+
+    /// (43) with the given nominal angles, stiffness factor and set-point offset x_COM,0 \[m\]
+    /// (used by the squat, whose nominal posture and set-point move).
     pub(crate) fn torques_with(
         &self,
         input: &ConceptInputs<'_>,
         nominal: impl Fn(usize, &TipLeg) -> [f64; 3],
         k_factor: f64,
+        x_com0: f64,
         out: &mut [f64],
     ) {
-        let com = self.g_hp * (input.x_com - self.x_com_des(input));
+        let x_com_des = 0.5 * (input.x_ankle_l + input.x_ankle_r) + x_com0;
+        let com = self.g_hp * (input.x_com - x_com_des);
         for (li, leg) in self.legs.iter().enumerate() {
             let nom = nominal(li, leg);
             for a in 0..3 {
@@ -114,6 +123,9 @@ impl MovementConcept for TipConcept {
         &self.dofs
     }
     fn evaluate(&self, input: &ConceptInputs<'_>, out: &mut [f64]) {
-        self.torques_with(input, |_, leg| leg.nominal, 1.0, out);
+        self.torques_with(input, |_, leg| leg.nominal, 1.0, self.x_com0, out);
+    }
+    fn x_com_offset(&self, _t: f64) -> Option<f64> {
+        Some(self.x_com0)
     }
 }
