@@ -673,7 +673,8 @@ impl ControllerSpec {
                             let f = com_offset.as_deref_mut().ok_or_else(|| {
                                 ControlError::Config(
                                     "[controller.squat] com_setpoint = \"nominal\" needs the \
-                                     body's COM (use \"fixed\" without one)"
+                                     body's COM ahead of its ankle joints An_FE_l and An_FE_r \
+                                     (use \"fixed\" for a body without them)"
                                         .into(),
                                 )
                             })?;
