@@ -136,6 +136,8 @@ pub(crate) struct AdamsCore {
     yp: Vec<f64>,
     p: Vec<f64>,
     wt: Vec<f64>,
+    /// 1/wt, formed once per step for the error sums and the round-off test.
+    inv_wt: Vec<f64>,
     /// phi(l, i) at `i*n + l`, i = 1..=16 (15 and 16 hold the round-off corrections).
     phi: Vec<f64>,
     /// Step size for the next attempt and of the last successful step.
@@ -180,6 +182,7 @@ impl AdamsCore {
             yp: vec![0.0; n],
             p: vec![0.0; n],
             wt: vec![1.0; n],
+            inv_wt: vec![1.0; n],
             phi: vec![0.0; 17 * n],
             h: 0.0,
             hold: 0.0,
@@ -326,13 +329,15 @@ impl Method for AdamsCore {
         let capped = self.h >= self.h_max;
         self.h = self.h.min(self.h_max).min(dist);
         let mut clipped = self.h == dist;
-        for ((w, y), (r, a)) in self
+        for (((w, iw), y), (r, a)) in self
             .wt
             .iter_mut()
+            .zip(self.inv_wt.iter_mut())
             .zip(&self.yy)
             .zip(self.rtol.iter().zip(&self.atol))
         {
             *w = r * y.abs() + a;
+            *iw = 1.0 / *w;
         }
 
         // ***  Block 0: step size and tolerance against round-off; first-step initialisation.
@@ -340,7 +345,20 @@ impl Method for AdamsCore {
             return Err(self.underflow(sys));
         }
         let p5eps = 0.5 * self.eps;
-        let round = twou * self.wnorm(&self.yy);
+        // |y|/wt < 1/rtol: this test only guards against a tolerance below round-off, so it
+        // takes the reciprocals the error sums use (no second division per component).
+        let round = {
+            let s: f64 = self
+                .yy
+                .iter()
+                .zip(&self.inv_wt)
+                .map(|(y, iw)| {
+                    let r = y * iw;
+                    r * r
+                })
+                .sum();
+            twou * (self.nscale * s).sqrt()
+        };
         if p5eps < round {
             let needed = 2.0 * round * (1.0 + fouru);
             return Err(OdeError::ToleranceTooSmall {
@@ -452,8 +470,8 @@ impl Method for AdamsCore {
                 let phi1 = &self.phi[n..2 * n];
                 let phi_km1 = &self.phi[(k - 1) * n..k * n];
                 let phi_k = &self.phi[k * n..(k + 1) * n];
-                for (l, ((((wt, yp), c1), ckm1), ck)) in self
-                    .wt
+                for (l, ((((&temp3, yp), c1), ckm1), ck)) in self
+                    .inv_wt
                     .iter()
                     .zip(&self.yp)
                     .zip(phi1)
@@ -461,7 +479,6 @@ impl Method for AdamsCore {
                     .zip(phi_k)
                     .enumerate()
                 {
-                    let temp3 = 1.0 / wt;
                     let temp4 = yp - c1;
                     if k >= 3 {
                         let e = (ckm1 + temp4) * temp3;
