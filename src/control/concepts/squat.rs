@@ -113,12 +113,6 @@ impl SquatComShift {
             self.samples[i] + w * (self.samples[i + 1] - self.samples[i])
         }
     }
-
-    /// The samples Δ(s_i).
-    #[must_use]
-    pub fn samples(&self) -> &[f64] {
-        &self.samples
-    }
 }
 
 /// The squat: [`TipConcept`] with the nominal angles of [`SquatPlan`] and k scaled, and the COM

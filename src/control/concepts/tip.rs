@@ -42,6 +42,11 @@ pub enum TipConvention {
     Literal,
 }
 
+/// x_COM^des = (x_An,l + x_An,r)/2 + x_COM,0 \[m\] (43).
+fn com_set_point(input: &ConceptInputs<'_>, x_com0: f64) -> f64 {
+    0.5 * (input.x_ankle_l + input.x_ankle_r) + x_com0
+}
+
 /// The stance law (43) for one or more legs.
 #[derive(Debug, Clone)]
 pub struct TipConcept {
@@ -80,7 +85,7 @@ impl TipConcept {
     /// The COM set-point x_COM^des \[m\] (43).
     #[must_use]
     pub fn x_com_des(&self, input: &ConceptInputs<'_>) -> f64 {
-        0.5 * (input.x_ankle_l + input.x_ankle_r) + self.x_com0
+        com_set_point(input, self.x_com0)
     }
 
     /// x_COM,0 \[m\], the set-point's offset anterior to the mean ankle position.
@@ -99,8 +104,7 @@ impl TipConcept {
         x_com0: f64,
         out: &mut [f64],
     ) {
-        let x_com_des = 0.5 * (input.x_ankle_l + input.x_ankle_r) + x_com0;
-        let com = self.g_hp * (input.x_com - x_com_des);
+        let com = self.g_hp * (input.x_com - com_set_point(input, x_com0));
         for (li, leg) in self.legs.iter().enumerate() {
             let nom = nominal(li, leg);
             for a in 0..3 {
