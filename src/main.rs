@@ -63,7 +63,8 @@ enum Command {
     /// Simulate a scenario (built-in name or TOML file): trace.csv, metrics.json (with the run's settings), model.toml (the model as simulated), overview.svg.
     Run(RunArgs),
     /// Linear stability of a scenario's closed loop at its initial state (or at `--at T` along
-    /// its run): the fastest-growing eigenvalues of ∂f/∂y and the states that carry them.
+    /// its run): the fastest-growing eigenvalues of ∂f/∂y and the states that carry them, the
+    /// clipped stimulations, and each torque concept DoF's τ^des against the muscles' reach.
     Stability(StabilityArgs),
     /// Time one run of a scenario: real-time factor, µs per right-hand-side evaluation,
     /// f-evaluations per simulated second, steps, rejected steps, events, and how it ended.

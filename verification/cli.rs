@@ -314,11 +314,18 @@ fn stability_lists_the_fastest_growing_modes_with_their_states() {
         out.contains("no stimulation clipped at this state"),
         "{out}"
     );
-    // Three mode lines after the three header lines, each naming states.
+    // The six torque-controlled leg DoFs with their demand inside the muscles' reach (at
+    // rest τ^des = 0 and the reach spans both signs), then three mode lines after their header,
+    // each naming states.
     let lines: Vec<&str> = out.lines().collect();
-    assert_eq!(lines.len(), 6, "{out}");
+    assert_eq!(lines.len(), 2 + 2 + 6 + 1 + 3, "{out}");
+    assert!(lines[2].contains("isometric reach"), "{out}");
+    for l in &lines[4..10] {
+        assert!(l.contains("_FE_") && l.contains('['), "{l}");
+        assert!(!l.contains("out of reach"), "{l}");
+    }
     assert!(
-        lines[3..]
+        lines[11..]
             .iter()
             .all(|l| l.contains("ctrl.") || l.contains("q")),
         "{out}"

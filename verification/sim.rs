@@ -296,6 +296,72 @@ fn the_squats_com_set_point_is_the_com_of_its_nominal_posture() {
 }
 
 #[test]
+fn the_knees_torque_demand_in_the_squats_hold_is_beyond_its_muscles() {
+    // At rest in stance (l̇_CE = 0, every MTU in steady state at u = 0.1) the actual τ_MTU of
+    // every torque-controlled DoF lies within the muscles' isometric reach, as it must: each
+    // MTU's force a F_max F_isom + F_PEE is then between its u = 0 and u = 1 values. In the
+    // slow squat's hold (t = 17.33 s, FINDINGS.md, "The squat's COM set-point") the knee
+    // extensor's passive force puts the knee's whole reach on the extending side, and the law
+    // asks for a flexing torque there; the hip and ankle demands stay within reach.
+    let reach_at = |name: &str, t: f64| {
+        let sc = Scenario::load(name, &[], None).expect("scenario");
+        let (mut sys, y0) = ClosedLoop::new(&sc.model, None).expect("closed loop");
+        let mut ode = Adams::new(y0.len(), sc.run.ode.clone()).expect("integrator");
+        ode.init(&mut sys, 0.0, &y0).expect("init");
+        let mut y = y0.clone();
+        if t > 0.0 {
+            let n = (t * sc.run.rate_hz).round() as usize;
+            for i in 1..=n {
+                let ti = i as f64 / sc.run.rate_hz;
+                let reached = ode
+                    .advance(&mut sys, ti, synmove::ode::OutputMode::Interpolate, &mut y)
+                    .expect("advances");
+                assert!(matches!(reached, synmove::ode::Outcome::Reached { .. }));
+            }
+        }
+        sys.observe(t, &y, ode.history()).expect("observe");
+        let mut reach = vec![(0.0, 0.0); sys.actuated().len()];
+        sys.torque_reach(&y, &mut reach).expect("reach");
+        assert!(sys.torque_reach(&y[1..], &mut reach).is_err());
+        let names = sys.controller.layout().dof_names.clone();
+        let rows: Vec<(String, f64, f64, (f64, f64))> = sys
+            .controller
+            .torque_dofs()
+            .iter()
+            .map(|&d| {
+                (
+                    names[d].clone(),
+                    sys.controller.signals().tau_des[d],
+                    sys.tau_mtu()[d],
+                    reach[d],
+                )
+            })
+            .collect();
+        rows
+    };
+    for (dof, _, tau, (lo, hi)) in reach_at("stance", 0.0) {
+        assert!(
+            lo < tau && tau < hi,
+            "stance {dof}: τ_MTU {tau} outside [{lo}, {hi}]"
+        );
+        assert!(hi - lo > 100.0, "stance {dof}: reach [{lo}, {hi}]");
+    }
+    for (dof, want, _, (lo, hi)) in reach_at("squat-slow", 17.33) {
+        if dof.starts_with("Kn") {
+            assert!(
+                hi < 0.0 && want > hi,
+                "{dof}: τ^des {want} within [{lo}, {hi}]"
+            );
+        } else {
+            assert!(
+                lo < want && want < hi,
+                "{dof}: τ^des {want} outside [{lo}, {hi}]"
+            );
+        }
+    }
+}
+
+#[test]
 fn with_ideal_torques_both_squats_stand_and_track_their_ramps() {
     // The squat concept on the skeleton with ideal actuators on the leg FE DoFs: whether the
     // plan itself (45–47 with k doubled) is sound, apart from the muscle layer (README, "Is it

@@ -70,6 +70,9 @@ pub fn stability(
             at_one.push(name.to_string());
         }
     }
+    // The torque concepts' demand against what the muscles can make at this state (read
+    // before the linearisation evaluates the loop at perturbed states).
+    let reach_table = reach_table(&sys, &y)?;
     let j = linearise(&mut sys, t, &y, ode.history(), 1e-7)?;
     let scale: Vec<f64> = (0..y.len())
         .map(|i| sys.state_name(i).map_or(1.0, |n| typical_magnitude(&n)))
@@ -99,6 +102,7 @@ pub fn stability(
             list(&at_one, "u = 1")
         );
     }
+    print!("{reach_table}");
     println!(
         "{:>10} {:>10} {:>9}  dominant states (relative weight{})",
         "σ [1/s]",
@@ -130,6 +134,45 @@ pub fn stability(
         );
     }
     Ok(())
+}
+
+/// The torque-controlled DoFs' τ^des and τ_MTU against the muscles' isometric reach
+/// ([`ClosedLoop::torque_reach`]) at the state `y` the loop last evaluated, as printed lines.
+fn reach_table(sys: &ClosedLoop, y: &[f64]) -> Result<String> {
+    let torque_dofs = sys.controller.torque_dofs();
+    if torque_dofs.is_empty() {
+        return Ok(String::new());
+    }
+    let mut reach = vec![(0.0, 0.0); sys.actuated().len()];
+    sys.torque_reach(y, &mut reach)?;
+    let sig = sys.controller.signals();
+    let names = &sys.controller.layout().dof_names;
+    let mut out = String::from(
+        "torque demand against the muscles' isometric reach (CE lengths held, each MTU at u = 0 \
+         or 1), N m:\n",
+    );
+    out.push_str(&format!(
+        "{:>10} {:>9} {:>9}  {:>20}\n",
+        "DoF", "τ^des", "τ_MTU", "reach"
+    ));
+    for &d in torque_dofs {
+        let (lo, hi) = reach[d];
+        let want = sig.tau_des[d];
+        let flag = if want < lo || want > hi {
+            "  τ^des out of reach"
+        } else {
+            ""
+        };
+        out.push_str(&format!(
+            "{:>10} {:>9.2} {:>9.2}  [{:>8.2}, {:>8.2}]{flag}\n",
+            names[d],
+            want,
+            sys.tau_mtu()[d],
+            lo,
+            hi
+        ));
+    }
+    Ok(out)
 }
 
 /// A typical magnitude of a closed-loop state, by its name (`SimLayout` and the controller's

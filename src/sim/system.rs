@@ -568,6 +568,58 @@ impl ClosedLoop {
         }
     }
 
+    /// The muscles' isometric torque reach on each controlled DoF at the state `y`: with every
+    /// CE held at its length in `y`, the least and the greatest τ_MTU = −Rᵀ f \[N m\] the MTUs
+    /// spanning the DoF can make, each MTU at the steady-state activity of u = 0 or of u = 1,
+    /// whichever bounds it, f = a F_max F_isom(l_CE) + F_PEE(l_CE). It tells whether a
+    /// concept's τ^des is within the muscles' reach there (a τ^des outside it cannot be met
+    /// by any stimulation; the τ-integral then winds up). Moment arms are those of the last
+    /// evaluation (call [`observe`](Self::observe) at `y` first); `out` gets one (least,
+    /// greatest) pair per controlled DoF. The SDE, the CE's velocity and the activation's lag
+    /// are left out: it is a static bound, not a prediction.
+    ///
+    /// # Errors
+    /// [`SimError::Setup`] when `y` or `out` has the wrong length.
+    pub fn torque_reach(&self, y: &[f64], out: &mut [(f64, f64)]) -> Result<(), SimError> {
+        let l = &self.layout;
+        if y.len() != l.len() || out.len() != self.actuated.len() {
+            return Err(SimError::Setup(format!(
+                "torque reach: state of {} (want {}), {} DoFs (want {})",
+                y.len(),
+                l.len(),
+                out.len(),
+                self.actuated.len()
+            )));
+        }
+        out.fill((0.0, 0.0));
+        let act = &self.plant.muscles.activation;
+        let routing = &self.plant.routing;
+        let r_vals = &self.data.routing.r_vals;
+        for (k, m) in self.plant.muscles.mtus.iter().enumerate() {
+            let p = &m.params;
+            let l_ce = y[l.l_ce.start + k];
+            let (f_isom, _) = p.isometric(l_ce);
+            let (f_pee, _) = p.pee(l_ce);
+            let force = |u: f64| {
+                let a = act.steady_state(u, l_ce, p.l_ce_opt()).a;
+                a * p.f_max() * f_isom + f_pee
+            };
+            let (f_lo, f_hi) = (force(0.0), force(1.0));
+            for (&qi, r) in routing
+                .spanned_dofs(k)
+                .iter()
+                .zip(&r_vals[routing.r_range(k)])
+            {
+                if let Some(j) = self.actuated.iter().position(|&a| a == qi) {
+                    let (x, z) = (-r * f_lo, -r * f_hi);
+                    out[j].0 += x.min(z);
+                    out[j].1 += x.max(z);
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The last evaluation's τ_MTU on the controlled DoFs \[N m\] (undelayed).
     #[must_use]
     pub fn tau_mtu(&self) -> &[f64] {
