@@ -362,6 +362,39 @@ fn the_knees_torque_demand_in_the_squats_hold_is_beyond_its_muscles() {
 }
 
 #[test]
+fn recorded_torques_stay_within_the_recorded_reach_while_the_body_stands() {
+    // The reach channels against τ_MTU over 10 s of the noise run (stimulations perturbed by
+    // ±50 %): every MTU's force lies between its u = 0 and u = 1 isometric values while the
+    // CEs move slowly, so τ_MTU stays inside the reach at every sample of every leg FE DoF;
+    // the margin is wide (the reach spans > 100 N m, τ_MTU is within ±25 N m).
+    let sets = vec![r#"output.record=["tau_mtu.*", "tau_reach_*"]"#.to_string()];
+    let mut sc = Scenario::load("noise", &sets, None).expect("scenario");
+    assert!(sc.noise.is_some());
+    sc.run.duration = 10.0;
+    let r = sc.simulate(&mut |_| {}).expect("runs");
+    assert!(r.completed(), "{:?}", r.fall);
+    let mut checked = 0;
+    for dof in [
+        "Hp_FE_l", "Kn_FE_l", "An_FE_l", "Hp_FE_r", "Kn_FE_r", "An_FE_r",
+    ] {
+        let col = |c: &str| r.trace.column(&format!("{c}.{dof}")).expect(c);
+        let (tau, lo, hi) = (col("tau_mtu"), col("tau_reach_min"), col("tau_reach_max"));
+        assert_eq!(tau.len(), 1001);
+        for i in 0..tau.len() {
+            assert!(
+                lo[i] < tau[i] && tau[i] < hi[i] && hi[i] - lo[i] > 100.0,
+                "{dof} at row {i}: τ_MTU {} outside [{}, {}]",
+                tau[i],
+                lo[i],
+                hi[i]
+            );
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 6 * 1001);
+}
+
+#[test]
 fn with_ideal_torques_both_squats_stand_and_track_their_ramps() {
     // The squat concept on the skeleton with ideal actuators on the leg FE DoFs: whether the
     // plan itself (45–47 with k doubled) is sound, apart from the muscle layer (README, "Is it

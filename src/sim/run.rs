@@ -173,6 +173,10 @@ enum Source {
     Ksee(usize),
     TauMtu(usize),
     KthetaDiag(usize),
+    /// The least τ_MTU within the muscles' isometric reach on controlled DoF j.
+    ReachMin(usize),
+    /// The greatest τ_MTU within the muscles' isometric reach on controlled DoF j.
+    ReachMax(usize),
     /// A controller signal: its position in [`SIGNALS`] and the element.
     Signal(usize, usize),
     Com(usize),
@@ -240,6 +244,10 @@ fn catalog(sys: &ClosedLoop) -> Vec<(String, &'static str, Source)> {
     }
     for (j, d) in dofs.iter().enumerate() {
         out.push((format!("tau_mtu.{d}"), "N m", Source::TauMtu(j)));
+    }
+    for (j, d) in dofs.iter().enumerate() {
+        out.push((format!("tau_reach_min.{d}"), "N m", Source::ReachMin(j)));
+        out.push((format!("tau_reach_max.{d}"), "N m", Source::ReachMax(j)));
     }
     for (i, &j) in sys.controller.torque_dofs().iter().enumerate() {
         out.push((
@@ -368,7 +376,7 @@ impl Probe {
             return SimError::Ode(e);
         }
         let z = sys.plant_data().skel.o_m_i[self.pelvis_joint].pos.z;
-        let com_err = value(sys, self, t, &y, Source::ComErr);
+        let com_err = value(sys, self, t, &y, &[], Source::ComErr);
         let mut state = format!(
             "the pelvis was {:.3} m below its start and the COM {:+.3} m ahead of its set-point",
             self.z0_pelvis - z,
@@ -410,8 +418,16 @@ impl Probe {
     }
 }
 
-/// Channel `s` at time `t` of the state `y` that `sys` last evaluated.
-fn value(sys: &ClosedLoop, probe: &Probe, t: f64, y: &[f64], s: Source) -> f64 {
+/// Channel `s` at time `t` of the state `y` that `sys` last evaluated; `reach`: the torque
+/// reach at `y` ([`ClosedLoop::torque_reach`]) when a reach channel is recorded, else empty.
+fn value(
+    sys: &ClosedLoop,
+    probe: &Probe,
+    t: f64,
+    y: &[f64],
+    reach: &[(f64, f64)],
+    s: Source,
+) -> f64 {
     let mv = sys.mtu_values();
     let data = &sys.plant_data().skel;
     let (com, ankles) = sys.com();
@@ -430,6 +446,8 @@ fn value(sys: &ClosedLoop, probe: &Probe, t: f64, y: &[f64], s: Source) -> f64 {
             let c = sys.controller.torque_dofs().len();
             sys.controller.signals().k_theta[i * c + i]
         }
+        Source::ReachMin(j) => reach.get(j).map_or(f64::NAN, |r| r.0),
+        Source::ReachMax(j) => reach.get(j).map_or(f64::NAN, |r| r.1),
         Source::Signal(slot, i) => sys
             .controller
             .signals()
@@ -565,9 +583,21 @@ fn run_with<I: Integrator>(
         return Ok(result(trace, snapshots, None, Some(e), 0.0, integ, sys));
     }
     let probe = Probe::new(sys);
+    // The torque reach, once per sample, when a channel of it is recorded.
+    let mut reach = if chosen
+        .iter()
+        .any(|(_, _, s)| matches!(s, Source::ReachMin(_) | Source::ReachMax(_)))
+    {
+        vec![(f64::NAN, f64::NAN); sys.actuated().len()]
+    } else {
+        Vec::new()
+    };
     let mut sample = |t: f64, y: &[f64], sys: &ClosedLoop, trace: &mut Trace| {
+        if !reach.is_empty() && sys.torque_reach(y, &mut reach).is_err() {
+            reach.fill((f64::NAN, f64::NAN));
+        }
         for (o, (_, _, s)) in row.iter_mut().zip(&chosen) {
-            *o = value(sys, &probe, t, y, *s);
+            *o = value(sys, &probe, t, y, &reach, *s);
         }
         trace.push(t, &row);
     };
