@@ -254,6 +254,22 @@ struct StabilityArgs {
     /// typical magnitude of its kind (0.1 rad, 1 rad/s, 1 mm of CE, 0.1 of γ, 1 N m, 0.01 rad).
     #[arg(long)]
     raw: bool,
+    /// The force–velocity branch each MTU is held on while the loop is differentiated
+    /// (l̇_CE is not differentiable where it changes sign): the one it is on at the state, or
+    /// every MTU concentric or eccentric. The fastest growth under all three is printed too.
+    #[arg(long, value_enum, default_value_t = BranchArg::AtState)]
+    branch: BranchArg,
+}
+
+/// `synmove stability --branch`.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum BranchArg {
+    /// Each MTU on the branch of its l̇_CE at the state.
+    AtState,
+    /// Every MTU on the concentric branch.
+    Concentric,
+    /// Every MTU on the eccentric branch.
+    Eccentric,
 }
 
 #[derive(Args)]
@@ -427,6 +443,11 @@ fn run(command: Command) -> Result<()> {
             args.modes,
             args.at,
             args.raw,
+            match args.branch {
+                BranchArg::AtState => synmove::sim::stability::BranchHold::AtState,
+                BranchArg::Concentric => synmove::sim::stability::BranchHold::Concentric,
+                BranchArg::Eccentric => synmove::sim::stability::BranchHold::Eccentric,
+            },
         ),
         Command::Bench(args) => cli::bench::bench(&cli::bench::BenchRequest {
             scenario: &args.scenario,

@@ -316,16 +316,40 @@ fn stability_lists_the_fastest_growing_modes_with_their_states() {
     );
     // The six torque-controlled leg DoFs with their demand inside the muscles' reach (at
     // rest τ^des = 0 and the reach spans both signs), then three mode lines after their header,
-    // each naming states.
+    // each naming states. Between them, the force–velocity branches the linearisation held and
+    // the fastest growth under each of the three holds.
     let lines: Vec<&str> = out.lines().collect();
-    assert_eq!(lines.len(), 2 + 2 + 6 + 1 + 3, "{out}");
+    assert_eq!(lines.len(), 2 + 2 + 6 + 1 + 1 + 3, "{out}");
     assert!(lines[2].contains("isometric reach"), "{out}");
     for l in &lines[4..10] {
         assert!(l.contains("_FE_") && l.contains('['), "{l}");
         assert!(!l.contains("out of reach"), "{l}");
     }
     assert!(
-        lines[11..]
+        lines[10].starts_with("force–velocity branches held (at-state)")
+            && ["at-state", "concentric", "eccentric"]
+                .iter()
+                .all(|h| lines[10].contains(&format!("{h} "))),
+        "{out}"
+    );
+    let o2 = synmove(&[
+        "stability",
+        "stance",
+        "--modes",
+        "1",
+        "--branch",
+        "eccentric",
+    ]);
+    assert!(o2.status.success(), "{}", stderr(&o2));
+    let out2 = String::from_utf8_lossy(&o2.stdout);
+    assert!(
+        out2.contains("branches held (eccentric): 0 concentric, 36 eccentric"),
+        "{out2}"
+    );
+    let o3 = synmove(&["stability", "stance", "--branch", "sideways"]);
+    assert_clean_failure(&o3, &["--branch"]);
+    assert!(
+        lines[12..]
             .iter()
             .all(|l| l.contains("ctrl.") || l.contains("q")),
         "{out}"

@@ -409,6 +409,62 @@ fn see_force_is_c1_at_the_nonlinear_linear_transition() {
     }
 }
 
+/// A forced force–velocity branch (`evaluate_on`, what `synmove stability` differentiates)
+/// continues that branch's root smoothly through l̇_CE = 0, where the model switches. At
+/// l̇_MTU* (l̇_CE = 0, by bisection): (1) each forced branch agrees with the model on its own
+/// side, bit for bit; (2) its slope dl̇_CE/dl̇_MTU from a central quotient across the kink
+/// equals the model's second-order one-sided quotient on that side (to 1e-5 relative: both
+/// quotients' O(h²) truncation and ε/h rounding at h = 1e-6); (3) the two branches' slopes
+/// differ (the kink exists: the model's central quotient across it is neither).
+#[test]
+fn a_forced_branch_is_smooth_through_zero_ce_velocity() {
+    let act = ActivationParams::default();
+    for set in sets() {
+        let m = mtu(set);
+        for &(x, strain, gamma) in &[(1.0, 0.03, 0.3), (0.7, 0.01, 0.9), (1.4, 0.06, 0.05)] {
+            let l = x * L_OPT;
+            let l_mtu = l + L_SEE0 * (1.0 + strain);
+            let v = |w: f64, b: Option<Branch>| {
+                m.evaluate_on(&act, l, l_mtu, w, gamma, b)
+                    .expect("a root")
+                    .contraction
+                    .l_ce_dot
+            };
+            let (mut lo, mut hi) = (-5.0, 5.0);
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if v(mid, None) > 0.0 {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            let w0 = 0.5 * (lo + hi);
+            let h = 1e-6;
+            for (b, side) in [(Branch::Concentric, -1.0), (Branch::Eccentric, 1.0)] {
+                let w = w0 + side * 10.0 * h;
+                assert_eq!(v(w, Some(b)).to_bits(), v(w, None).to_bits(), "{b:?}");
+                let central = (v(w0 + h, Some(b)) - v(w0 - h, Some(b))) / (2.0 * h);
+                // Second-order one-sided quotient on the model's own side of the kink.
+                let one_sided = side
+                    * (-3.0 * v(w0, None) + 4.0 * v(w0 + side * h, None)
+                        - v(w0 + side * 2.0 * h, None))
+                    / (2.0 * h);
+                assert!(
+                    (central - one_sided).abs() <= 1e-5 * one_sided.abs(),
+                    "{b:?}: {central} vs {one_sided}"
+                );
+            }
+            let slope = |b| (v(w0 + h, Some(b)) - v(w0 - h, Some(b))) / (2.0 * h);
+            let (c, e) = (slope(Branch::Concentric), slope(Branch::Eccentric));
+            assert!(
+                (c - e).abs() > 1e-2 * c.abs(),
+                "slopes {c} and {e} at the kink"
+            );
+        }
+    }
+}
+
 /// l̇_CE is continuous where it changes sign: find l̇_MTU* with l̇_CE = 0 by bisection, then
 /// l̇_CE(l̇_MTU* ± δ) → 0 linearly in δ, and a fine sweep through it has no jump.
 #[test]

@@ -765,13 +765,14 @@ fn an_integration_failure_reports_the_bodys_state() {
 
 /// Two independent computations of the stance sway: the main frequency of the simulated Hp
 /// angle (a DFT of the trace, 10–30 s) and the least-damped sagittal oscillation of the closed
-/// loop linearised at t = 15 s (central differences of the right-hand side, eigenvalues by
+/// loop linearised at t = 15 s (central differences of the right-hand side, each MTU held on its
+/// force–velocity branch, eigenvalues by
 /// faer). They must agree within 5 % — the DFT grid is 0.005 Hz and the mode's frequency drifts
 /// slightly as the posture settles — and the mode must decay, as the trace does.
 #[test]
 fn the_linearised_stance_sways_at_the_simulated_frequency() {
     use synmove::ode::OutputMode;
-    use synmove::sim::stability::{linearise, modes};
+    use synmove::sim::stability::{BranchHold, linearise_closed_loop, modes};
     let f_sim = figures()[0]
         .metrics
         .get("freq_main_hz")
@@ -793,7 +794,9 @@ fn the_linearised_stance_sways_at_the_simulated_frequency() {
             )
             .expect("stance runs to 15 s");
     }
-    let j = linearise(&mut sys, 15.0, &y, ode.history(), 1e-7).expect("Jacobian");
+    let (j, _) =
+        linearise_closed_loop(&mut sys, 15.0, &y, ode.history(), 1e-7, BranchHold::AtState)
+            .expect("Jacobian");
     let sway = modes(&j, 4)
         .expect("modes")
         .into_iter()

@@ -1,6 +1,7 @@
 //! The linear-stability tool against a system whose eigenvalues are known: the finite-difference
 //! Jacobian reproduces the matrix, and the modes come out fastest-growing first with the right
-//! eigenvalues and dominant components.
+//! eigenvalues and dominant components. And on the closed loop at rest, where the CE's
+//! force–velocity kink is within a difference quotient's step: each held branch is smooth.
 
 use synmove::ode::{Adams, History, Integrator, OdeOptions, OdeSystem};
 use synmove::sim::stability::{linearise, modes};
@@ -58,4 +59,63 @@ fn jacobian_and_modes_of_a_known_system() {
     assert!((osc.angular_frequency - 3.99f64.sqrt()).abs() < 1e-10);
     assert!((m[2].growth_rate + 0.5).abs() < 1e-10);
     assert!((m[3].growth_rate + 3.0).abs() < 1e-10);
+}
+
+/// The closed loop in quiet stance at 25 s, where every CE is nearly at rest (|l̇_CE| down to
+/// 1e-16 m/s) and the force–velocity relation's kink at l̇_CE = 0 lies within a difference
+/// quotient's ±h of the state. Two computations of each held branch's Jacobian, with steps
+/// h = 1e-6 and 1e-7 (relative), must agree: a branch is smooth, so they differ by the
+/// quotients' error only. That is rounding, ε·|f|/h amplified by the cancellation in the CE
+/// velocity's root (forces of 10²–10³ N known to ~1e-10 relative): measured 2.2e-4 · (1 + |J|)
+/// at worst, against a bound of 1e-3. Unheld, the two steps disagree by 0.29 · (1 + |J|) at
+/// this state, and h = 1e-7 shows a 2 Hz mode growing at σ = +1.4 1/s. No hold may show a
+/// growing mode, as the simulated sway decays (Fig. 5's golden trace, and
+/// `the_linearised_stance_sways_at_the_simulated_frequency`).
+#[test]
+fn the_closed_loop_at_rest_linearises_on_one_force_velocity_branch() {
+    use synmove::ode::OutputMode;
+    use synmove::sim::stability::{BranchHold, linearise_closed_loop};
+    use synmove::sim::{ClosedLoop, Scenario};
+    let sc = Scenario::load("stance", &[], None).expect("scenario");
+    let (mut sys, x0) = ClosedLoop::new(&sc.model, None).expect("loop");
+    let mut opts = sc.run.ode.clone();
+    opts.history_steps = opts.history_steps.max(sys.history_steps_needed(opts.h_max));
+    let mut ode = Adams::new(x0.len(), opts).expect("integrator");
+    ode.init(&mut sys, 0.0, &x0).expect("init");
+    let mut y = x0.clone();
+    for i in 1..=2500 {
+        let _reached = ode
+            .advance(
+                &mut sys,
+                f64::from(i) * 0.01,
+                OutputMode::Interpolate,
+                &mut y,
+            )
+            .expect("stance runs to 25 s");
+    }
+    let mut f = vec![0.0; y.len()];
+    sys.rhs(25.0, &y, &mut f, ode.history());
+    let f_before = f.clone();
+    let slowest = sys
+        .l_ce_dot()
+        .iter()
+        .fold(f64::INFINITY, |m, v| m.min(v.abs()));
+    assert!(slowest < 1e-8, "a CE at rest: smallest |l̇_CE| = {slowest}");
+    for hold in BranchHold::ALL {
+        let (j6, held) =
+            linearise_closed_loop(&mut sys, 25.0, &y, ode.history(), 1e-6, hold).expect("J");
+        let (j7, _) =
+            linearise_closed_loop(&mut sys, 25.0, &y, ode.history(), 1e-7, hold).expect("J");
+        assert_eq!(held.len(), 36);
+        let worst = (0..j6.nrows())
+            .flat_map(|r| (0..j6.ncols()).map(move |c| (r, c)))
+            .map(|(r, c)| (j6[(r, c)] - j7[(r, c)]).abs() / (1.0 + j6[(r, c)].abs()))
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-3, "{}: steps disagree by {worst:e}", hold.name());
+        let top = modes(&j6, 1).expect("modes")[0].growth_rate;
+        assert!(top < 1e-6, "{}: σ = {top} 1/s at rest", hold.name());
+        // The loop is left as a simulation evaluates it.
+        sys.rhs(25.0, &y, &mut f, ode.history());
+        assert_eq!(f, f_before, "{}", hold.name());
+    }
 }

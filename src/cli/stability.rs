@@ -4,7 +4,8 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 use synmove::ode::{Adams, Integrator, OdeSystem, OutputMode};
-use synmove::sim::stability::{linearise, modes_scaled};
+use synmove::plant::muscle::Branch;
+use synmove::sim::stability::{BranchHold, linearise_closed_loop, modes, modes_scaled};
 use synmove::sim::{ClosedLoop, Scenario};
 
 /// Prints the `count` fastest-growing modes of the scenario's closed loop at t = 0 (contacts in
@@ -17,6 +18,7 @@ pub fn stability(
     count: usize,
     at: Option<f64>,
     raw: bool,
+    hold: BranchHold,
 ) -> Result<()> {
     let sc = Scenario::load(scenario, sets, model)
         .with_context(|| format!("cannot load scenario {scenario}"))?;
@@ -73,7 +75,27 @@ pub fn stability(
     // The torque concepts' demand against what the muscles can make at this state (read
     // before the linearisation evaluates the loop at perturbed states).
     let reach_table = reach_table(&sys, &y)?;
-    let j = linearise(&mut sys, t, &y, ode.history(), 1e-7)?;
+    // Each MTU held on one force–velocity branch (`BranchHold`): l̇_CE is not differentiable
+    // where it changes sign, and near rest a difference quotient straddling that kink shows
+    // modes neither branch has. The fastest growth under each hold tells whether the verdict
+    // depends on the branch.
+    let mut sigma_max = Vec::new();
+    let mut chosen = None;
+    for h in BranchHold::ALL {
+        let (jh, held) = linearise_closed_loop(&mut sys, t, &y, ode.history(), 1e-7, h)?;
+        let top = modes(&jh, 1)?.first().map_or(f64::NAN, |m| m.growth_rate);
+        sigma_max.push((h, top));
+        if h == hold {
+            chosen = Some((jh, held));
+        }
+    }
+    let Some((j, held)) = chosen else {
+        bail!("no linearisation for the branch hold {}", hold.name());
+    };
+    let v_min = sys
+        .l_ce_dot()
+        .iter()
+        .fold(f64::INFINITY, |m, v| m.min(v.abs()));
     let scale: Vec<f64> = (0..y.len())
         .map(|i| sys.state_name(i).map_or(1.0, |n| typical_magnitude(&n)))
         .collect();
@@ -103,6 +125,18 @@ pub fn stability(
         );
     }
     print!("{reach_table}");
+    let eccentric = held.iter().filter(|b| **b == Branch::Eccentric).count();
+    println!(
+        "force–velocity branches held ({}): {} concentric, {eccentric} eccentric (smallest |l̇_CE| \
+         {v_min:.1e} m/s); fastest growth σ by hold: {}",
+        hold.name(),
+        held.len() - eccentric,
+        sigma_max
+            .iter()
+            .map(|(h, s)| format!("{} {s:.3}", h.name()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     println!(
         "{:>10} {:>10} {:>9}  dominant states (relative weight{})",
         "σ [1/s]",

@@ -738,6 +738,31 @@ impl MtuParams {
         l_mtu_dot: f64,
         a: f64,
     ) -> Result<Contraction, MtuError> {
+        self.contraction_on(e, l_ce, l_mtu, l_mtu_dot, a, None)
+    }
+
+    /// [`contraction_with`](Self::contraction_with) with the force–velocity branch chosen by
+    /// the caller instead of by the sign of l̇_CE (`None`: by the sign, the model itself).
+    ///
+    /// (48) and its eccentric counterpart meet at l̇_CE = 0 with slopes in the ratio S_ecc, so
+    /// l̇_CE is continuous in the state there but not differentiable. A forced branch continues
+    /// that branch's root smoothly across l̇_CE = 0: what a linearisation needs to differentiate
+    /// one branch (`synmove stability`), never what a simulation uses. A muscle with
+    /// a F_isom = 0 has no CE force on either side and is unaffected.
+    ///
+    /// # Errors
+    /// As [`contraction_with`](Self::contraction_with); a forced branch whose quadratic has no
+    /// real root gives [`MtuError::NoVelocityRoot`].
+    #[inline]
+    pub fn contraction_on(
+        &self,
+        e: &ElementForces,
+        l_ce: f64,
+        l_mtu: f64,
+        l_mtu_dot: f64,
+        a: f64,
+        forced: Option<Branch>,
+    ) -> Result<Contraction, MtuError> {
         if !l_mtu_dot.is_finite() {
             return Err(MtuError::NonFinite {
                 what: "l̇_MTU",
@@ -776,15 +801,21 @@ impl MtuParams {
         // Concentric branch first.
         let (c2, c1, c0) = coeffs(e.a_rel, e.b_rel);
         let disc = c1 * c1 - 4.0 * c2 * c0;
-        let conc = if disc >= 0.0 {
+        let conc = if forced == Some(Branch::Eccentric) && af > 0.0 {
+            None
+        } else if disc >= 0.0 {
             root_minus_fraction(c2, c1, c0, disc.sqrt()).map(|(n, q)| (n / q, n, q))
         } else {
             None
         };
+        let keep_concentric = |v: f64| v <= 0.0 || (forced == Some(Branch::Concentric) && af > 0.0);
         // v = n/q, kept as its fraction: (48)'s B L/(B L − v) = B L q/(B L q − n) is then
         // formed alongside v instead of after it.
         let (v, n, q, a_h, b_h, branch) = match conc {
-            Some((v, n, q)) if v <= 0.0 => (v, n, q, e.a_rel, e.b_rel, Branch::Concentric),
+            Some((v, n, q)) if keep_concentric(v) => {
+                (v, n, q, e.a_rel, e.b_rel, Branch::Concentric)
+            }
+            _ if forced == Some(Branch::Concentric) && af > 0.0 => return Err(no_root),
             _ => {
                 if af > 0.0 {
                     let (ae, be) = self.hill_eccentric(af, e.a_rel, e.b_rel);
@@ -793,8 +824,9 @@ impl MtuParams {
                     if !(disc >= 0.0) {
                         return Err(no_root);
                     }
+                    let forced_ecc = forced == Some(Branch::Eccentric);
                     match root_plus_fraction(c2, c1, c0, disc.sqrt()).map(|(n, q)| (n / q, n, q)) {
-                        Some((v, n, q)) if v >= 0.0 && v.is_finite() => {
+                        Some((v, n, q)) if (v >= 0.0 || forced_ecc) && v.is_finite() => {
                             (v, n, q, ae, be, Branch::Eccentric)
                         }
                         _ => return Err(no_root),
@@ -861,6 +893,24 @@ impl MtuParams {
         l_mtu_dot: f64,
         gamma: f64,
     ) -> Result<MtuEval, MtuError> {
+        self.evaluate_on(act, l_ce, l_mtu, l_mtu_dot, gamma, None)
+    }
+
+    /// [`evaluate`](Self::evaluate) with the force–velocity branch forced
+    /// ([`contraction_on`](Self::contraction_on)); `None` is `evaluate`.
+    ///
+    /// # Errors
+    /// As [`evaluate`](Self::evaluate).
+    #[inline]
+    pub fn evaluate_on(
+        &self,
+        act: &ActivationParams,
+        l_ce: f64,
+        l_mtu: f64,
+        l_mtu_dot: f64,
+        gamma: f64,
+        forced: Option<Branch>,
+    ) -> Result<MtuEval, MtuError> {
         if !(l_ce > 0.0) {
             return Err(MtuError::NonPositiveCeLength { l_ce });
         }
@@ -872,7 +922,7 @@ impl MtuParams {
         }
         let activity = act.activity_inv(gamma, l_ce, self.inv_l_ce_opt);
         let e = self.elements(l_ce, l_mtu, activity.a)?;
-        let contraction = self.contraction_with(&e, l_ce, l_mtu, l_mtu_dot, activity.a)?;
+        let contraction = self.contraction_on(&e, l_ce, l_mtu, l_mtu_dot, activity.a, forced)?;
         let quasi_static = self.quasi_static(&e, activity.a, activity.da_dl_ce);
         Ok(MtuEval {
             activity,

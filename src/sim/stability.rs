@@ -6,10 +6,23 @@
 //! with real part σ > 0 grows as e^{σt}), before any simulation: the tool for deciding what in
 //! a model or a gain set is wrong. The discrete state (contact phases) is held fixed, so the
 //! result describes the dynamics between events.
+//!
+//! # The force–velocity kink
+//! The CE's force–velocity relation (48) and its eccentric counterpart meet at l̇_CE = 0 with
+//! slopes in the ratio S_ecc (2), so the closed loop's right-hand side is continuous but not
+//! differentiable where an MTU's l̇_CE changes sign. At a posture near rest every l̇_CE is
+//! small, and a central difference whose ±h straddles a sign change returns a blend of the two
+//! branches that neither branch has: in quiet stance at 25 s (l̇_CE of 1e-9–1e-5 m/s) the
+//! quotient with h = 1e-7 or 1e-6 shows a "growing" 2 Hz mode of the knee and ankle τ-loops
+//! (σ = +1.4 1/s) that the simulation does not have, while h = 1e-8 and 1e-5 show none.
+//! [`linearise_closed_loop`] therefore holds every MTU on one branch while it differentiates
+//! ([`BranchHold`]): each branch is smooth, and the Jacobian no longer depends on h.
 
 use nalgebra::DMatrix;
 
+use super::ClosedLoop;
 use crate::ode::{History, OdeSystem};
+use crate::plant::muscle::Branch;
 
 /// One eigenvalue of the linearised system and the components that carry its mode.
 #[derive(Debug, Clone, PartialEq)]
@@ -34,6 +47,9 @@ pub enum StabilityError {
         /// The state component whose perturbation gave it.
         column: usize,
     },
+    /// The system could not be set up for the linearisation.
+    #[error("{0}")]
+    Setup(String),
 }
 
 /// ∂f/∂y at `(t, y)` by central differences with steps `rel_step·(1 + |y_i|)`: truncation
@@ -70,6 +86,79 @@ pub fn linearise<S: OdeSystem + ?Sized>(
     // Leave the system evaluated at y itself.
     sys.rhs(t, y, &mut fp, history);
     Ok(j)
+}
+
+/// Which force–velocity branch each MTU is held on while [`linearise_closed_loop`]
+/// differentiates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BranchHold {
+    /// The branch each MTU is on at the state (by the sign of its l̇_CE): the linearisation of
+    /// the motion the state is in.
+    AtState,
+    /// Every MTU on the concentric branch (48), continued across l̇_CE = 0.
+    Concentric,
+    /// Every MTU on the eccentric branch, continued across l̇_CE = 0.
+    Eccentric,
+}
+
+impl BranchHold {
+    /// The three holds, in the order `synmove stability` reports them.
+    pub const ALL: [BranchHold; 3] = [
+        BranchHold::AtState,
+        BranchHold::Concentric,
+        BranchHold::Eccentric,
+    ];
+
+    /// Its name on the command line and in reports.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            BranchHold::AtState => "at-state",
+            BranchHold::Concentric => "concentric",
+            BranchHold::Eccentric => "eccentric",
+        }
+    }
+}
+
+/// [`linearise`] for the closed loop with every MTU held on one force–velocity branch (module
+/// docs, "The force–velocity kink"). Returns the Jacobian and the branches held. The loop is
+/// left evaluated at `y` on its own branches, as a simulation evaluates it.
+///
+/// # Errors
+/// [`StabilityError::NonFinite`] when a perturbed evaluation is not finite (a held branch whose
+/// velocity root does not exist there, say).
+pub fn linearise_closed_loop(
+    sys: &mut ClosedLoop,
+    t: f64,
+    y: &[f64],
+    history: &History,
+    rel_step: f64,
+    hold: BranchHold,
+) -> Result<(DMatrix<f64>, Vec<Branch>), StabilityError> {
+    let mut f = vec![0.0; y.len()];
+    // Free branches first: the ones the state itself is on.
+    sys.force_branches(None)
+        .map_err(|e| StabilityError::Setup(e.to_string()))?;
+    sys.rhs(t, y, &mut f, history);
+    let n = sys.branches().len();
+    let held = match hold {
+        BranchHold::AtState => sys.branches().to_vec(),
+        BranchHold::Concentric => vec![Branch::Concentric; n],
+        BranchHold::Eccentric => vec![Branch::Eccentric; n],
+    };
+    sys.force_branches(Some(held.clone()))
+        .map_err(|e| StabilityError::Setup(e.to_string()))?;
+    let j = linearise(sys, t, y, history, rel_step);
+    sys.force_branches(None)
+        .map_err(|e| StabilityError::Setup(e.to_string()))?;
+    let j = j?;
+    sys.rhs(t, y, &mut f, history);
+    // A perturbed evaluation that failed has already made the Jacobian non-finite; a fault
+    // now is the state's own.
+    if let Some(e) = sys.take_fault() {
+        return Err(StabilityError::Setup(e.to_string()));
+    }
+    Ok((j, held))
 }
 
 /// The eigenvalues of `j`, fastest-growing first, complex pairs listed once (with ω ≥ 0); for

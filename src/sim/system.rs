@@ -39,6 +39,7 @@ use crate::plant::assembly::{Plant, PlantData};
 use crate::plant::contact::{ContactOutput, ContactState, EVENTS_PER_CONTACT};
 use crate::plant::dynamics::aba_at;
 use crate::plant::kinematics::{body_pose_at, forward_kinematics_velocity, place_base};
+use crate::plant::muscle::Branch;
 use crate::plant::skeleton::Data;
 
 /// The stimulation noise of Sect. 3.3, (44): u^noise = (1 + p_k) u, p_k uniform in
@@ -134,6 +135,8 @@ struct Work {
     df_mtu: Vec<f64>,
     df_see: Vec<f64>,
     activity: Vec<f64>,
+    /// Each MTU's force–velocity branch in the last evaluation.
+    branch: Vec<Branch>,
     /// Generalised forces T (n_q).
     tau_q: Vec<f64>,
     /// τ_MTU on all q (n_q).
@@ -203,6 +206,9 @@ pub struct ClosedLoop {
     /// ABA leaves them untouched.
     kin_at: Vec<f64>,
     kin_valid: bool,
+    /// Per MTU, the force–velocity branch every evaluation uses instead of the one the sign of
+    /// l̇_CE picks ([`ClosedLoop::force_branches`]); `None` in every simulation.
+    forced_branches: Option<Vec<Branch>>,
 }
 
 /// Names the closed loop needs in the model.
@@ -416,6 +422,7 @@ impl ClosedLoop {
             df_mtu: vec![0.0; m],
             df_see: vec![0.0; m],
             activity: vec![0.0; m],
+            branch: vec![Branch::Concentric; m],
             tau_q: vec![0.0; nq],
             tau_mtu_q: vec![0.0; nq],
             tau_mtu: vec![0.0; n_theta],
@@ -467,6 +474,7 @@ impl ClosedLoop {
             scratch: Vec::new(),
             kin_at: vec![0.0; n_kin],
             kin_valid: false,
+            forced_branches: None,
         };
         sys.scratch = vec![0.0; sys.layout.len()];
         let mut x0 = vec![0.0; sys.layout.len()];
@@ -620,6 +628,12 @@ impl ClosedLoop {
         Ok(())
     }
 
+    /// The last evaluation's CE velocities l̇_CE per MTU \[m/s\].
+    #[must_use]
+    pub fn l_ce_dot(&self) -> &[f64] {
+        &self.ws.l_ce_dot
+    }
+
     /// The last evaluation's τ_MTU on the controlled DoFs \[N m\] (undelayed).
     #[must_use]
     pub fn tau_mtu(&self) -> &[f64] {
@@ -636,6 +650,36 @@ impl ClosedLoop {
     #[must_use]
     pub fn noise_factors(&self) -> &[f64] {
         &self.noise_p
+    }
+
+    /// Each MTU's force–velocity branch at the last evaluation of the right-hand side (or of
+    /// [`ClosedLoop::observe`]).
+    #[must_use]
+    pub fn branches(&self) -> &[Branch] {
+        &self.ws.branch
+    }
+
+    /// Makes every later evaluation use these force–velocity branches, one per MTU, instead of
+    /// the branch the sign of l̇_CE picks (`None` restores the model). For linearisations only:
+    /// l̇_CE is not differentiable where (48) meets its eccentric counterpart, at l̇_CE = 0, and
+    /// a difference quotient across that kink is a blend of the two branches that neither
+    /// describes (`synmove stability` differentiates each branch on its own).
+    ///
+    /// # Errors
+    /// A [`SimError::Setup`] when the list does not have one entry per MTU.
+    pub fn force_branches(&mut self, branches: Option<Vec<Branch>>) -> Result<(), SimError> {
+        if let Some(b) = &branches
+            && b.len() != self.ws.branch.len()
+        {
+            return Err(SimError::Setup(format!(
+                "{} forced branches for {} MTUs",
+                b.len(),
+                self.ws.branch.len()
+            )));
+        }
+        self.forced_branches = branches;
+        self.kin_valid = false;
+        Ok(())
     }
 
     /// Takes the fault recorded by the last failing evaluation, if any.
@@ -690,7 +734,13 @@ impl ClosedLoop {
             gamma,
             &mut ws.l_ce_dot,
             &mut ws.f_mtu,
-            Some((&mut ws.df_mtu, &mut ws.df_see, &mut ws.activity)),
+            Some(QuasiOut {
+                df: &mut ws.df_mtu,
+                dsee: &mut ws.df_see,
+                a: &mut ws.activity,
+                branch: &mut ws.branch,
+            }),
+            self.forced_branches.as_deref(),
         )
         .map_err(|(k, e)| SimError::Mtu {
             t,
@@ -763,6 +813,7 @@ impl ClosedLoop {
                         &mut dw.l_ce_dot,
                         &mut dw.f,
                         None,
+                        self.forced_branches.as_deref(),
                     )
                     .map_err(|(k, e)| SimError::Mtu {
                         t: t - d,
@@ -1000,6 +1051,16 @@ pub struct MtuValues<'a> {
 
 /// The MTU stage for all MTUs: `(l_CE, l_MTU, l̇_MTU, γ) => (l̇_CE, f_MTU[, ∂f/∂l_CE, k_SEE, a])`.
 /// Returns the failing MTU's index and message.
+/// Where [`mtu_stage`] writes, per MTU, what the controller and the reports read besides l̇_CE
+/// and f_MTU: ∂f_MTU/∂l_CE, ∂f_SEE/∂l_SEE, the activity and the force–velocity branch.
+struct QuasiOut<'a> {
+    df: &'a mut [f64],
+    dsee: &'a mut [f64],
+    a: &'a mut [f64],
+    branch: &'a mut [Branch],
+}
+
+#[allow(clippy::too_many_arguments)]
 fn mtu_stage(
     plant: &Plant,
     data: &PlantData,
@@ -1007,21 +1068,24 @@ fn mtu_stage(
     gamma: &[f64],
     l_ce_dot: &mut [f64],
     f_mtu: &mut [f64],
-    mut quasi: Option<(&mut [f64], &mut [f64], &mut [f64])>,
+    mut quasi: Option<QuasiOut<'_>>,
+    branches: Option<&[Branch]>,
 ) -> Result<(), (usize, String)> {
     let act = &plant.muscles.activation;
     let r = &data.routing;
     for (k, m) in plant.muscles.mtus.iter().enumerate() {
+        let forced = branches.map(|b| b[k]);
         let e = m
             .params
-            .evaluate(act, l_ce[k], r.l_mtu[k], r.ld_mtu[k], gamma[k])
+            .evaluate_on(act, l_ce[k], r.l_mtu[k], r.ld_mtu[k], gamma[k], forced)
             .map_err(|e| (k, e.to_string()))?;
         l_ce_dot[k] = e.contraction.l_ce_dot;
         f_mtu[k] = e.contraction.f_mtu;
-        if let Some((df, dsee, a)) = quasi.as_mut() {
-            df[k] = e.quasi_static.df_mtu_dl_ce;
-            dsee[k] = e.quasi_static.df_see_dl_see;
-            a[k] = e.activity.a;
+        if let Some(o) = quasi.as_mut() {
+            o.df[k] = e.quasi_static.df_mtu_dl_ce;
+            o.dsee[k] = e.quasi_static.df_see_dl_see;
+            o.a[k] = e.activity.a;
+            o.branch[k] = e.contraction.branch;
         }
     }
     Ok(())
