@@ -938,7 +938,7 @@ fn draw_cmd(args: &DrawArgs) -> Result<()> {
         let plant = synmove::plant::assembly::Plant::from_model(&file)
             .context("cannot assemble the muscle paths")?;
         let mut pd = plant.data();
-        plant.update_paths(&mut pd, &q, false)?;
+        plant.place_path_points(&mut pd, &q)?;
         (0..plant.routing.n_mtu())
             .map(|m| draw::MusclePolyline {
                 name: plant.muscles.mtus[m].name.clone(),

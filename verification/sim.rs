@@ -700,10 +700,11 @@ fn the_papers_stance_claims_hold() {
 /// Of Sect. 4.2's claims, those the noise run meets with the paper's redraw rule (after every
 /// tenth integration step): it stands 30 s without a fall or any contact sliding more than
 /// 1 cm, and the Hp angle RMS difference to the unperturbed run stays below 3°. Its Hp
-/// torque-error RMS (0.63 N m, the paper's 0.75) is 27× the unperturbed stance's, whose sway
+/// torque-error RMS (0.58 N m, the paper's 0.75) is 25× the unperturbed stance's, whose sway
 /// decays here (0.023 N m against the paper's 0.148): beyond the claimed 2–10×; and the pelvis
-/// wanders 7.3 cm from its start against paper.toml's 5 cm. Both stay with the ignored test
-/// below. With MODEL.md's 10 ms redraw the run falls (FINDINGS.md, "Noise: the redraw").
+/// wanders 5.7 cm from its start against paper.toml's 5 cm (24–29× and 5.2–7.7 cm over nine
+/// seeds, FINDINGS.md, "Noise: eight seeds"). Both stay with the ignored test below. With
+/// MODEL.md's 10 ms redraw the run falls (FINDINGS.md, "Noise: the redraw").
 #[test]
 fn the_noise_run_keeps_its_stance_and_angle_claims() {
     assert_claims(&Claims::new().noise(false, false));

@@ -176,6 +176,25 @@ impl Plant {
         Ok(())
     }
 
+    /// Every MTU's path points in the world at `q` (for drawing): `(q) =>
+    /// data.routing.points_world`, the points of the segments within one body included (which
+    /// [`Plant::update_paths`] leaves unplaced, their lengths being constants).
+    ///
+    /// # Errors
+    /// [`SkeletonError::Dimension`] when `q` has the wrong length.
+    pub fn place_path_points(&self, data: &mut PlantData, q: &[f64]) -> Result<(), SkeletonError> {
+        forward_kinematics(&self.skeleton, &mut data.skel, q)?;
+        self.refresh_frames(data);
+        let frames = TreeFrames {
+            body_rotation: &data.body_rot,
+            body_origin: &data.body_pos,
+            joint_axis: &data.joint_axis,
+            joint_origin: &data.joint_origin,
+        };
+        self.routing.place_all_points(&frames, &mut data.routing);
+        Ok(())
+    }
+
     /// The MTU paths from the kinematics of the last forward kinematics in `data.skel` (with or
     /// without velocities): `(data.skel poses) => data.routing.{l_mtu, r_vals[, dr_vals]}`. Lets
     /// a caller that needs the velocities as well run one kinematics pass for both. Allocates
@@ -318,6 +337,14 @@ impl Plant {
             return;
         };
         let mut pose = BodyPoses::default();
+        // The contacts of one body (listed together) add their spatial forces first, and the
+        // sum is projected on the body's supporting DoFs once: Jᵀ is linear in the wrench.
+        let mut acc: Option<(usize, Force)> = None;
+        let project = |(body, w): (usize, Force), tau: &mut [f64]| {
+            for &j in self.skeleton.support(self.skeleton.body(body).joint) {
+                tau[j] += data.skel.s[j].dot(&w);
+            }
+        };
         for (i, (state, o)) in states.iter().zip(out.iter_mut()).enumerate() {
             let kin = self.contact_kinematics_in(data, i, pose.of(self, data, i));
             *o = state.output(params, &kin);
@@ -327,10 +354,19 @@ impl Plant {
             // The force acts at the point, the torsional torque is a couple: together the
             // spatial force (n = p × f + τ, f) in world coordinates.
             let w = Force::new(kin.p.cross(&o.force) + o.torque, o.force);
-            let body = &self.contacts[i];
-            for &j in self.skeleton.support(self.skeleton.body(body.body).joint) {
-                tau[j] += data.skel.s[j].dot(&w);
+            let body = self.contacts[i].body;
+            match &mut acc {
+                Some((b, sum)) if *b == body => *sum += w,
+                _ => {
+                    if let Some(done) = acc.take() {
+                        project(done, tau);
+                    }
+                    acc = Some((body, w));
+                }
             }
+        }
+        if let Some(done) = acc {
+            project(done, tau);
         }
     }
 

@@ -68,14 +68,10 @@ pub(crate) fn velocity_pass(skel: &Skeleton, data: &mut Data, qd: &[f64]) {
 #[inline]
 pub(crate) fn position_pass(skel: &Skeleton, data: &mut Data, q: &[f64]) {
     for (i, j) in skel.joints().iter().enumerate() {
-        let li = j.pose_in_parent(q[i]);
+        let (li, oi) = j.world_pose(j.parent.map(|p| &data.o_m_i[p]), q[i]);
         data.li_m_i[i] = li;
-        let oi = match j.parent {
-            Some(p) => data.o_m_i[p].compose(&li),
-            None => li,
-        };
         data.o_m_i[i] = oi;
-        data.s[i] = j.subspace_world(&oi);
+        data.s[i] = j.subspace_world_fast(&oi);
         data.o_inertia[i] = if j.inertia.is_massless() {
             Inertia::ZERO
         } else {
@@ -89,7 +85,13 @@ pub(crate) fn position_pass(skel: &Skeleton, data: &mut Data, q: &[f64]) {
 #[must_use]
 pub fn body_pose_at(skel: &Skeleton, data: &Data, body: usize) -> Pose {
     let b = skel.body(body);
-    data.o_m_i[b.joint].compose(&b.placement)
+    let o = &data.o_m_i[b.joint];
+    if b.placement_is_translation {
+        // o ∘ (1, t): the rotation unchanged (its product with 1 is exact).
+        Pose::new(o.rot, o.pos + o.rot * b.placement.pos)
+    } else {
+        o.compose(&b.placement)
+    }
 }
 
 /// The world position \[m\] of the point `p` \[m\] given in body `body`'s frame, from the last

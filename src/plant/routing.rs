@@ -77,12 +77,20 @@ struct Segment {
     a: usize, // index into the flat point list
     b: usize,
     terms: (usize, usize), // range in `terms`
+    /// Both ends on one body: the length is a constant of the body, `fixed_len`, and the
+    /// segment neither moves its points' world positions into use nor carries terms.
+    rigid: bool,
+    /// ‖b − a‖ in the body frame \[m\] for a rigid segment (0 otherwise).
+    fixed_len: f64,
 }
 
 /// All MTU paths of a model with their precomputed sparsity.
 #[derive(Debug, Clone)]
 pub struct Routing {
     points: Vec<PathPoint>,
+    /// The points of the segments that are not rigid, ascending: the only ones
+    /// [`Routing::evaluate`] places in the world.
+    moving_points: Vec<usize>,
     segments: Vec<Segment>,
     terms: Vec<SegTerm>,
     /// Per MTU: range in `segments`.
@@ -196,10 +204,17 @@ impl Routing {
                         touched[dl] = true;
                     }
                 }
+                let rigid = w[0].body == w[1].body;
                 segments.push(Segment {
                     a: p0 + i,
                     b: p0 + i + 1,
                     terms: (t0, terms.len()),
+                    rigid,
+                    fixed_len: if rigid {
+                        (w[1].local - w[0].local).norm()
+                    } else {
+                        0.0
+                    },
                 });
             }
             mtu_segments.push((seg_start, segments.len()));
@@ -225,8 +240,16 @@ impl Routing {
             dofs.extend_from_slice(&spanned);
             mtu_dofs.push((d0, dofs.len()));
         }
+        let mut moving_points: Vec<usize> = segments
+            .iter()
+            .filter(|s| !s.rigid)
+            .flat_map(|s| [s.a, s.b])
+            .collect();
+        moving_points.sort_unstable();
+        moving_points.dedup();
         Ok(Self {
             points,
+            moving_points,
             segments,
             terms,
             mtu_segments,
@@ -283,7 +306,8 @@ impl Routing {
             dr_offsets,
             ds: vec![Vector3::zeros(); max_terms.max(1)],
             unit: vec![Vector3::zeros(); self.segments.len()],
-            len: vec![0.0; self.segments.len()],
+            // Rigid segments keep their constant length; the others are set by `evaluate`.
+            len: self.segments.iter().map(|s| s.fixed_len).collect(),
         }
     }
 
@@ -291,17 +315,28 @@ impl Routing {
     ///
     /// `(frames) => data.{points_world, l_mtu, r_vals}`.
     ///
-    /// Every spanned DoF has at least one term, so each moment arm is started by its first term
-    /// (as `0.0 + …`, the value a zeroed accumulator would give) instead of being zeroed first.
-    /// Unit vectors are formed only for segments that carry terms (a segment within one body
-    /// contributes its length only); [`RoutingData`] keeps them for ∂R/∂θ.
+    /// A segment with both ends on one body (rigid) contributes its constant length, computed
+    /// once from the body-frame coordinates; only the points of the other segments are placed
+    /// in the world (`data.points_world` of a rigid segment's own points is left as it was: use
+    /// [`Routing::place_all_points`] to draw a path). Every spanned DoF has at least one term,
+    /// so each moment arm is started by its first term (as `0.0 + …`, the value a zeroed
+    /// accumulator would give) instead of being zeroed first. Unit vectors are formed only for
+    /// segments that carry terms; [`RoutingData`] keeps them for ∂R/∂θ.
     pub fn evaluate(&self, frames: &TreeFrames<'_>, data: &mut RoutingData) {
-        self.place_points(frames, data);
+        for &i in &self.moving_points {
+            let p = &self.points[i];
+            data.points_world[i] =
+                frames.body_rotation[p.body] * p.local + frames.body_origin[p.body];
+        }
         for (m, &(s0, s1)) in self.mtu_segments.iter().enumerate() {
             let d0 = self.mtu_dofs[m].0;
             let mut l = 0.0;
             for si in s0..s1 {
                 let seg = self.segments[si];
+                if seg.rigid {
+                    l += seg.fixed_len;
+                    continue;
+                }
                 let (pa, pb) = (data.points_world[seg.a], data.points_world[seg.b]);
                 let s = pb - pa;
                 let len = s.norm();
@@ -341,6 +376,10 @@ impl Routing {
             let mut ld = 0.0;
             for si in s0..s1 {
                 let seg = self.segments[si];
+                if seg.rigid {
+                    // Both ends move with one body: the length does not change.
+                    continue;
+                }
                 let (pa, pb) = (data.points_world[seg.a], data.points_world[seg.b]);
                 let e = unit(&(pb - pa), data.len[si]);
                 let va = point_velocity(self.points[seg.a].body, &pa);
@@ -436,7 +475,10 @@ impl Routing {
         }
     }
 
-    fn place_points(&self, frames: &TreeFrames<'_>, data: &mut RoutingData) {
+    /// Places every path point in the world, the rigid segments' too (what a drawing of the
+    /// paths needs; [`Routing::evaluate`] places only the points whose positions enter a
+    /// length that changes). `(frames) => data.points_world`.
+    pub fn place_all_points(&self, frames: &TreeFrames<'_>, data: &mut RoutingData) {
         for (w, p) in data.points_world.iter_mut().zip(&self.points) {
             *w = frames.body_rotation[p.body] * p.local + frames.body_origin[p.body];
         }

@@ -103,6 +103,9 @@ pub struct Joint {
     pub body: Option<usize>,
     /// Whether `placement` is a pure translation (lets forward kinematics skip a product).
     pub placement_is_translation: bool,
+    /// `Some(k)` when the axis is exactly the coordinate axis e_k (k = 0, 1, 2): forward
+    /// kinematics then builds the rotation and the world pose with the zero products left out.
+    pub axis_index: Option<usize>,
 }
 
 impl Joint {
@@ -124,6 +127,79 @@ impl Joint {
         match self.kind {
             JointKind::Revolute => Motion::new(self.axis.into_inner(), Vector3::zeros()),
             JointKind::Prismatic => Motion::new(Vector3::zeros(), self.axis.into_inner()),
+        }
+    }
+
+    /// This joint's frame in the world at coordinate `q`, given its parent's world pose
+    /// (`None` for a joint on the world): `(parent ∘ pose_in_parent(q), pose_in_parent(q))`.
+    ///
+    /// For a revolute joint about a coordinate axis with a translation-only placement (every
+    /// joint of the DHM but the base's translations) the rotation's zero entries and the
+    /// products with them are left out, and so is the product with a zero placement: the same
+    /// values as the general composition (which adds those products as exact zeros), from
+    /// about a third of the arithmetic. `pose_in_parent` and [`Pose::compose`] remain the
+    /// definition; a unit test holds the two to the same numbers.
+    #[inline]
+    #[must_use]
+    pub fn world_pose(&self, parent: Option<&Pose>, q: f64) -> (Pose, Pose) {
+        let (JointKind::Revolute, true, Some(k)) =
+            (self.kind, self.placement_is_translation, self.axis_index)
+        else {
+            let li = self.pose_in_parent(q);
+            let oi = parent.map_or(li, |p| p.compose(&li));
+            return (li, oi);
+        };
+        let (s, c) = q.sin_cos();
+        // Rodrigues' entries for a = e_k: c + (1 − c) on the axis, ±s off it, c on the plane.
+        let d = c + (1.0 - c);
+        let r = match k {
+            0 => Matrix3::new(d, 0.0, 0.0, 0.0, c, -s, 0.0, s, c),
+            1 => Matrix3::new(c, 0.0, s, 0.0, d, 0.0, -s, 0.0, c),
+            _ => Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, d),
+        };
+        let t = self.placement.pos;
+        let li = Pose::new(r, t);
+        let Some(p) = parent else {
+            return (li, li);
+        };
+        let a = &p.rot;
+        let col = |m: usize| Vector3::new(a[(0, m)], a[(1, m)], a[(2, m)]);
+        // Columns of Rp·R: e_k ↦ Rp_k d, e_i ↦ Rp_i c + Rp_j s, e_j ↦ Rp_j c − Rp_i s, with
+        // (k, i, j) cyclic.
+        let (i, j) = match k {
+            0 => (1, 2),
+            1 => (2, 0),
+            _ => (0, 1),
+        };
+        let (pk, pi, pj) = (col(k), col(i), col(j));
+        let ck = pk * d;
+        let ci = pi * c + pj * s;
+        let cj = pi * (-s) + pj * c;
+        let rot = match k {
+            0 => Matrix3::from_columns(&[ck, ci, cj]),
+            1 => Matrix3::from_columns(&[cj, ck, ci]),
+            _ => Matrix3::from_columns(&[ci, cj, ck]),
+        };
+        let pos = if t == Vector3::zeros() {
+            p.pos
+        } else {
+            p.pos + a * t
+        };
+        (li, Pose::new(rot, pos))
+    }
+
+    /// The motion subspace S in the world frame for this joint's world pose `o_m_i`, as
+    /// [`Joint::subspace_world`], reading a coordinate axis as a column of the rotation.
+    #[inline]
+    #[must_use]
+    pub fn subspace_world_fast(&self, o_m_i: &Pose) -> Motion {
+        let Some(k) = self.axis_index else {
+            return self.subspace_world(o_m_i);
+        };
+        let a: Vector3<f64> = o_m_i.rot.column(k).into_owned();
+        match self.kind {
+            JointKind::Revolute => Motion::new(a, o_m_i.pos.cross(&a)),
+            JointKind::Prismatic => Motion::new(Vector3::zeros(), a),
         }
     }
 
@@ -172,6 +248,8 @@ pub struct Body {
     pub placement: Pose,
     /// Inertia in the body's frame.
     pub inertia: Inertia,
+    /// Whether `placement` is a pure translation (lets a body pose skip a product).
+    pub placement_is_translation: bool,
 }
 
 /// A problem building a skeleton or calling an algorithm on it.
@@ -292,13 +370,16 @@ impl SkeletonBuilder {
             return Err(SkeletonError::BadAxis { name: def.name });
         }
         let placement_is_translation = def.placement.rot == Matrix3::identity();
+        let axis = Unit::new_normalize(def.axis);
+        let axis_index = (0..3).find(|&k| axis.as_ref() == &Vector3::ith(k, 1.0));
         self.joints.push(Joint {
             placement_is_translation,
+            axis_index,
             name: def.name,
             parent: def.parent,
             placement: def.placement,
             kind: def.kind,
-            axis: Unit::new_normalize(def.axis),
+            axis,
             role: def.role,
             limits: def.limits,
             inertia: Inertia::ZERO,
@@ -330,6 +411,7 @@ impl SkeletonBuilder {
         self.bodies.push(Body {
             name: def.name,
             joint: def.joint,
+            placement_is_translation: def.placement.rot == Matrix3::identity(),
             placement: def.placement,
             inertia: def.inertia,
         });
@@ -685,6 +767,71 @@ impl Data {
             bias: DVector::zeros(n),
             com: Vector3::zeros(),
             vcom: Vector3::zeros(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The exact-zero-free world pose of an axis-aligned revolute joint gives the numbers of the
+    /// general composition `parent ∘ (placement ∘ Rodrigues(axis, q))`, the products with zero
+    /// included, at random parents, placements and angles (beyond a quarter turn too, where
+    /// c + (1 − c) is not exactly 1).
+    #[test]
+    fn the_axis_aligned_world_pose_equals_the_general_composition() {
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for k in 0..3 {
+            for zero_placement in [false, true] {
+                for _ in 0..200 {
+                    let parent = Pose::new(
+                        super::super::spatial::rotation_about(
+                            &Unit::new_normalize(Vector3::new(rnd(), rnd(), rnd())),
+                            3.0 * rnd(),
+                        ),
+                        Vector3::new(rnd(), rnd(), rnd()),
+                    );
+                    let t = if zero_placement {
+                        Vector3::zeros()
+                    } else {
+                        Vector3::new(rnd(), rnd(), rnd())
+                    };
+                    let joint = Joint {
+                        name: "j".into(),
+                        parent: Some(0),
+                        placement: Pose::translation(t),
+                        kind: JointKind::Revolute,
+                        axis: Unit::new_normalize(Vector3::ith(k, 1.0)),
+                        role: DofRole::Actuated,
+                        limits: [f64::NEG_INFINITY, f64::INFINITY],
+                        inertia: Inertia::ZERO,
+                        body: None,
+                        placement_is_translation: true,
+                        axis_index: Some(k),
+                    };
+                    let q = 4.0 * rnd();
+                    let (li, oi) = joint.world_pose(Some(&parent), q);
+                    let li_ref = joint.pose_in_parent(q);
+                    let oi_ref = parent.compose(&li_ref);
+                    // `==` on f64: the same value (a zero may differ in its sign only).
+                    assert_eq!(li.rot, li_ref.rot, "axis {k}, q = {q}");
+                    assert_eq!(li.pos, li_ref.pos);
+                    assert_eq!(oi.rot, oi_ref.rot, "axis {k}, q = {q}");
+                    assert_eq!(oi.pos, oi_ref.pos, "axis {k}, q = {q}");
+                    assert_eq!(
+                        joint.subspace_world_fast(&oi),
+                        joint.subspace_world(&oi),
+                        "axis {k}"
+                    );
+                }
+            }
         }
     }
 }
