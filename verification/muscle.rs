@@ -409,6 +409,26 @@ fn see_force_is_c1_at_the_nonlinear_linear_transition() {
     }
 }
 
+/// States (l_CE/l_CEopt, tendon strain, γ) at which the tests below find l̇_CE = 0: on the
+/// plateau, the ascending and the descending limb.
+const KINK_STATES: [(f64, f64, f64); 3] = [(1.0, 0.03, 0.3), (0.7, 0.01, 0.9), (1.4, 0.06, 0.05)];
+
+/// The l̇_MTU in [−5, 5] m/s at which `v(l̇_MTU)` = l̇_CE changes sign, by bisection (to the
+/// last bits).
+fn zero_ce_velocity_rate(v: impl Fn(f64) -> f64) -> f64 {
+    let (mut lo, mut hi) = (-5.0, 5.0);
+    assert!(v(lo) < 0.0 && v(hi) > 0.0);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if v(mid) > 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
 /// A forced force–velocity branch (`evaluate_on`, what `synmove stability` differentiates)
 /// continues that branch's root smoothly through l̇_CE = 0, where the model switches. At
 /// l̇_MTU* (l̇_CE = 0, by bisection): (1) each forced branch agrees with the model on its own
@@ -421,25 +441,15 @@ fn a_forced_branch_is_smooth_through_zero_ce_velocity() {
     let act = ActivationParams::default();
     for set in sets() {
         let m = mtu(set);
-        for &(x, strain, gamma) in &[(1.0, 0.03, 0.3), (0.7, 0.01, 0.9), (1.4, 0.06, 0.05)] {
-            let l = x * L_OPT;
-            let l_mtu = l + L_SEE0 * (1.0 + strain);
+        for &(x, strain, gamma) in &KINK_STATES {
+            let (l, l_mtu) = (x * L_OPT, x * L_OPT + L_SEE0 * (1.0 + strain));
             let v = |w: f64, b: Option<Branch>| {
                 m.evaluate_on(&act, l, l_mtu, w, gamma, b)
                     .expect("a root")
                     .contraction
                     .l_ce_dot
             };
-            let (mut lo, mut hi) = (-5.0, 5.0);
-            for _ in 0..200 {
-                let mid = 0.5 * (lo + hi);
-                if v(mid, None) > 0.0 {
-                    hi = mid;
-                } else {
-                    lo = mid;
-                }
-            }
-            let w0 = 0.5 * (lo + hi);
+            let w0 = zero_ce_velocity_rate(|w| v(w, None));
             let h = 1e-6;
             for (b, side) in [(Branch::Concentric, -1.0), (Branch::Eccentric, 1.0)] {
                 let w = w0 + side * 10.0 * h;
@@ -472,25 +482,14 @@ fn ce_velocity_is_continuous_across_zero_as_mtu_velocity_varies() {
     let act = ActivationParams::default();
     for set in sets() {
         let m = mtu(set);
-        for &(x, strain, gamma) in &[(1.0, 0.03, 0.3), (0.7, 0.01, 0.9), (1.4, 0.06, 0.05)] {
-            let l = x * L_OPT;
-            let l_mtu = l + L_SEE0 * (1.0 + strain);
+        for &(x, strain, gamma) in &KINK_STATES {
+            let (l, l_mtu) = (x * L_OPT, x * L_OPT + L_SEE0 * (1.0 + strain));
             let v = |w: f64| {
                 m.evaluate(&act, l, l_mtu, w, gamma)
                     .expect("valid")
                     .contraction
             };
-            let (mut lo, mut hi) = (-5.0, 5.0);
-            assert!(v(lo).l_ce_dot < 0.0 && v(hi).l_ce_dot > 0.0);
-            for _ in 0..200 {
-                let mid = 0.5 * (lo + hi);
-                if v(mid).l_ce_dot > 0.0 {
-                    hi = mid;
-                } else {
-                    lo = mid;
-                }
-            }
-            let w0 = 0.5 * (lo + hi);
+            let w0 = zero_ce_velocity_rate(|w| v(w).l_ce_dot);
             for &d in &[1e-3, 1e-6, 1e-9] {
                 let (a, b) = (v(w0 - d), v(w0 + d));
                 assert_eq!(a.branch, Branch::Concentric);

@@ -17,6 +17,7 @@
 
 #[path = "alloc_counter.rs"]
 mod alloc_counter;
+mod common;
 
 use std::path::PathBuf;
 use std::sync::OnceLock;
@@ -772,29 +773,12 @@ fn an_integration_failure_reports_the_bodys_state() {
 /// slightly as the posture settles — and the mode must decay, as the trace does.
 #[test]
 fn the_linearised_stance_sways_at_the_simulated_frequency() {
-    use synmove::ode::OutputMode;
     use synmove::sim::stability::{BranchHold, linearise_closed_loop, modes};
     let f_sim = figures()[0]
         .metrics
         .get("freq_main_hz")
         .expect("freq_main_hz");
-    let sc = Scenario::load("stance", &[], None).expect("scenario");
-    let (mut sys, x0) = ClosedLoop::new(&sc.model, None).expect("loop");
-    let mut opts = sc.run.ode.clone();
-    opts.history_steps = opts.history_steps.max(sys.history_steps_needed(opts.h_max));
-    let mut ode = Adams::new(x0.len(), opts).expect("integrator");
-    ode.init(&mut sys, 0.0, &x0).expect("init");
-    let mut y = x0.clone();
-    for i in 1..=1500 {
-        let _reached = ode
-            .advance(
-                &mut sys,
-                f64::from(i) * 0.01,
-                OutputMode::Interpolate,
-                &mut y,
-            )
-            .expect("stance runs to 15 s");
-    }
+    let (mut sys, ode, y) = common::stance_loop_at(1500);
     let (j, _) =
         linearise_closed_loop(&mut sys, 15.0, &y, ode.history(), 1e-7, BranchHold::AtState)
             .expect("Jacobian");

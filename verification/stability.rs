@@ -3,6 +3,8 @@
 //! eigenvalues and dominant components. And on the closed loop at rest, where the CE's
 //! force–velocity kink is within a difference quotient's step: each held branch is smooth.
 
+mod common;
+
 use synmove::ode::{Adams, History, Integrator, OdeOptions, OdeSystem};
 use synmove::sim::stability::{linearise, modes};
 
@@ -73,26 +75,8 @@ fn jacobian_and_modes_of_a_known_system() {
 /// `the_linearised_stance_sways_at_the_simulated_frequency`).
 #[test]
 fn the_closed_loop_at_rest_linearises_on_one_force_velocity_branch() {
-    use synmove::ode::OutputMode;
     use synmove::sim::stability::{BranchHold, linearise_closed_loop};
-    use synmove::sim::{ClosedLoop, Scenario};
-    let sc = Scenario::load("stance", &[], None).expect("scenario");
-    let (mut sys, x0) = ClosedLoop::new(&sc.model, None).expect("loop");
-    let mut opts = sc.run.ode.clone();
-    opts.history_steps = opts.history_steps.max(sys.history_steps_needed(opts.h_max));
-    let mut ode = Adams::new(x0.len(), opts).expect("integrator");
-    ode.init(&mut sys, 0.0, &x0).expect("init");
-    let mut y = x0.clone();
-    for i in 1..=2500 {
-        let _reached = ode
-            .advance(
-                &mut sys,
-                f64::from(i) * 0.01,
-                OutputMode::Interpolate,
-                &mut y,
-            )
-            .expect("stance runs to 25 s");
-    }
+    let (mut sys, ode, y) = common::stance_loop_at(2500);
     let mut f = vec![0.0; y.len()];
     sys.rhs(25.0, &y, &mut f, ode.history());
     let f_before = f.clone();

@@ -185,13 +185,8 @@ impl Plant {
     pub fn place_path_points(&self, data: &mut PlantData, q: &[f64]) -> Result<(), SkeletonError> {
         forward_kinematics(&self.skeleton, &mut data.skel, q)?;
         self.refresh_frames(data);
-        let frames = TreeFrames {
-            body_rotation: &data.body_rot,
-            body_origin: &data.body_pos,
-            joint_axis: &data.joint_axis,
-            joint_origin: &data.joint_origin,
-        };
-        self.routing.place_all_points(&frames, &mut data.routing);
+        let (frames, routing) = frames_and_routing(data);
+        self.routing.place_all_points(&frames, routing);
         Ok(())
     }
 
@@ -201,16 +196,10 @@ impl Plant {
     /// nothing.
     pub fn update_paths_at(&self, data: &mut PlantData, with_derivatives: bool) {
         self.refresh_frames(data);
-        let frames = TreeFrames {
-            body_rotation: &data.body_rot,
-            body_origin: &data.body_pos,
-            joint_axis: &data.joint_axis,
-            joint_origin: &data.joint_origin,
-        };
-        self.routing.evaluate(&frames, &mut data.routing);
+        let (frames, routing) = frames_and_routing(data);
+        self.routing.evaluate(&frames, routing);
         if with_derivatives {
-            self.routing
-                .moment_arm_derivatives(&frames, &mut data.routing);
+            self.routing.moment_arm_derivatives(&frames, routing);
         }
     }
 
@@ -400,6 +389,20 @@ impl Plant {
             })
             .collect()
     }
+}
+
+/// The frames [`Plant::refresh_frames`] left in `data`, beside the routing workspace they are
+/// read into (disjoint fields of one `PlantData`).
+fn frames_and_routing(data: &mut PlantData) -> (TreeFrames<'_>, &mut RoutingData) {
+    (
+        TreeFrames {
+            body_rotation: &data.body_rot,
+            body_origin: &data.body_pos,
+            joint_axis: &data.joint_axis,
+            joint_origin: &data.joint_origin,
+        },
+        &mut data.routing,
+    )
 }
 
 /// The world pose of the last contact's body, so that the contacts of one body (listed

@@ -181,3 +181,28 @@ pub fn rk4_step(
         qd[i] += h / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i]);
     }
 }
+
+/// The built-in stance scenario's closed loop integrated to `outputs` × 10 ms, output by output
+/// as a run advances (its step budget is per output interval): the loop, its integrator (whose
+/// history the loop's right-hand side reads) and the state there.
+pub fn stance_loop_at(outputs: u32) -> (synmove::sim::ClosedLoop, synmove::ode::Adams, Vec<f64>) {
+    use synmove::ode::{Integrator, OutputMode};
+    let sc = synmove::sim::Scenario::load("stance", &[], None).expect("scenario");
+    let (mut sys, x0) = synmove::sim::ClosedLoop::new(&sc.model, None).expect("loop");
+    let mut opts = sc.run.ode.clone();
+    opts.history_steps = opts.history_steps.max(sys.history_steps_needed(opts.h_max));
+    let mut ode = synmove::ode::Adams::new(x0.len(), opts).expect("integrator");
+    ode.init(&mut sys, 0.0, &x0).expect("init");
+    let mut y = x0;
+    for i in 1..=outputs {
+        let _reached = ode
+            .advance(
+                &mut sys,
+                f64::from(i) * 0.01,
+                OutputMode::Interpolate,
+                &mut y,
+            )
+            .expect("stance runs");
+    }
+    (sys, ode, y)
+}
