@@ -71,7 +71,7 @@ pub(crate) fn position_pass(skel: &Skeleton, data: &mut Data, q: &[f64]) {
         let (li, oi) = j.world_pose(j.parent.map(|p| &data.o_m_i[p]), q[i]);
         data.li_m_i[i] = li;
         data.o_m_i[i] = oi;
-        data.s[i] = j.subspace_world_fast(&oi);
+        data.s[i] = j.subspace_world(&oi);
         data.o_inertia[i] = if j.inertia.is_massless() {
             Inertia::ZERO
         } else {

@@ -113,7 +113,12 @@ impl Joint {
     #[inline]
     #[must_use]
     pub fn subspace_world(&self, o_m_i: &Pose) -> Motion {
-        let a = o_m_i.rot * self.axis.as_ref();
+        // For a coordinate axis e_k the product is column k exactly (the other terms are
+        // products with zero).
+        let a = match self.axis_index {
+            Some(k) => o_m_i.rot.column(k).into_owned(),
+            None => o_m_i.rot * self.axis.as_ref(),
+        };
         match self.kind {
             JointKind::Revolute => Motion::new(a, o_m_i.pos.cross(&a)),
             JointKind::Prismatic => Motion::new(Vector3::zeros(), a),
@@ -186,21 +191,6 @@ impl Joint {
             p.pos + a * t
         };
         (li, Pose::new(rot, pos))
-    }
-
-    /// The motion subspace S in the world frame for this joint's world pose `o_m_i`, as
-    /// [`Joint::subspace_world`], reading a coordinate axis as a column of the rotation.
-    #[inline]
-    #[must_use]
-    pub fn subspace_world_fast(&self, o_m_i: &Pose) -> Motion {
-        let Some(k) = self.axis_index else {
-            return self.subspace_world(o_m_i);
-        };
-        let a: Vector3<f64> = o_m_i.rot.column(k).into_owned();
-        match self.kind {
-            JointKind::Revolute => Motion::new(a, o_m_i.pos.cross(&a)),
-            JointKind::Prismatic => Motion::new(Vector3::zeros(), a),
-        }
     }
 
     /// The pose of this joint's frame in its parent's frame at coordinate `q` [rad or m].
@@ -825,9 +815,10 @@ mod tests {
                     assert_eq!(li.pos, li_ref.pos);
                     assert_eq!(oi.rot, oi_ref.rot, "axis {k}, q = {q}");
                     assert_eq!(oi.pos, oi_ref.pos, "axis {k}, q = {q}");
+                    let a = oi.rot * joint.axis.as_ref();
                     assert_eq!(
-                        joint.subspace_world_fast(&oi),
                         joint.subspace_world(&oi),
+                        Motion::new(a, oi.pos.cross(&a)),
                         "axis {k}"
                     );
                 }

@@ -678,7 +678,6 @@ impl ClosedLoop {
             )));
         }
         self.forced_branches = branches;
-        self.kin_valid = false;
         Ok(())
     }
 
@@ -1049,8 +1048,6 @@ pub struct MtuValues<'a> {
     pub df_see_dl_see: &'a [f64],
 }
 
-/// The MTU stage for all MTUs: `(l_CE, l_MTU, l̇_MTU, γ) => (l̇_CE, f_MTU[, ∂f/∂l_CE, k_SEE, a])`.
-/// Returns the failing MTU's index and message.
 /// Where [`mtu_stage`] writes, per MTU, what the controller and the reports read besides l̇_CE
 /// and f_MTU: ∂f_MTU/∂l_CE, ∂f_SEE/∂l_SEE, the activity and the force–velocity branch.
 struct QuasiOut<'a> {
@@ -1060,6 +1057,9 @@ struct QuasiOut<'a> {
     branch: &'a mut [Branch],
 }
 
+/// The MTU stage for all MTUs: `(l_CE, l_MTU, l̇_MTU, γ) => (l̇_CE, f_MTU[, ∂f/∂l_CE, k_SEE, a,
+/// branch])`, each MTU on the force–velocity branch `branches` holds it to, if given
+/// ([`ClosedLoop::force_branches`]). Returns the failing MTU's index and message.
 #[allow(clippy::too_many_arguments)]
 fn mtu_stage(
     plant: &Plant,
