@@ -225,6 +225,11 @@ impl SparsePattern {
     pub fn range(&self, k: usize) -> Range<usize> {
         self.start[k]..self.start[k + 1]
     }
+    /// Every MTU's entries in MTU order: [`range`](Self::range) of 0, 1, …, n_MTU − 1.
+    #[inline]
+    pub fn ranges(&self) -> impl Iterator<Item = Range<usize>> + '_ {
+        self.start.windows(2).map(|w| w[0]..w[1])
+    }
     /// MTU k's ∂R/∂θ block.
     #[must_use]
     #[inline]
@@ -240,7 +245,13 @@ impl SparsePattern {
     /// MTU k's spanned DoFs.
     #[must_use]
     pub fn spans(&self, k: usize) -> &[usize] {
-        &self.dof[self.range(k)]
+        self.spans_of(self.range(k))
+    }
+    /// The DoFs of the entries `e` (one MTU's [`range`](Self::range)).
+    #[must_use]
+    #[inline]
+    pub fn spans_of(&self, e: Range<usize>) -> &[usize] {
+        &self.dof[e]
     }
 
     /// An n_MTU × n_θ dense matrix (J^λθ's shape) from values in this pattern. Allocates.
@@ -1020,21 +1031,23 @@ impl Controller {
         let sig = &mut self.sig;
 
         // Transformational Jacobians (18), (27), (25).
-        for k in 0..self.ratio.len() {
-            self.ratio[k] = transformational::length_ratio(
-                cfg.see_ce_ratio,
-                cfg.d_sde[k],
-                inp.df_mtu_dl_ce[k],
-                inp.df_see_dl_see[k],
-                k,
-            )
-            .map_err(|e| match e {
-                ControlError::SingularStiffness { value, .. } => ControlError::SingularStiffness {
-                    mtu: self.layout.mtu_names[k].clone(),
-                    value,
-                },
-                other => other,
-            })?;
+        let m = self.ratio.len();
+        let (d_sde, df, dsee) = (
+            &cfg.d_sde[..m],
+            &inp.df_mtu_dl_ce[..m],
+            &inp.df_see_dl_see[..m],
+        );
+        for (k, ratio) in self.ratio.iter_mut().enumerate() {
+            *ratio = transformational::length_ratio(cfg.see_ce_ratio, d_sde[k], df[k], dsee[k], k)
+                .map_err(|e| match e {
+                    ControlError::SingularStiffness { value, .. } => {
+                        ControlError::SingularStiffness {
+                            mtu: self.layout.mtu_names[k].clone(),
+                            value,
+                        }
+                    }
+                    other => other,
+                })?;
         }
         // u_ref^coc = ζ^u (33) is constant: set in `new`.
         transformational::jacobians(
@@ -1140,19 +1153,33 @@ impl Controller {
 
         // θλ- and θ-controllers (15, 16, 24).
         let st = &self.states;
-        for d in 0..n {
-            let e = inp.theta[d] - sig.theta_des[d];
-            sig.theta_err[d] = e;
-            let ed = inp.theta_dot[d];
-            let (g, z) = (&cfg.theta_lambda, inp.states[st.theta_lambda.start + d]);
-            sig.theta_pid_theta_lambda[d] =
-                pid::output(g.p[d], g.d[d], g.integral_limit[d], e, ed, z);
-            state_dot[st.theta_lambda.start + d] =
-                pid::integral_rate(g.i[d], g.integral_limit[d], e, z);
-            let (g, z) = (&cfg.theta, inp.states[st.theta.start + d]);
-            sig.theta_pid_theta[d] = pid::output(g.p[d], g.d[d], g.integral_limit[d], e, ed, z);
-            state_dot[st.theta.start + d] = pid::integral_rate(g.i[d], g.integral_limit[d], e, z);
+        for ((e, &th), &th_des) in sig.theta_err[..n]
+            .iter_mut()
+            .zip(&inp.theta[..n])
+            .zip(&sig.theta_des[..n])
+        {
+            *e = th - th_des;
         }
+        let (tl, th) = (
+            st.theta_lambda.start..st.theta_lambda.start + n,
+            st.theta.start..st.theta.start + n,
+        );
+        pid::outputs(
+            &cfg.theta_lambda,
+            &sig.theta_err,
+            inp.theta_dot,
+            &inp.states[tl.clone()],
+            &mut sig.theta_pid_theta_lambda[..n],
+            &mut state_dot[tl],
+        );
+        pid::outputs(
+            &cfg.theta,
+            &sig.theta_err,
+            inp.theta_dot,
+            &inp.states[th.clone()],
+            &mut sig.theta_pid_theta[..n],
+            &mut state_dot[th],
+        );
 
         // To the structural layer: λ^θ (21), u^θ (30), u^θλ (23), u_θ^coc (36).
         transformational::lambda_theta_and_u_theta(
@@ -1182,17 +1209,21 @@ impl Controller {
         )?;
 
         // (14) with u clipped to [0, 1].
-        for k in 0..u_out.len() {
-            let s = sig.u_theta_lambda[k] + sig.u_theta[k] + sig.u_ref_coc[k] + sig.u_theta_coc[k];
+        let m = u_out.len();
+        let (u_tl, u_t) = (&sig.u_theta_lambda[..m], &sig.u_theta[..m]);
+        let (u_ref, u_coc) = (&sig.u_ref_coc[..m], &sig.u_theta_coc[..m]);
+        let (u_unclipped, u_sig) = (&mut sig.u_unclipped[..m], &mut sig.u[..m]);
+        for k in 0..m {
+            let s = u_tl[k] + u_t[k] + u_ref[k] + u_coc[k];
             if !s.is_finite() {
                 return Err(ControlError::NonFinite {
                     mtu: self.layout.mtu_names[k].clone(),
                     t: inp.t,
                 });
             }
-            sig.u_unclipped[k] = s;
+            u_unclipped[k] = s;
             let uc = s.clamp(0.0, 1.0);
-            sig.u[k] = uc;
+            u_sig[k] = uc;
             u_out[k] = uc;
         }
         Ok(())

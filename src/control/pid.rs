@@ -101,6 +101,26 @@ pub fn integral_rate(i: f64, limit: f64, e: f64, z: f64) -> f64 {
     }
 }
 
+/// [`output`] and [`integral_rate`] for every DoF of `out`: `out[k]` and `z_dot[k]` from the
+/// gains of DoF k, its error `e[k]`, rate `e_dot[k]` and integral state `z[k]`. The slices are
+/// cut to `out`'s length first, so the loop indexes without bounds checks.
+pub fn outputs(
+    g: &PidGains,
+    e: &[f64],
+    e_dot: &[f64],
+    z: &[f64],
+    out: &mut [f64],
+    z_dot: &mut [f64],
+) {
+    let n = out.len();
+    let (p, d, i, lim) = (&g.p[..n], &g.d[..n], &g.i[..n], &g.integral_limit[..n]);
+    let (e, e_dot, z, z_dot) = (&e[..n], &e_dot[..n], &z[..n], &mut z_dot[..n]);
+    for k in 0..n {
+        out[k] = output(p[k], d[k], lim[k], e[k], e_dot[k], z[k]);
+        z_dot[k] = integral_rate(i[k], lim[k], e[k], z[k]);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -113,5 +133,24 @@ mod tests {
         assert_eq!(integral_rate(2.0, lim, -1.0, -0.5), 0.0);
         assert_eq!(integral_rate(2.0, f64::INFINITY, 1.0, 1e9), 2.0);
         assert_eq!(output(1.0, 0.0, lim, 0.0, 0.0, 0.7), 0.5);
+    }
+
+    #[test]
+    fn outputs_is_the_law_per_dof() {
+        let mut g = PidGains::uniform(3, 1.5, 2.0, 0.1);
+        g.p[1] = -0.4;
+        g.integral_limit[2] = 0.3;
+        let (e, ed, z) = ([0.2, -1.0, 0.5], [3.0, 0.25, -2.0], [0.1, -0.7, 0.3]);
+        let (mut out, mut zd) = ([0.0; 3], [0.0; 3]);
+        outputs(&g, &e, &ed, &z, &mut out, &mut zd);
+        for k in 0..3 {
+            let (p, d, i, l) = (g.p[k], g.d[k], g.i[k], g.integral_limit[k]);
+            assert_eq!(
+                out[k].to_bits(),
+                output(p, d, l, e[k], ed[k], z[k]).to_bits()
+            );
+            assert_eq!(zd[k].to_bits(), integral_rate(i, l, e[k], z[k]).to_bits());
+        }
+        assert_eq!(zd[2], 0.0);
     }
 }

@@ -21,7 +21,10 @@ pub fn lambda_control(
     lambda: &[f64],
     u: &mut [f64],
 ) {
-    for k in 0..u.len() {
+    let n = u.len();
+    let (p_lambda, d_lambda) = (&p_lambda[..n], &d_lambda[..n]);
+    let (l_ce, l_ce_dot, lambda) = (&l_ce[..n], &l_ce_dot[..n], &lambda[..n]);
+    for k in 0..n {
         u[k] = p_lambda[k] * (l_ce[k] - lambda[k]) + d_lambda[k] * l_ce_dot[k];
     }
 }

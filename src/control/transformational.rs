@@ -94,13 +94,16 @@ pub fn jacobians(
     j_ul: &mut [f64],
     j_ut: &mut [f64],
 ) {
-    for k in 0..ratio.len() {
+    let n = ratio.len();
+    let (u, l_ce, j_ul) = (&u[..n], &l_ce[..n], &mut j_ul[..n]);
+    for (k, e) in pattern.ranges().take(n).enumerate() {
         let (g, a) = (ratio[k], -u[k] / l_ce[k]);
         j_ul[k] = a;
-        for e in pattern.range(k) {
-            let jl = g * r[e];
-            j_lt[e] = jl;
-            j_ut[e] = a * jl;
+        let (r, j_lt) = (&r[e.clone()], &mut j_lt[e.clone()]);
+        for ((&r, jl_out), ju_out) in r.iter().zip(j_lt).zip(&mut j_ut[e]) {
+            let jl = g * r;
+            *jl_out = jl;
+            *ju_out = a * jl;
         }
     }
 }
@@ -118,12 +121,14 @@ pub fn lambda_theta_and_u_theta(
     lambda: &mut [f64],
     u_theta: &mut [f64],
 ) {
-    for k in 0..lambda.len() {
+    let n = lambda.len();
+    let (l_ce, u_theta) = (&l_ce[..n], &mut u_theta[..n]);
+    for (k, e) in pattern.ranges().take(n).enumerate() {
         let (mut sl, mut su) = (0.0, 0.0);
-        for e in pattern.range(k) {
-            let d = pattern.dof(e);
-            sl += j_lt[e] * theta_pid_theta_lambda[d];
-            su += j_ut[e] * theta_pid_theta[d];
+        let (j_lt, j_ut) = (&j_lt[e.clone()], &j_ut[e.clone()]);
+        for ((&jl, &ju), &d) in j_lt.iter().zip(j_ut).zip(pattern.spans_of(e)) {
+            sl += jl * theta_pid_theta_lambda[d];
+            su += ju * theta_pid_theta[d];
         }
         lambda[k] = l_ce[k] - sl;
         u_theta[k] = -su;

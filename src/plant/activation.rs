@@ -87,6 +87,30 @@ impl ActivationParams {
     #[must_use]
     #[inline(always)]
     pub(crate) fn activity_inv(&self, gamma: f64, l_ce: f64, inv_l_ce_opt: f64) -> Activity {
+        self.activity_pow(self.powers(), gamma, l_ce, inv_l_ce_opt)
+    }
+
+    /// ν and ν − 1 as [`Power`]s, for [`activity_pow`](Self::activity_pow) over many MTUs.
+    #[must_use]
+    #[inline]
+    pub(crate) fn powers(&self) -> ActivationPowers {
+        ActivationPowers {
+            nu: Power::new(self.nu),
+            nu_minus_1: Power::new(self.nu - 1.0),
+        }
+    }
+
+    /// [`activity_inv`](Self::activity_inv) with ν's powers resolved by the caller (once for
+    /// all MTUs); bit for bit the same result.
+    #[must_use]
+    #[inline(always)]
+    pub(crate) fn activity_pow(
+        &self,
+        pw: ActivationPowers,
+        gamma: f64,
+        l_ce: f64,
+        inv_l_ce_opt: f64,
+    ) -> Activity {
         let gamma = gamma.max(0.0);
         let varpi = self.varpi_opt * l_ce * inv_l_ce_opt;
         let gv = gamma * varpi;
@@ -94,14 +118,14 @@ impl ActivationParams {
         let (theta, dtheta_dl, dtheta_dgamma) = if gv > 0.0 {
             // With g = (γ ϖ)^(ν−1): ϑ = g γ ϖ, ∂ϑ/∂l_CE = ν ϑ/l_CE = ν g γ ϖ_opt/l_CEopt and
             // ∂ϑ/∂γ = ν ϑ/γ = ν g ϖ, without a division.
-            let g = pow_real(gv, nu - 1.0);
+            let g = pw.nu_minus_1.of(gv);
             (
                 g * gv,
                 nu * g * gamma * self.varpi_opt * inv_l_ce_opt,
                 nu * g * varpi,
             )
         } else {
-            let theta = pow_real(gv, nu);
+            let theta = pw.nu.of(gv);
             let dtheta_dgamma = if gamma > 0.0 {
                 nu * theta / gamma
             } else if nu > 1.0 {
@@ -150,21 +174,68 @@ impl ActivationParams {
     }
 }
 
-/// x^ν for x ≥ 0, through multiplications and one square root when 2ν is a small
-/// non-negative integer (the exponents ν − 1 = 0.5, 1.5 and 2 the force laws and the
-/// activation of the default parameters evaluate), otherwise `powf`. The MTU and activation
-/// laws are evaluated 36 times per right-hand side; this removes their four `powf` calls in the
-/// default model.
-#[inline]
-pub(crate) fn pow_real(x: f64, nu: f64) -> f64 {
-    let twice = nu * 2.0;
-    // Truncation towards zero; the comparison rejects non-integers, NaN and out-of-range.
-    let k = twice as i32;
-    if f64::from(k) == twice && (0..=16).contains(&k) {
-        let int = powi_by_squaring(x, k / 2);
-        if k % 2 == 0 { int } else { int * x.sqrt() }
-    } else {
-        x.powf(nu)
+/// The activation's exponents ν and ν − 1 of (57), resolved once ([`ActivationParams::powers`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ActivationPowers {
+    nu: Power,
+    nu_minus_1: Power,
+}
+
+/// An exponent ν, for x^ν with x ≥ 0, with its kind resolved once and kept with the parameters
+/// it belongs to: through multiplications and one square root when 2ν is a small non-negative
+/// integer (the exponents ν − 1 = 0.5, 1.5 and 2 the force laws and the activation of the
+/// default parameters evaluate), otherwise `powf`. The MTU and activation laws are evaluated 36
+/// times per right-hand side; this removes their four `powf` calls in the default model, and
+/// the classification from every evaluation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Power {
+    /// ν = 1.
+    One,
+    /// ν = 2.
+    Square,
+    /// ν = 3/2.
+    OneAndHalf,
+    /// ν = n, another whole number (x^n by squaring).
+    Whole(u32),
+    /// ν = n + 1/2, another half-whole number (x^n √x).
+    Half(u32),
+    /// Any other ν (`powf`).
+    Real(f64),
+}
+
+impl Power {
+    /// The kind of ν: whole or half-whole for 0 ≤ 2ν ≤ 16, otherwise real.
+    #[must_use]
+    pub(crate) fn new(nu: f64) -> Self {
+        let twice = nu * 2.0;
+        // Truncation towards zero; the comparison rejects non-integers, NaN and out-of-range.
+        let k = twice as i32;
+        if f64::from(k) == twice && (0..=16).contains(&k) {
+            match k.unsigned_abs() {
+                2 => Self::One,
+                4 => Self::Square,
+                3 => Self::OneAndHalf,
+                k if k % 2 == 0 => Self::Whole(k / 2),
+                k => Self::Half(k / 2),
+            }
+        } else {
+            Self::Real(nu)
+        }
+    }
+
+    /// x^ν for x ≥ 0: the products of squaring (for n = 1 and 2 its own results 1·x and
+    /// 1·(x·x), without its loop) and, for a half-whole ν, one √x.
+    #[must_use]
+    #[inline(always)]
+    pub(crate) fn of(self, x: f64) -> f64 {
+        match self {
+            Self::One => x,
+            Self::Square => x * x,
+            Self::OneAndHalf => x * x.sqrt(),
+            Self::Whole(n) => powi_by_squaring(x, n),
+            Self::Half(n) => powi_by_squaring(x, n) * x.sqrt(),
+            Self::Real(nu) => x.powf(nu),
+        }
     }
 }
 
@@ -172,8 +243,7 @@ pub(crate) fn pow_real(x: f64, nu: f64) -> f64 {
 /// runtime routine `f64::powi` calls for a non-constant exponent (compiler-builtins'
 /// `__powidf2`), so bit for bit its result, but inlined instead of a call per use.
 #[inline]
-fn powi_by_squaring(mut x: f64, n: i32) -> f64 {
-    let mut n = n.unsigned_abs();
+fn powi_by_squaring(mut x: f64, mut n: u32) -> f64 {
     let mut r = 1.0;
     loop {
         if n & 1 != 0 {
@@ -229,18 +299,49 @@ mod tests {
     fn powi_by_squaring_is_powi_bit_for_bit() {
         for n in 0..=8 {
             for &x in &[0.0_f64, 1e-8, 0.3, 1.0, 1.1, 2.7, 40.0, 0.123_456_789] {
-                // black_box keeps the exponent a runtime value, as in pow_real.
+                // black_box keeps the exponent a runtime value, as in `Power::of`.
                 let want = x.powi(std::hint::black_box(n));
-                assert_eq!(powi_by_squaring(x, n).to_bits(), want.to_bits(), "{x}^{n}");
+                assert_eq!(
+                    powi_by_squaring(x, n.unsigned_abs()).to_bits(),
+                    want.to_bits(),
+                    "{x}^{n}"
+                );
             }
         }
     }
 
     #[test]
-    fn pow_real_matches_powf() {
+    fn each_power_kind_is_squaring_and_one_root_bit_for_bit() {
+        let xs = [0.0_f64, 1e-8, 0.3, 1.0, 1.1, 2.7, 40.0, 0.123_456_789];
+        for twice in 0..=16_u32 {
+            let nu = f64::from(twice) / 2.0;
+            let p = Power::new(nu);
+            let n = twice / 2;
+            let want_kind = match twice {
+                2 => Power::One,
+                4 => Power::Square,
+                3 => Power::OneAndHalf,
+                k if k % 2 == 0 => Power::Whole(n),
+                _ => Power::Half(n),
+            };
+            assert_eq!(p, want_kind, "ν = {nu}");
+            for &x in &xs {
+                // black_box keeps the exponent a runtime value, as a parameter is.
+                let int = x.powi(std::hint::black_box(n as i32));
+                let want = if twice % 2 == 0 { int } else { int * x.sqrt() };
+                assert_eq!(p.of(x).to_bits(), want.to_bits(), "{x}^{nu}");
+            }
+        }
+        assert_eq!(Power::new(2.9), Power::Real(2.9));
+        assert_eq!(Power::new(-1.0), Power::Real(-1.0));
+        assert_eq!(Power::new(8.5), Power::Real(8.5));
+    }
+
+    #[test]
+    fn power_of_matches_powf() {
         for &nu in &[0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 7.5, 8.0, 2.9, 0.3, 9.0] {
             for &x in &[0.0, 1e-8, 0.3, 1.0, 2.7, 40.0] {
-                let (a, b) = (pow_real(x, nu), f64::powf(x, nu));
+                let (a, b) = (Power::new(nu).of(x), f64::powf(x, nu));
                 assert!(
                     (a - b).abs() <= 4.0 * f64::EPSILON * b.abs(),
                     "{x}^{nu}: {a} vs {b}"

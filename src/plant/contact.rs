@@ -139,7 +139,8 @@ pub fn torsion_angle(r: &Matrix3<f64>) -> f64 {
 /// Wraps an angle difference to (−π, π].
 fn wrap(a: f64) -> f64 {
     let two_pi = std::f64::consts::TAU;
-    let mut x = a % two_pi;
+    // fmod returns |a| < 2π unchanged (exactly); the call is skipped then.
+    let mut x = if a.abs() < two_pi { a } else { a % two_pi };
     if x > std::f64::consts::PI {
         x -= two_pi;
     } else if x <= -std::f64::consts::PI {

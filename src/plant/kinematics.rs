@@ -55,10 +55,13 @@ pub fn forward_kinematics_velocity(
 /// The velocity pass after [`position_pass`]: `(data.s, q̇) => data.v`; `qd` has been checked.
 #[inline]
 pub(crate) fn velocity_pass(skel: &Skeleton, data: &mut Data, qd: &[f64]) {
-    for (i, j) in skel.joints().iter().enumerate() {
-        let vj = data.s[i] * qd[i];
-        data.v[i] = match j.parent {
-            Some(p) => data.v[p] + vj,
+    let joints = skel.joints();
+    let n = joints.len();
+    let (s, v, qd) = (&data.s[..n], &mut data.v[..n], &qd[..n]);
+    for (i, j) in joints.iter().enumerate() {
+        let vj = s[i] * qd[i];
+        v[i] = match j.parent {
+            Some(p) => v[p] + vj,
             None => vj,
         };
     }
@@ -67,12 +70,16 @@ pub(crate) fn velocity_pass(skel: &Skeleton, data: &mut Data, qd: &[f64]) {
 /// The position pass shared by all algorithms; `q` has been checked.
 #[inline]
 pub(crate) fn position_pass(skel: &Skeleton, data: &mut Data, q: &[f64]) {
-    for (i, j) in skel.joints().iter().enumerate() {
-        let (li, oi) = j.world_pose(j.parent.map(|p| &data.o_m_i[p]), q[i]);
-        data.li_m_i[i] = li;
-        data.o_m_i[i] = oi;
-        data.s[i] = j.subspace_world(&oi);
-        data.o_inertia[i] = if j.inertia.is_massless() {
+    let joints = skel.joints();
+    let n = joints.len();
+    let (li_m_i, o_m_i) = (&mut data.li_m_i[..n], &mut data.o_m_i[..n]);
+    let (s, o_inertia, q) = (&mut data.s[..n], &mut data.o_inertia[..n], &q[..n]);
+    for (i, j) in joints.iter().enumerate() {
+        let (li, oi) = j.world_pose(j.parent.map(|p| &o_m_i[p]), q[i]);
+        li_m_i[i] = li;
+        o_m_i[i] = oi;
+        s[i] = j.subspace_world(&oi);
+        o_inertia[i] = if j.inertia.is_massless() {
             Inertia::ZERO
         } else {
             j.inertia.transformed(&oi)

@@ -109,7 +109,7 @@ mod parameters;
 pub use equilibrium::l_see0_for_length;
 pub use parameters::{InvalidParameter, MuscleParameterSet, SdeHill};
 
-use crate::plant::activation::{ActivationParams, Activity, pow_real};
+use crate::plant::activation::{ActivationParams, ActivationPowers, Activity, Power};
 
 /// An MTU that cannot be evaluated at the given state, or a quantity that does not exist there.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
@@ -210,6 +210,9 @@ pub struct MtuParams {
     k_pee: f64,
     l_see_nll: f64,
     nu_see: f64,
+    /// ν_SEE − 1 and ν_PEE − 1, the exponents of (53, 54) and (51, 52) after a factor Δl.
+    see_power: Power,
+    pee_power: Power,
     k_see_nl: f64,
     k_see_l: f64,
     delta_f_see0: f64,
@@ -229,6 +232,8 @@ pub struct MtuParams {
 struct IsometricLimb {
     inv_dw: f64,
     nu: f64,
+    /// ν − 1, the exponent of (49, 50) after a factor x.
+    power: Power,
     /// −ν sign(y)/(ΔW L): ∂F_isom/∂l_CE = this · F_isom · (|y|/ΔW)^(ν−1).
     df_factor: f64,
 }
@@ -440,6 +445,8 @@ impl MtuParams {
             k_pee,
             l_see_nll: (1.0 + set.delta_u_see_nll) * l_see0,
             nu_see,
+            see_power: Power::new(nu_see - 1.0),
+            pee_power: Power::new(set.nu_pee - 1.0),
             k_see_nl: delta_f_see0 / (set.delta_u_see_nll * l_see0).powf(nu_see),
             k_see_l: delta_f_see0 / (set.delta_u_see_l * l_see0),
             delta_f_see0,
@@ -450,11 +457,13 @@ impl MtuParams {
             isom_asc: IsometricLimb {
                 inv_dw: 1.0 / set.delta_w_asc,
                 nu: set.nu_asc,
+                power: Power::new(set.nu_asc - 1.0),
                 df_factor: set.nu_asc / (set.delta_w_asc * l_ce_opt),
             },
             isom_des: IsometricLimb {
                 inv_dw: 1.0 / set.delta_w_des,
                 nu: set.nu_des,
+                power: Power::new(set.nu_des - 1.0),
                 df_factor: -set.nu_des / (set.delta_w_des * l_ce_opt),
             },
         })
@@ -537,7 +546,7 @@ impl MtuParams {
         if x == 0.0 {
             return (1.0, 0.0);
         }
-        let x_nu1 = pow_real(x, limb.nu - 1.0);
+        let x_nu1 = limb.power.of(x);
         let f = (-(x_nu1 * x)).exp();
         (f, limb.df_factor * f * x_nu1)
     }
@@ -549,7 +558,7 @@ impl MtuParams {
         let dl = l_ce - self.l_pee0;
         if dl > 0.0 {
             // K_PEE Δl^(ν−1) gives both (51) and (52) without a division.
-            let k = self.k_pee * pow_real(dl, self.set.nu_pee - 1.0);
+            let k = self.k_pee * self.pee_power.of(dl);
             (k * dl, self.set.nu_pee * k)
         } else {
             (0.0, 0.0)
@@ -568,7 +577,7 @@ impl MtuParams {
         } else if l_see > self.l_see0 {
             let dl = l_see - self.l_see0;
             // K_SEEnl Δl^(ν−1) gives both (53) and (54) without a division.
-            let k = self.k_see_nl * pow_real(dl, self.nu_see - 1.0);
+            let k = self.k_see_nl * self.see_power.of(dl);
             (k * dl, self.nu_see * k)
         } else {
             (0.0, 0.0)
@@ -642,7 +651,7 @@ impl MtuParams {
     ///
     /// # Errors
     /// l_CE ≤ 0, non-finite input, a ∉ [0, 1], l_CE > l_MTU.
-    #[inline]
+    #[inline(always)]
     pub fn elements(&self, l_ce: f64, l_mtu: f64, a: f64) -> Result<ElementForces, MtuError> {
         self.check_state(l_ce, l_mtu, a)?;
         let (f_isom, df_isom_dl_ce) = self.isometric(l_ce);
@@ -911,6 +920,23 @@ impl MtuParams {
         gamma: f64,
         forced: Option<Branch>,
     ) -> Result<MtuEval, MtuError> {
+        self.evaluate_pow(act, act.powers(), l_ce, l_mtu, l_mtu_dot, gamma, forced)
+    }
+
+    /// [`evaluate_on`](Self::evaluate_on) with the activation's powers resolved once by a
+    /// caller that evaluates many MTUs; bit for bit the same result.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub(crate) fn evaluate_pow(
+        &self,
+        act: &ActivationParams,
+        pw: ActivationPowers,
+        l_ce: f64,
+        l_mtu: f64,
+        l_mtu_dot: f64,
+        gamma: f64,
+        forced: Option<Branch>,
+    ) -> Result<MtuEval, MtuError> {
         if !(l_ce > 0.0) {
             return Err(MtuError::NonPositiveCeLength { l_ce });
         }
@@ -920,7 +946,7 @@ impl MtuParams {
                 value: gamma,
             });
         }
-        let activity = act.activity_inv(gamma, l_ce, self.inv_l_ce_opt);
+        let activity = act.activity_pow(pw, gamma, l_ce, self.inv_l_ce_opt);
         let e = self.elements(l_ce, l_mtu, activity.a)?;
         let contraction = self.contraction_on(&e, l_ce, l_mtu, l_mtu_dot, activity.a, forced)?;
         let quasi_static = self.quasi_static(&e, activity.a, activity.da_dl_ce);

@@ -328,11 +328,14 @@ impl Routing {
             data.points_world[i] =
                 frames.body_rotation[p.body] * p.local + frames.body_origin[p.body];
         }
-        for (m, &(s0, s1)) in self.mtu_segments.iter().enumerate() {
-            let d0 = self.mtu_dofs[m].0;
+        let n = self.mtu_segments.len();
+        let (mtu_segments, mtu_dofs) = (&self.mtu_segments[..n], &self.mtu_dofs[..n]);
+        let l_mtu = &mut data.l_mtu[..n];
+        for m in 0..n {
+            let (s0, s1) = mtu_segments[m];
+            let d0 = mtu_dofs[m].0;
             let mut l = 0.0;
-            for si in s0..s1 {
-                let seg = self.segments[si];
+            for (si, &seg) in (s0..s1).zip(&self.segments[s0..s1]) {
                 if seg.rigid {
                     l += seg.fixed_len;
                     continue;
@@ -358,7 +361,7 @@ impl Routing {
                     *slot = if t.first { 0.0 + r } else { *slot + r };
                 }
             }
-            data.l_mtu[m] = l;
+            l_mtu[m] = l;
         }
     }
 
@@ -393,9 +396,9 @@ impl Routing {
     /// Length rates as l̇_MTU = R·q̇ (needs [`Routing::evaluate`] first). Equal to
     /// [`Routing::rates`] for revolute paths; cheaper, as R is already known.
     pub fn rates_from_moment_arms(&self, qd: &[f64], data: &mut RoutingData) {
-        for m in 0..self.n_mtu() {
-            let (d0, d1) = self.mtu_dofs[m];
-            data.ld_mtu[m] = (d0..d1).map(|k| data.r_vals[k] * qd[self.dofs[k]]).sum();
+        for (ld, &(d0, d1)) in data.ld_mtu.iter_mut().zip(&self.mtu_dofs) {
+            let (r, dofs) = (&data.r_vals[d0..d1], &self.dofs[d0..d1]);
+            *ld = r.iter().zip(dofs).map(|(r, &d)| r * qd[d]).sum();
         }
     }
 
@@ -468,9 +471,9 @@ impl Routing {
 
     /// Adds the MTU generalised forces τ_MTU = −Rᵀ·f_MTU (9) to `tau` (length n_q).
     pub fn add_generalised_forces(&self, data: &RoutingData, f_mtu: &[f64], tau: &mut [f64]) {
-        for (m, &f) in f_mtu.iter().enumerate() {
-            for k in self.r_range(m) {
-                tau[self.dofs[k]] -= data.r_vals[k] * f;
+        for (&f, &(d0, d1)) in f_mtu.iter().zip(&self.mtu_dofs) {
+            for (r, &d) in data.r_vals[d0..d1].iter().zip(&self.dofs[d0..d1]) {
+                tau[d] -= r * f;
             }
         }
     }

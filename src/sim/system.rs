@@ -1072,12 +1072,18 @@ fn mtu_stage(
     branches: Option<&[Branch]>,
 ) -> Result<(), (usize, String)> {
     let act = &plant.muscles.activation;
-    let r = &data.routing;
-    for (k, m) in plant.muscles.mtus.iter().enumerate() {
+    let pw = act.powers();
+    let mtus = &plant.muscles.mtus[..];
+    let n = mtus.len();
+    let (l_ce, gamma) = (&l_ce[..n], &gamma[..n]);
+    let (l_mtu, ld_mtu) = (&data.routing.l_mtu[..n], &data.routing.ld_mtu[..n]);
+    let (l_ce_dot, f_mtu) = (&mut l_ce_dot[..n], &mut f_mtu[..n]);
+    let branches = branches.map(|b| &b[..n]);
+    for (k, m) in mtus.iter().enumerate() {
         let forced = branches.map(|b| b[k]);
         let e = m
             .params
-            .evaluate_on(act, l_ce[k], r.l_mtu[k], r.ld_mtu[k], gamma[k], forced)
+            .evaluate_pow(act, pw, l_ce[k], l_mtu[k], ld_mtu[k], gamma[k], forced)
             .map_err(|e| (k, e.to_string()))?;
         l_ce_dot[k] = e.contraction.l_ce_dot;
         f_mtu[k] = e.contraction.f_mtu;

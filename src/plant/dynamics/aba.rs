@@ -58,7 +58,8 @@ pub fn aba_at<'a>(
     Ok(passes(skel, data, qd, tau, fext))
 }
 
-/// The three ABA passes after the kinematics; the slices have been checked.
+/// The three ABA passes after the kinematics; the slices have been checked. Every per-joint
+/// array is cut to n = nv first, so that the loops over 0..n index without bounds checks.
 fn passes<'a>(
     skel: &Skeleton,
     data: &'a mut Data,
@@ -67,67 +68,90 @@ fn passes<'a>(
     fext: Option<&[Force]>,
 ) -> &'a DVector<f64> {
     let n = skel.nv();
+    let joints = &skel.joints()[..n];
+    let (qd, tau) = (&qd[..n], &tau[..n]);
+    let Data {
+        s,
+        v,
+        a: acc,
+        c,
+        f,
+        o_inertia,
+        ia,
+        u_aba,
+        d_aba,
+        inv_d_aba,
+        uu_aba,
+        ddq,
+        ..
+    } = data;
+    let (s, v, o_inertia) = (&s[..n], &v[..n], &o_inertia[..n]);
+    let (acc, c, f, ia) = (&mut acc[..n], &mut c[..n], &mut f[..n], &mut ia[..n]);
+    let (u_aba, d_aba) = (&mut u_aba[..n], &mut d_aba[..n]);
+    let (inv_d_aba, uu_aba) = (&mut inv_d_aba[..n], &mut uu_aba[..n]);
+    let fext = fext.map(|fe| &fe[..n]);
     // Pass 1: velocity-product accelerations, rigid inertias and bias forces.
     for i in 0..n {
-        let vj = data.s[i] * qd[i];
-        let v = data.v[i];
-        data.c[i] = v.cross_motion(&vj);
-        let inertia = &data.o_inertia[i];
+        let vj = s[i] * qd[i];
+        let vi = v[i];
+        c[i] = vi.cross_motion(&vj);
+        let inertia = &o_inertia[i];
         if inertia.is_massless() {
-            data.ia[i] = ArticulatedInertia::default();
-            data.f[i] = Force::ZERO;
+            ia[i] = ArticulatedInertia::default();
+            f[i] = Force::ZERO;
         } else {
-            data.ia[i] = ArticulatedInertia::from_inertia(inertia);
-            data.f[i] = v.cross_force(&inertia.mul_motion(&v));
+            ia[i] = ArticulatedInertia::from_inertia(inertia);
+            f[i] = vi.cross_force(&inertia.mul_motion(&vi));
         }
         if let Some(fe) = fext {
-            data.f[i] -= fe[i];
+            f[i] -= fe[i];
         }
     }
     // Pass 2: articulated inertias and bias forces, leaves to root.
     for i in (0..n).rev() {
-        let s = data.s[i].to_vector();
-        let u = data.ia[i].0 * s;
-        let d = s.dot(&u);
+        let si = s[i].to_vector();
+        let u = ia[i].0 * si;
+        let d = si.dot(&u);
         // One reciprocal of D per joint, for u/D here and q̈ in pass 3.
         let inv_d = 1.0 / d;
-        let uu = tau[i] - data.s[i].dot(&data.f[i]);
-        data.u_aba[i] = u;
-        data.d_aba[i] = d;
-        data.inv_d_aba[i] = inv_d;
-        data.uu_aba[i] = uu;
-        if let Some(p) = skel.joint(i).parent {
+        let uu = tau[i] - s[i].dot(&f[i]);
+        u_aba[i] = u;
+        d_aba[i] = d;
+        inv_d_aba[i] = inv_d;
+        uu_aba[i] = uu;
+        if let Some(p) = joints[i].parent {
             // Iᴬ_i − u uᵀ/d, its product with c_i and its sum into the parent in one sweep over
             // the columns, without a temporary matrix: the same products and sums, in the same
             // order, as `sub_rank_one`, `mul_motion` and `+=` on a copy.
             let ui = u * inv_d;
-            let c = data.c[i].to_vector();
-            let (head, tail) = data.ia.split_at_mut(i);
+            let ci = c[i].to_vector();
+            let (head, tail) = ia.split_at_mut(i);
             let (ia_i, ia_p) = (&tail[0].0, &mut head[p].0);
             let mut y = Vector6::zeros();
             for col in 0..6 {
-                let (uc, cc) = (u[col], c[col]);
+                let (uc, cc) = (u[col], ci[col]);
                 for r in 0..6 {
                     let x = ia_i[(r, col)] - ui[r] * uc;
                     ia_p[(r, col)] += x;
                     y[r] = if col == 0 { x * cc } else { y[r] + x * cc };
                 }
             }
-            let pa = data.f[i] + Force::from_vector(&y) + Force::from_vector(&(ui * uu));
-            data.f[p] += pa;
+            let pa = f[i] + Force::from_vector(&y) + Force::from_vector(&(ui * uu));
+            f[p] += pa;
         }
     }
     // Pass 3: accelerations, root to leaves.
     let a0 = Motion::new(nalgebra::Vector3::zeros(), -skel.gravity());
-    for (i, j) in skel.joints().iter().enumerate() {
+    let ddq_s = &mut ddq.as_mut_slice()[..n];
+    for (i, j) in joints.iter().enumerate() {
         let ap = match j.parent {
-            Some(p) => data.a[p],
+            Some(p) => acc[p],
             None => a0,
         };
-        let a = ap + data.c[i];
-        let qdd = (data.uu_aba[i] - data.u_aba[i].dot(&a.to_vector())) * data.inv_d_aba[i];
-        data.ddq[i] = qdd;
-        data.a[i] = a + data.s[i] * qdd;
+        let ai = ap + c[i];
+        let qdd = (uu_aba[i] - u_aba[i].dot(&ai.to_vector())) * inv_d_aba[i];
+        ddq_s[i] = qdd;
+        acc[i] = ai + s[i] * qdd;
     }
-    &data.ddq
+    ddq
 }
