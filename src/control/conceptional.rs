@@ -39,26 +39,24 @@ use super::SparsePattern;
 /// Marks a DoF that is not in the block (see [`joint_stiffness`]).
 pub const NOT_IN_BLOCK: usize = usize::MAX;
 
-/// The joint stiffness K_θ = ∂τ_MTU/∂θ \[N m/rad\] restricted to a block of DoFs, (86), or (85)
-/// when `dr` is given.
-///
-/// `block\[dof\]` is the DoF's row/column in the block or [`NOT_IN_BLOCK`]; `k` is the
-/// `n × n` block, row-major. `r` and `j_lt` are R and J^λθ in `pattern`'s order, `df` the
-/// per-MTU ∂f_MTU/∂l_CE [N/m], `f` the MTU forces \[N\] and `dr` the per-MTU blocks
-/// ∂R_{·k}/∂θ (the Hessian of l_MTU,k over its spanned DoFs, row-major, [`SparsePattern::dr_range`]).
-#[allow(clippy::too_many_arguments)]
-pub fn joint_stiffness(
-    pattern: &SparsePattern,
-    block: &[usize],
-    n: usize,
-    r: &[f64],
-    df: &[f64],
-    j_lt: &[f64],
-    f: &[f64],
-    dr: Option<&[f64]>,
-    k: &mut [f64],
-) {
-    k[..n * n].fill(0.0);
+/// One term of K_θ's block: entries `a` and `b` of MTU `m` (their DoFs both in the block) add
+/// −R_a ∂f_m/∂l_CE J^λθ_b (and −f_m ∂R_a/∂θ_b) at `at` = row · n + column of the block.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StiffnessTerm {
+    m: usize,
+    a: usize,
+    b: usize,
+    /// The index of ∂R_a/∂θ_b in the ∂R/∂θ blocks.
+    dr: usize,
+    at: usize,
+}
+
+/// The terms of K_θ's `n × n` block, in the order MTU, entry a, entry b: the pairs of an MTU's
+/// entries whose DoFs are both in the block. `block\[dof\]` is the DoF's row/column in the block
+/// or [`NOT_IN_BLOCK`].
+#[must_use]
+pub fn stiffness_terms(pattern: &SparsePattern, block: &[usize], n: usize) -> Vec<StiffnessTerm> {
+    let mut terms = Vec::new();
     for m in 0..pattern.n_mtu() {
         let range = pattern.range(m);
         let nm = range.len();
@@ -68,19 +66,49 @@ pub fn joint_stiffness(
             if i == NOT_IN_BLOCK {
                 continue;
             }
-            let ri = r[e0 + a] * df[m];
             for b in 0..nm {
                 let j = block[pattern.dof(e0 + b)];
                 if j == NOT_IN_BLOCK {
                     continue;
                 }
-                let mut v = -ri * j_lt[e0 + b];
-                if let Some(dr) = dr {
-                    v -= f[m] * dr[pattern.dr_range(m).start + a * nm + b];
-                }
-                k[i * n + j] += v;
+                terms.push(StiffnessTerm {
+                    m,
+                    a: e0 + a,
+                    b: e0 + b,
+                    dr: pattern.dr_range(m).start + a * nm + b,
+                    at: i * n + j,
+                });
             }
         }
+    }
+    terms
+}
+
+/// The joint stiffness K_θ = ∂τ_MTU/∂θ \[N m/rad\] restricted to a block of DoFs, (86), or (85)
+/// when `dr` is given, from its [`stiffness_terms`].
+///
+/// `k` is the `n × n` block, row-major. `r` and `j_lt` are R and J^λθ in the pattern's order,
+/// `df` the per-MTU ∂f_MTU/∂l_CE [N/m], `f` the MTU forces \[N\] and `dr` the per-MTU blocks
+/// ∂R_{·k}/∂θ (the Hessian of l_MTU,k over its spanned DoFs, row-major, [`SparsePattern::dr_range`]).
+#[allow(clippy::too_many_arguments)]
+pub fn joint_stiffness(
+    terms: &[StiffnessTerm],
+    n: usize,
+    r: &[f64],
+    df: &[f64],
+    j_lt: &[f64],
+    f: &[f64],
+    dr: Option<&[f64]>,
+    k: &mut [f64],
+) {
+    k[..n * n].fill(0.0);
+    for t in terms {
+        let ri = r[t.a] * df[t.m];
+        let mut v = -ri * j_lt[t.b];
+        if let Some(dr) = dr {
+            v -= f[t.m] * dr[t.dr];
+        }
+        k[t.at] += v;
     }
 }
 

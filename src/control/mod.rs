@@ -167,6 +167,8 @@ pub struct SparsePattern {
     n_dof: usize,
     start: Vec<usize>,
     dof: Vec<usize>,
+    /// The MTU of each entry (entries are grouped by MTU, in MTU order).
+    mtu: Vec<usize>,
     dr_start: Vec<usize>,
 }
 
@@ -179,6 +181,7 @@ impl SparsePattern {
         let mut start = vec![0];
         let mut dr_start = vec![0];
         let mut dof = Vec::new();
+        let mut mtu = Vec::new();
         for (k, s) in spans.iter().enumerate() {
             for (i, &d) in s.iter().enumerate() {
                 if d >= n_dof || s[..i].contains(&d) {
@@ -188,6 +191,7 @@ impl SparsePattern {
                 }
             }
             dof.extend_from_slice(s);
+            mtu.resize(dof.len(), k);
             start.push(dof.len());
             dr_start.push(dr_start[k] + s.len() * s.len());
         }
@@ -195,6 +199,7 @@ impl SparsePattern {
             n_dof,
             start,
             dof,
+            mtu,
             dr_start,
         })
     }
@@ -241,6 +246,11 @@ impl SparsePattern {
     #[inline]
     pub fn dof(&self, e: usize) -> usize {
         self.dof[e]
+    }
+    /// Every entry's (MTU, DoF), in entry order (grouped by MTU, in MTU order).
+    #[inline]
+    pub fn entries(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.mtu.iter().copied().zip(self.dof.iter().copied())
     }
     /// MTU k's spanned DoFs.
     #[must_use]
@@ -725,7 +735,8 @@ pub struct Controller {
     concept_out: Vec<Vec<f64>>,
     owner: Vec<Owner>,
     torque_dofs: Vec<usize>,
-    block: Vec<usize>,
+    /// K_θ's block as terms over MTU entries ([`conceptional::stiffness_terms`]).
+    stiffness_terms: Vec<conceptional::StiffnessTerm>,
     /// Per torque-controlled DoF, its filter state index, or `NOT_IN_BLOCK`.
     filter_of: Vec<usize>,
     states: StateLayout,
@@ -860,7 +871,9 @@ impl Controller {
                 <= 1
         });
         let nnz = pattern.nnz();
+        let stiffness_terms = conceptional::stiffness_terms(&pattern, &block, c);
         Ok(Self {
+            stiffness_terms,
             layout: layout.clone(),
             pattern,
             cfg: config.clone(),
@@ -868,7 +881,6 @@ impl Controller {
             concept_out,
             owner,
             torque_dofs,
-            block,
             filter_of,
             states,
             cocon,
@@ -1114,8 +1126,7 @@ impl Controller {
                 ),
             };
             conceptional::joint_stiffness(
-                pat,
-                &self.block,
+                &self.stiffness_terms,
                 c,
                 inp.moment_arms,
                 inp.df_mtu_dl_ce,

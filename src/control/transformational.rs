@@ -96,15 +96,16 @@ pub fn jacobians(
 ) {
     let n = ratio.len();
     let (u, l_ce, j_ul) = (&u[..n], &l_ce[..n], &mut j_ul[..n]);
-    for (k, e) in pattern.ranges().take(n).enumerate() {
-        let (g, a) = (ratio[k], -u[k] / l_ce[k]);
-        j_ul[k] = a;
-        let (r, j_lt) = (&r[e.clone()], &mut j_lt[e.clone()]);
-        for ((&r, jl_out), ju_out) in r.iter().zip(j_lt).zip(&mut j_ut[e]) {
-            let jl = g * r;
-            *jl_out = jl;
-            *ju_out = a * jl;
-        }
+    for ((a, &u), &l) in j_ul.iter_mut().zip(u).zip(l_ce) {
+        *a = -u / l;
+    }
+    // Entry by entry: the same products as MTU by MTU over each one's entries.
+    let nnz = pattern.nnz();
+    let (r, j_lt, j_ut) = (&r[..nnz], &mut j_lt[..nnz], &mut j_ut[..nnz]);
+    for (e, (k, _)) in pattern.entries().enumerate() {
+        let jl = ratio[k] * r[e];
+        j_lt[e] = jl;
+        j_ut[e] = j_ul[k] * jl;
     }
 }
 
@@ -122,16 +123,20 @@ pub fn lambda_theta_and_u_theta(
     u_theta: &mut [f64],
 ) {
     let n = lambda.len();
-    let (l_ce, u_theta) = (&l_ce[..n], &mut u_theta[..n]);
-    for (k, e) in pattern.ranges().take(n).enumerate() {
-        let (mut sl, mut su) = (0.0, 0.0);
-        let (j_lt, j_ut) = (&j_lt[e.clone()], &j_ut[e.clone()]);
-        for ((&jl, &ju), &d) in j_lt.iter().zip(j_ut).zip(pattern.spans_of(e)) {
-            sl += jl * theta_pid_theta_lambda[d];
-            su += ju * theta_pid_theta[d];
-        }
-        lambda[k] = l_ce[k] - sl;
-        u_theta[k] = -su;
+    let (l_ce, lambda, u_theta) = (&l_ce[..n], &mut lambda[..n], &mut u_theta[..n]);
+    // The sums over each MTU's entries, entry by entry (an MTU's entries are contiguous and in
+    // order, so every sum adds the same terms in the same order as MTU by MTU), then (21, 30).
+    lambda.fill(0.0);
+    u_theta.fill(0.0);
+    let nnz = pattern.nnz();
+    let (j_lt, j_ut) = (&j_lt[..nnz], &j_ut[..nnz]);
+    for (e, (k, d)) in pattern.entries().enumerate() {
+        lambda[k] += j_lt[e] * theta_pid_theta_lambda[d];
+        u_theta[k] += j_ut[e] * theta_pid_theta[d];
+    }
+    for ((lam, &l), ut) in lambda.iter_mut().zip(l_ce).zip(u_theta) {
+        *lam = l - *lam;
+        *ut = -*ut;
     }
 }
 
