@@ -216,15 +216,19 @@ impl Plant {
             *rot = pose.rot;
             *pos = pose.pos;
         }
-        for (i, j) in self.skeleton.joints().iter().enumerate() {
-            let pose = data.skel.o_m_i[i];
+        let frames = data
+            .joint_axis
+            .iter_mut()
+            .zip(data.joint_origin.iter_mut())
+            .zip(data.skel.o_m_i.iter().zip(&data.skel.s));
+        for (j, ((axis, origin), (pose, s))) in self.skeleton.joints().iter().zip(frames) {
             // A revolute joint's world axis is the angular part of its world motion subspace
             // (the same product o_R_i · axis).
-            data.joint_axis[i] = match j.kind {
-                JointKind::Revolute => data.skel.s[i].w,
+            *axis = match j.kind {
+                JointKind::Revolute => s.w,
                 JointKind::Prismatic => pose.rot * j.axis.into_inner(),
             };
-            data.joint_origin[i] = pose.pos;
+            *origin = pose.pos;
         }
     }
 

@@ -330,20 +330,29 @@ impl Routing {
         }
         let n = self.mtu_segments.len();
         let (mtu_segments, mtu_dofs) = (&self.mtu_segments[..n], &self.mtu_dofs[..n]);
-        let l_mtu = &mut data.l_mtu[..n];
+        let ns = self.segments.len();
+        let (segments, seg_len, seg_unit) = (
+            &self.segments[..ns],
+            &mut data.len[..ns],
+            &mut data.unit[..ns],
+        );
+        let points_world = &data.points_world[..];
+        let (axis, origin) = (frames.joint_axis, frames.joint_origin);
         for m in 0..n {
             let (s0, s1) = mtu_segments[m];
-            let d0 = mtu_dofs[m].0;
+            let (d0, d1) = mtu_dofs[m];
+            let r_m = &mut data.r_vals[d0..d1];
             let mut l = 0.0;
-            for (si, &seg) in (s0..s1).zip(&self.segments[s0..s1]) {
+            for si in s0..s1 {
+                let seg = &segments[si];
                 if seg.rigid {
                     l += seg.fixed_len;
                     continue;
                 }
-                let (pa, pb) = (data.points_world[seg.a], data.points_world[seg.b]);
+                let (pa, pb) = (points_world[seg.a], points_world[seg.b]);
                 let s = pb - pa;
                 let len = s.norm();
-                data.len[si] = len;
+                seg_len[si] = len;
                 l += len;
                 let terms = &self.terms[seg.terms.0..seg.terms.1];
                 if terms.is_empty() {
@@ -352,16 +361,16 @@ impl Routing {
                 // e = s/|s| for ∂R/∂θ; the moment arms as (s·c)/|s|, so that the products
                 // do not wait for the square root and the reciprocal.
                 let inv_len = if len > 0.0 { 1.0 / len } else { 0.0 };
-                data.unit[si] = s * inv_len;
+                seg_unit[si] = s * inv_len;
                 for t in terms {
                     let p = if t.side > 0.0 { pb } else { pa };
-                    let c = frames.joint_axis[t.dof].cross(&(p - frames.joint_origin[t.dof]));
+                    let c = axis[t.dof].cross(&(p - origin[t.dof]));
                     let r = t.side * s.dot(&c) * inv_len;
-                    let slot = &mut data.r_vals[d0 + t.dof_local];
+                    let slot = &mut r_m[t.dof_local];
                     *slot = if t.first { 0.0 + r } else { *slot + r };
                 }
             }
-            l_mtu[m] = l;
+            data.l_mtu[m] = l;
         }
     }
 
