@@ -230,11 +230,6 @@ impl SparsePattern {
     pub fn range(&self, k: usize) -> Range<usize> {
         self.start[k]..self.start[k + 1]
     }
-    /// Every MTU's entries in MTU order: [`range`](Self::range) of 0, 1, …, n_MTU − 1.
-    #[inline]
-    pub fn ranges(&self) -> impl Iterator<Item = Range<usize>> + '_ {
-        self.start.windows(2).map(|w| w[0]..w[1])
-    }
     /// MTU k's ∂R/∂θ block.
     #[must_use]
     #[inline]
@@ -255,13 +250,7 @@ impl SparsePattern {
     /// MTU k's spanned DoFs.
     #[must_use]
     pub fn spans(&self, k: usize) -> &[usize] {
-        self.spans_of(self.range(k))
-    }
-    /// The DoFs of the entries `e` (one MTU's [`range`](Self::range)).
-    #[must_use]
-    #[inline]
-    pub fn spans_of(&self, e: Range<usize>) -> &[usize] {
-        &self.dof[e]
+        &self.dof[self.range(k)]
     }
 
     /// An n_MTU × n_θ dense matrix (J^λθ's shape) from values in this pattern. Allocates.
