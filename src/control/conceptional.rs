@@ -36,7 +36,7 @@
 
 use super::SparsePattern;
 
-/// Marks a DoF that is not in the block (see [`joint_stiffness`]).
+/// Marks a DoF that is not in the block (see [`stiffness_terms`]).
 pub const NOT_IN_BLOCK: usize = usize::MAX;
 
 /// One term of K_θ's block: entries `a` and `b` of MTU `m` (their DoFs both in the block) add
