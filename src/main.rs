@@ -9,7 +9,8 @@
 //! - `synmove curves [--muscle NAME] [--model FILE] -o FILE.svg`: an MTU's characteristic curves;
 //! - `synmove run SCENARIO [--set k=v]... [--duration S] [--out DIR]`: trace, metrics, overview;
 //! - `synmove stability SCENARIO [--at T]`: the closed loop linearised at t = 0 or at T;
-//! - `synmove bench [--scenario NAME|FILE] [--duration S] [--set k=v]... [--json]`: one timed run;
+//! - `synmove bench [--scenario NAME|FILE] [--duration S] [--set k=v]... [--repeat N] [--json]`:
+//!   timed runs;
 //! - `synmove sweep GRID.toml [--shard i/n] [--out FILE.csv] [--threads N]`: a parameter grid.
 //! - `synmove model generate --chain N --out FILE`: a body of the generated chain family;
 //! - `synmove bench-scaling [--out benches/scaling.svg]`: µs per right-hand side over that
@@ -149,6 +150,11 @@ struct BenchArgs {
     /// Right-hand-side evaluations of the direct timing at the initial state.
     #[arg(long, default_value_t = 20_000, value_name = "N")]
     rhs_evals: u64,
+    /// Run (and time the right-hand side) N times: report the median and the fastest, after
+    /// checking that every run computed the same trace bit for bit. On a shared machine the
+    /// fastest of several is the repeatable number.
+    #[arg(long, default_value_t = 1, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    repeat: u32,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     json: bool,
@@ -455,6 +461,7 @@ fn run(command: Command) -> Result<()> {
             model: args.model.as_deref(),
             duration: args.duration,
             rhs_evals: args.rhs_evals,
+            repeat: args.repeat,
             json: args.json,
         }),
         Command::Sweep(args) => {

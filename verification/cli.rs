@@ -415,6 +415,49 @@ fn bench_json_has_the_documented_keys_with_sensible_numbers() {
     assert_clean_failure(&o, &["--duration"]);
 }
 
+#[test]
+fn bench_repeat_reports_the_median_and_the_fastest_of_identical_runs() {
+    let o = synmove(&[
+        "bench",
+        "--duration",
+        "0.03",
+        "--rhs-evals",
+        "20",
+        "--repeat",
+        "3",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    let num = |k: &str| -> f64 {
+        v.get(k)
+            .and_then(serde_json::Value::as_f64)
+            .unwrap_or_else(|| panic!("`{k}` is not a number in {v}"))
+    };
+    assert_eq!(v["repeat"], 3);
+    assert_eq!(v["identical_runs"], true);
+    let mut walls: Vec<f64> = v["wall_s_runs"]
+        .as_array()
+        .expect("wall_s_runs is an array")
+        .iter()
+        .map(|w| w.as_f64().expect("a time"))
+        .collect();
+    assert_eq!(walls.len(), 3);
+    walls.sort_by(f64::total_cmp);
+    // The median of three is the middle one, the minimum the first; the factors follow them.
+    assert_eq!(num("wall_s"), walls[1]);
+    assert_eq!(num("wall_s_min"), walls[0]);
+    assert!(
+        (num("realtime_factor") - num("simulated_s") / walls[1]).abs()
+            < 1e-9 * num("realtime_factor")
+    );
+    assert!(num("realtime_factor_best") >= num("realtime_factor"));
+    assert!(num("rhs_us_best") <= num("rhs_us"));
+    assert!(num("rhs_direct_us_best") <= num("rhs_direct_us"));
+    let o = synmove(&["bench", "--repeat", "0"]);
+    assert_clean_failure(&o, &["--repeat"]);
+}
+
 /// A grid of `values.len()` runs of the stance scenario over the hip gain, `duration` long.
 fn write_grid(name: &str, duration: f64, values: &str) -> PathBuf {
     let path = tmp(name);

@@ -1,14 +1,16 @@
 //! `synmove bench`: one run of a scenario, timed, with the integrator's counters, and a direct
-//! timing of the right-hand side at the initial state. Writes nothing but stdout.
+//! timing of the right-hand side at the initial state; `--repeat N` runs both N times and
+//! reports the median and the fastest, after checking that every repeat computed the same
+//! trace bit for bit. Writes nothing but stdout.
 
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 use serde_json::json;
 use synmove::ode::Tolerance;
-use synmove::sim::Scenario;
 use synmove::sim::perf::time_rhs;
 use synmove::sim::summary::RunSummary;
+use synmove::sim::{RunResult, Scenario};
 
 /// What `synmove bench` was asked for.
 pub struct BenchRequest<'a> {
@@ -22,6 +24,8 @@ pub struct BenchRequest<'a> {
     pub duration: Option<f64>,
     /// Right-hand-side evaluations of the direct timing.
     pub rhs_evals: u64,
+    /// How many times the run and the direct timing are repeated (≥ 1).
+    pub repeat: u32,
     /// One JSON object instead of the table.
     pub json: bool,
 }
@@ -40,16 +44,50 @@ pub fn bench(req: &BenchRequest<'_>) -> Result<()> {
         }
         sc.run.duration = d;
     }
-    let result = sc
-        .simulate(&mut |_| {})
-        .with_context(|| format!("cannot run scenario {}", sc.name))?;
-    let s = RunSummary::new(&sc, &result);
-    let direct = time_rhs(&sc, req.rhs_evals).context("timing the right-hand side")?;
-    let rhs_us = if s.f_evals > 0 {
-        s.wall_s * 1e6 / s.f_evals as f64
-    } else {
-        f64::NAN
+    if req.repeat == 0 {
+        bail!("--repeat must be at least 1");
+    }
+    let mut walls = Vec::with_capacity(req.repeat as usize);
+    let mut directs = Vec::with_capacity(req.repeat as usize);
+    let mut first: Option<(RunSummary, RunResult)> = None;
+    for r in 0..req.repeat {
+        let result = sc
+            .simulate(&mut |_| {})
+            .with_context(|| format!("cannot run scenario {}", sc.name))?;
+        let s = RunSummary::new(&sc, &result);
+        walls.push(s.wall_s);
+        match &first {
+            None => first = Some((s, result)),
+            Some((_, r0)) => {
+                if let Some(what) = difference(r0, &result) {
+                    bail!(
+                        "repeat {} of {} differs from the first run ({what}): the same inputs \
+                         must give the same trace",
+                        r + 1,
+                        req.repeat
+                    );
+                }
+            }
+        }
+        let direct = time_rhs(&sc, req.rhs_evals).context("timing the right-hand side")?;
+        directs.push(direct.us_per_eval());
+    }
+    let Some((s, _)) = first else {
+        bail!("--repeat must be at least 1");
     };
+    let wall_med = median(&walls);
+    let wall_min = walls.iter().copied().fold(f64::INFINITY, f64::min);
+    let direct_med = median(&directs);
+    let direct_min = directs.iter().copied().fold(f64::INFINITY, f64::min);
+    let per_eval = |wall: f64| {
+        if s.f_evals > 0 {
+            wall * 1e6 / s.f_evals as f64
+        } else {
+            f64::NAN
+        }
+    };
+    let rtf = |wall: f64| s.simulated_s / wall;
+    let (rhs_us, rhs_us_best) = (per_eval(wall_med), per_eval(wall_min));
     let method = sc.run.method.name();
     let o = &sc.run.ode;
     if req.json {
@@ -62,11 +100,18 @@ pub fn bench(req: &BenchRequest<'_>) -> Result<()> {
             "duration_s": s.duration_s,
             "simulated_s": s.simulated_s,
             "stood_s": s.stood_s,
-            "wall_s": s.wall_s,
-            "realtime_factor": s.realtime_factor,
+            "repeat": req.repeat,
+            "identical_runs": true,
+            "wall_s": wall_med,
+            "wall_s_min": wall_min,
+            "wall_s_runs": walls,
+            "realtime_factor": rtf(wall_med),
+            "realtime_factor_best": rtf(wall_min),
             "rhs_us": rhs_us,
-            "rhs_direct_us": direct.us_per_eval(),
-            "rhs_direct_evals": direct.evals,
+            "rhs_us_best": rhs_us_best,
+            "rhs_direct_us": direct_med,
+            "rhs_direct_us_best": direct_min,
+            "rhs_direct_evals": req.rhs_evals,
             "f_evals": s.f_evals,
             "f_evals_per_s": s.f_evals_per_s,
             "steps": s.steps,
@@ -99,21 +144,49 @@ pub fn bench(req: &BenchRequest<'_>) -> Result<()> {
         tol(&o.atol),
         o.h_max * 1e3
     );
-    let rows: Vec<(&str, String)> = vec![
-        (
-            "simulated time",
-            format!("{:.3} s of {} s", s.simulated_s, s.duration_s),
-        ),
-        ("wall time", format!("{:.3} s", s.wall_s)),
-        ("real-time factor", format!("{:.3}", s.realtime_factor)),
-        (
-            "µs per f-evaluation (run wall time / f-evals)",
-            format!("{rhs_us:.2}"),
-        ),
-        (
-            "µs per f-evaluation (direct, at t = 0)",
-            format!("{:.2} ({} evaluations)", direct.us_per_eval(), direct.evals),
-        ),
+    let rows: Vec<(&str, String)> = vec![(
+        "simulated time",
+        format!("{:.3} s of {} s", s.simulated_s, s.duration_s),
+    )];
+    let mut rows = rows;
+    if req.repeat == 1 {
+        rows.extend([
+            ("wall time", format!("{wall_med:.3} s")),
+            ("real-time factor", format!("{:.3}", rtf(wall_med))),
+            (
+                "µs per f-evaluation (run wall time / f-evals)",
+                format!("{rhs_us:.2}"),
+            ),
+            (
+                "µs per f-evaluation (direct, at t = 0)",
+                format!("{direct_med:.2} ({} evaluations)", req.rhs_evals),
+            ),
+        ]);
+    } else {
+        let n = req.repeat;
+        rows.extend([
+            (
+                "wall time, median / fastest",
+                format!("{wall_med:.3} / {wall_min:.3} s ({n} identical runs)"),
+            ),
+            (
+                "real-time factor, median / best",
+                format!("{:.3} / {:.3}", rtf(wall_med), rtf(wall_min)),
+            ),
+            (
+                "µs per f-evaluation (run wall time / f-evals), median / best",
+                format!("{rhs_us:.2} / {rhs_us_best:.2}"),
+            ),
+            (
+                "µs per f-evaluation (direct, at t = 0), median / best",
+                format!(
+                    "{direct_med:.2} / {direct_min:.2} ({n} × {} evaluations)",
+                    req.rhs_evals
+                ),
+            ),
+        ]);
+    }
+    rows.extend([
         ("f-evaluations", s.f_evals.to_string()),
         (
             "f-evaluations per simulated second",
@@ -134,7 +207,7 @@ pub fn bench(req: &BenchRequest<'_>) -> Result<()> {
         ),
         ("contact transitions", s.contact_transitions.to_string()),
         ("ended", s.ending_line()),
-    ];
+    ]);
     let w = rows
         .iter()
         .map(|(k, _)| k.chars().count())
@@ -145,6 +218,55 @@ pub fn bench(req: &BenchRequest<'_>) -> Result<()> {
         println!("  {k}{:pad$}  {v}", "");
     }
     Ok(())
+}
+
+/// The median of a non-empty sample (the mean of the middle two for an even count).
+fn median(xs: &[f64]) -> f64 {
+    let mut v = xs.to_vec();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Where a repeated run differs from the first one, if it does: the trace (sample times and
+/// every recorded value, bit for bit), the integrator's counters or how the run ended.
+fn difference(a: &RunResult, b: &RunResult) -> Option<String> {
+    let same = |x: &[f64], y: &[f64]| {
+        x.len() == y.len() && x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits())
+    };
+    if !same(&a.trace.time, &b.trace.time) {
+        return Some("sample times".into());
+    }
+    if let Some(k) = (0..a.trace.values.len().min(b.trace.values.len()))
+        .find(|&k| a.trace.values[k].to_bits() != b.trace.values[k].to_bits())
+    {
+        let cols = a.trace.columns.len().max(1);
+        let name = a
+            .trace
+            .columns
+            .get(k % cols)
+            .map_or("?", |c| c.name.as_str());
+        return Some(format!("`{name}` at t = {} s", a.trace.time[k / cols]));
+    }
+    if a.trace.values.len() != b.trace.values.len() {
+        return Some("trace length".into());
+    }
+    if a.stats.f_evals != b.stats.f_evals
+        || a.stats.steps != b.stats.steps
+        || a.stats.rejected != b.stats.rejected
+    {
+        return Some("integrator counters".into());
+    }
+    if a.t_end.to_bits() != b.t_end.to_bits() || a.fall.is_some() != b.fall.is_some() {
+        return Some("how the run ended".into());
+    }
+    None
 }
 
 /// The per-order step counts up to the highest order used, e.g. `2, 28, 315, 11503`.
