@@ -97,6 +97,10 @@ at the initial state, timed alone (--rhs-evals N)
   events               contact (transition functions crossing zero), joint-limit and noise \
 (redraw) events, and the contact transitions among them
 
+With --repeat N the run and the direct timing are repeated N times; every repeat must compute \
+the first one's trace bit for bit (else an error), and the times are reported as median and \
+fastest.
+
 A fall or a failed integration is not an error: the numbers are for the time simulated, the \
 exit code is 0, and `completed` is false with the reason.";
 
