@@ -27,6 +27,7 @@ use synmove::control::{ControlError, ControlLayout};
 use synmove::model::ModelFile;
 use synmove::ode::{Adams, Integrator, OdeOptions};
 use synmove::plant::contact::ContactPhase;
+use synmove::report::claims::{Limits, claims};
 use synmove::report::paper::{
     COCONTRACTION, Figure, ScenarioRun, bless, compare_traces, controller_names, fig5, fig6, fig7,
     fig8, run_scenario,
@@ -404,9 +405,7 @@ fn with_ideal_torques_both_squats_stand_and_track_their_ramps() {
     // COM set-point fixed at its stance value, 4.0 / 3.2 cm). Ideal torques on the knees
     // alone, the ankles and hips muscle-driven, are enough for both squats to stand: the
     // muscle-driven squats fail in the knees' muscle layer.
-    let claims: toml::Table =
-        toml::from_str(synmove::report::paper::PAPER_TOML).expect("paper.toml");
-    let claims = claims["claims"].as_table().expect("claims");
+    let lim = Limits::paper().expect("paper.toml [claims]");
     for (dofs, tracks) in [(None, true), (Some(r#"["Kn_FE_l", "Kn_FE_r"]"#), false)] {
         let mut sets = vec!["controller.actuation=ideal-torques".to_string()];
         sets.extend(dofs.map(|d| format!("controller.ideal_torque_dofs={d}")));
@@ -414,23 +413,16 @@ fn with_ideal_torques_both_squats_stand_and_track_their_ramps() {
         let (slow, fast) = (go("squat-slow"), go("squat-fast"));
         let (names, mtus) = controller_names(&slow).expect("names");
         let fig = fig8(&slow, &fast, &names, &mtus);
-        let m = |k: &str| fig.metrics.get(k).unwrap_or(f64::NAN);
-        for s in ["_slow", "_fast"] {
-            assert_eq!(m(&format!("stood_s{s}")), 30.0, "{dofs:?}: squat{s} stands");
-            if !tracks {
-                continue;
-            }
-            let lim = claims[&format!("squat_angle_rms_max_deg{s}")]
-                .as_float()
-                .expect("limit");
-            for j in ["hp", "kn", "an"] {
-                let e = m(&format!("angle_rms_err_{j}_deg{s}"));
-                assert!(e <= lim, "squat{s} {j}: RMS {e}° against {lim}°");
-            }
-            let h = m(&format!("hip_x_drift_max_m{s}"));
-            let hip = claims["squat_hip_x_drift_max_m"].as_float().expect("limit");
-            assert!(h <= hip, "squat{s}: hip {h} m from its initial x");
-        }
+        let all = claims(&fig, &lim);
+        assert_eq!(all.len(), 10);
+        // Every claim of Fig. 8 with ideal torques on all leg FE DoFs; with them on the knees
+        // alone, that both squats stand.
+        let failed: Vec<String> = all
+            .iter()
+            .filter(|c| (tracks || c.key.ends_with(".stands")) && !c.holds)
+            .map(|c| format!("{}: {} — {}", c.key, c.text, c.measured))
+            .collect();
+        assert!(failed.is_empty(), "{dofs:?}:\n{}", failed.join("\n"));
     }
 }
 
@@ -530,145 +522,17 @@ fn figures_match_the_golden_traces_and_metrics() {
     assert!(problems.is_empty(), "{}", problems.join("\n"));
 }
 
-/// The claims of `golden/paper.toml` (`[claims]`), checked on the figures' metrics: the stance
-/// group (Sect. 4.1: stance stands with the pelvis and the contacts in place, its main
-/// frequency, the sway ordering and the phase relations) and the rest (noise, co-contraction,
-/// squat). Each returns the claims that fail.
-struct Claims {
-    c: toml::Table,
-    figs: Vec<Figure>,
-}
-
-impl Claims {
-    fn new() -> Self {
-        let t: toml::Table =
-            toml::from_str(synmove::report::paper::PAPER_TOML).expect("paper.toml");
-        let c = t["claims"].as_table().expect("claims").clone();
-        Self { c, figs: figures() }
-    }
-    fn num(&self, k: &str) -> f64 {
-        self.c[k].as_float().expect(k)
-    }
-    fn pair(&self, k: &str) -> (f64, f64) {
-        let a = self.c[k].as_array().expect(k);
-        (a[0].as_float().expect(k), a[1].as_float().expect(k))
-    }
-    fn m(&self, i: usize, k: &str) -> f64 {
-        self.figs[i].metrics.get(k).unwrap_or(f64::NAN)
-    }
-    /// Stands 30 s, pelvis drift (unless `pelvis` is false) and contact slide within bounds,
-    /// for figure `i`'s run `suf`.
-    fn stands(&self, i: usize, suf: &str, pelvis: bool, failed: &mut Vec<String>) {
-        let name = &self.figs[i].name;
-        let s = self.m(i, &format!("stood_s{suf}"));
-        if s.is_nan() || s < self.num("stand_s") - 1e-9 {
-            failed.push(format!("{name} stood{suf} {s} s"));
-        }
-        let d = self.m(i, &format!("pelvis_drift_max_m{suf}"));
-        if pelvis && (d.is_nan() || d > self.num("pelvis_drift_max_m")) {
-            failed.push(format!("{name} pelvis drift{suf} {d} m"));
-        }
-        let sl = self.m(i, &format!("contact_slide_max_m{suf}"));
-        if sl.is_nan() || sl > self.num("contact_slide_max_m") {
-            failed.push(format!("{name} contact slide{suf} {sl} m"));
-        }
-    }
-    fn stance(&self) -> Vec<String> {
-        let mut failed = Vec::new();
-        self.stands(0, "", true, &mut failed);
-        let mut claim = |ok: bool, what: String| {
-            if !ok {
-                failed.push(what);
-            }
-        };
-        let (f0, f1) = self.pair("freq_main_hz");
-        let f = self.m(0, "freq_main_hz");
-        claim(f >= f0 && f <= f1, format!("main frequency {f} Hz"));
-        let (hp, kn, an) = (
-            self.m(0, "sway_hp_fe_deg"),
-            self.m(0, "sway_kn_fe_deg"),
-            self.m(0, "sway_an_fe_deg"),
-        );
-        claim(hp > kn, format!("Hp sway {hp}° > Kn sway {kn}°"));
-        claim(hp > an, format!("Hp sway {hp}° > An sway {an}°"));
-        let c = self.m(0, "corr_kn_an");
-        claim(c > 0.0, format!("Kn–An in phase ({c})"));
-        let c = self.m(0, "corr_hp_an");
-        claim(c < 0.0, format!("Hp–An anti-phase ({c})"));
-        failed
-    }
-    /// Sect. 4.3 for the co-contraction run `suf`: its mean Hp Fx and Ex stimulations above
-    /// (`raises`) or below those of ζ^θ = 0, its mean An angle within the bound of them.
-    fn cocontraction(&self, suf: &str, raises: bool, failed: &mut Vec<String>) {
-        for k in ["stim_hp_fx_mean", "stim_hp_ex_mean"] {
-            let (v, zero) = (
-                self.m(2, &format!("{k}{suf}")),
-                self.m(2, &format!("{k}_0")),
-            );
-            let moved = if raises { v > zero } else { v < zero };
-            if !moved {
-                let verb = if raises { "raises" } else { "lowers" };
-                failed.push(format!("{k}{suf}: {v} against {zero} at ζ = 0, {verb} not"));
-            }
-        }
-        let d = (self.m(2, &format!("an_fe_mean_deg{suf}")) - self.m(2, "an_fe_mean_deg_0")).abs();
-        if d.is_nan() || d >= self.num("cocontraction_an_shift_max_deg") {
-            failed.push(format!("An mean shift{suf} {d}°"));
-        }
-    }
-    /// What the ζ^θ = −0.05 run meets: stands 30 s without a sliding contact, and its
-    /// co-contraction claims; not its pelvis bound.
-    fn m005_kept(&self) -> Vec<String> {
-        let mut failed = Vec::new();
-        self.stands(2, "_m005", false, &mut failed);
-        self.cocontraction("_m005", false, &mut failed);
-        failed
-    }
-    /// Sect. 4.2 for the noise run: it stands (contacts within bounds, and the pelvis unless
-    /// `pelvis` is false), keeps the Hp angle RMS difference small and, with `ratio`, raises
-    /// the Hp torque-error RMS by the claimed factor.
-    fn noise(&self, pelvis: bool, ratio: bool) -> Vec<String> {
-        let mut failed = Vec::new();
-        self.stands(1, "", pelvis, &mut failed);
-        let dd = self.m(1, "hp_angle_rms_diff_deg");
-        if dd.is_nan() || dd >= self.num("noise_hp_angle_rms_diff_max_deg") {
-            failed.push(format!("noise Hp RMS diff {dd}°"));
-        }
-        let r = self.m(1, "tau_err_rms_hp_nm") / self.m(1, "tau_err_rms_hp_nm_unperturbed");
-        let (r0, r1) = self.pair("noise_tau_err_rms_ratio");
-        if ratio && (r.is_nan() || r < r0 || r > r1) {
-            failed.push(format!("noise τ_err RMS ratio {r}"));
-        }
-        failed
-    }
-    fn rest(&self) -> Vec<String> {
-        let mut failed = self.noise(true, true);
-        for (i, suf) in [(2, "_m005"), (2, "_p02"), (3, "_slow"), (3, "_fast")] {
-            self.stands(i, suf, true, &mut failed);
-        }
-        self.cocontraction("_p02", true, &mut failed);
-        self.cocontraction("_m005", false, &mut failed);
-        let mut claim = |ok: bool, what: String| {
-            if !ok {
-                failed.push(what);
-            }
-        };
-        for (s, lim) in [
-            ("_slow", "squat_angle_rms_max_deg_slow"),
-            ("_fast", "squat_angle_rms_max_deg_fast"),
-        ] {
-            for j in ["hp", "kn", "an"] {
-                let e = self.m(3, &format!("angle_rms_err_{j}_deg{s}"));
-                claim(e <= self.num(lim), format!("squat{s} {j} RMS error {e}°"));
-            }
-            let h = self.m(3, &format!("hip_x_drift_max_m{s}"));
-            claim(
-                h <= self.num("squat_hip_x_drift_max_m"),
-                format!("squat{s} hip drift {h} m"),
-            );
-        }
-        failed
-    }
+/// The claims of `golden/paper.toml` (`[claims]`) on every figure's runs, evaluated by the
+/// library as the figure binaries print them ([`synmove::report::claims`]): the keys of those
+/// that fail, among the claims `select` picks by key.
+fn failing(select: impl Fn(&str) -> bool) -> Vec<String> {
+    let lim = Limits::paper().expect("paper.toml [claims]");
+    figures()
+        .iter()
+        .flat_map(|f| claims(f, &lim))
+        .filter(|c| select(&c.key) && !c.holds)
+        .map(|c| format!("{}: {} — {}", c.key, c.text, c.measured))
+        .collect()
 }
 
 /// Fails listing every claim in `failed`.
@@ -687,7 +551,9 @@ fn assert_claims(failed: &[String]) {
 /// with the ignored test below, as do the ζ^θ = 0.2 claims.
 #[test]
 fn the_zeta_minus_005_run_keeps_its_cocontraction_claims() {
-    assert_claims(&Claims::new().m005_kept());
+    assert_claims(&failing(|k| {
+        k.starts_with("fig7.zeta_m005.") && k != "fig7.zeta_m005.pelvis"
+    }));
 }
 
 /// Sect. 4.1's claims on quiet stance (`golden/paper.toml`): it stands 30 s with the pelvis
@@ -695,7 +561,7 @@ fn the_zeta_minus_005_run_keeps_its_cocontraction_claims() {
 /// An, Kn and An in phase, Hp in anti-phase.
 #[test]
 fn the_papers_stance_claims_hold() {
-    assert_claims(&Claims::new().stance());
+    assert_claims(&failing(|k| k.starts_with("fig5.")));
 }
 
 /// Of Sect. 4.2's claims, those the noise run meets with the paper's redraw rule (after every
@@ -708,7 +574,9 @@ fn the_papers_stance_claims_hold() {
 /// MODEL.md's 10 ms redraw the run falls (FINDINGS.md, "Noise: the redraw").
 #[test]
 fn the_noise_run_keeps_its_stance_and_angle_claims() {
-    assert_claims(&Claims::new().noise(false, false));
+    assert_claims(&failing(|k| {
+        k.starts_with("fig6.") && k != "fig6.noise.pelvis" && k != "fig6.noise.tau_err_ratio"
+    }));
 }
 
 /// All the noise, co-contraction and squat claims. Ignored: in this model the ζ^θ = 0.2 run
@@ -719,7 +587,7 @@ fn the_noise_run_keeps_its_stance_and_angle_claims() {
 #[test]
 #[ignore = "ζ^θ = 0.2 and the squats do not stand 30 s; noise and ζ^θ = −0.05 leave the 5 cm (see README)"]
 fn the_papers_noise_cocontraction_and_squat_claims_hold() {
-    assert_claims(&Claims::new().rest());
+    assert_claims(&failing(|_| true));
 }
 
 /// A run the integrator cannot finish says where the body was at the last accepted step. The

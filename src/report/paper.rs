@@ -629,6 +629,14 @@ pub fn fig8(slow: &ScenarioRun, fast: &ScenarioRun, dofs: &[String], mtus: &[Str
             hip.iter().map(|x| (x - h0).abs()).fold(0.0, f64::max),
         );
         put_common(&mut m, r, suf);
+        // The squat lowers the pelvis on purpose: its standing claim bounds the pelvis's
+        // antero-posterior excursion only (ARCHITECTURE.md, "The paper's claims").
+        let px = col(r, "pelvis.x");
+        let px0 = px.first().copied().unwrap_or(f64::NAN);
+        m.put(
+            format!("pelvis_drift_x_max_m{suf}"),
+            px.iter().map(|x| (x - px0).abs()).fold(0.0, f64::max),
+        );
         panels.push(lines(
             &format!("{}: FE angles (left) and nominal ramps", r.scenario.name),
             "deg",
@@ -721,7 +729,9 @@ pub fn paper_value(fig: &str, key: &str) -> Option<f64> {
     t.get(fig)?.get(key)?.as_float()
 }
 
-/// The comparison table (Markdown): metric, synmove, paper, golden.
+/// The comparison (Markdown): a table of metric, synmove, paper, golden, then the paper's
+/// qualitative claims on this figure's runs, each with what the runs show and whether it holds
+/// ([`crate::report::claims`]).
 #[must_use]
 pub fn compare(fig: &Figure, golden: Option<&Metrics>) -> String {
     let fmt = |v: Option<f64>| match v {
@@ -748,6 +758,15 @@ pub fn compare(fig: &Figure, golden: Option<&Metrics>) -> String {
             fmt(paper_value(&fig.name, k)),
             fmt(golden.and_then(|g| g.get(k)))
         );
+    }
+    s.push('\n');
+    match crate::report::claims::Limits::paper() {
+        Ok(lim) => s.push_str(&crate::report::claims::markdown(
+            &crate::report::claims::claims(fig, &lim),
+        )),
+        Err(e) => {
+            let _ = writeln!(s, "The paper's claims cannot be evaluated: {e}");
+        }
     }
     s
 }
