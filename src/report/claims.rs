@@ -10,8 +10,9 @@
 //! | Fig. 7, ζ^θ −0.05 / 0 / 0.2 | each run stands as above; ζ^θ = 0.2 raises and −0.05 lowers the mean Hp Fx and Hp Ex stimulations against ζ^θ = 0; the mean An angle moves less than its bound |
 //! | Fig. 8, slow / fast squat | each stands as above, the pelvis bounded in x only (the squat lowers it on purpose); Hp, Kn and An track their nominal ramps within the RMS bound; the hip stays within its bound of its initial x |
 //!
-//! A claim whose metric is missing or not finite (a run that ended before the window it is
-//! measured in) does not hold. The figure binaries print the claims with the comparison table
+//! A claim whose metric is missing or not finite does not hold, and neither does any claim
+//! about a run that ended before its 30 s (a fall or a failed integration) but the one that it
+//! stands: the paper's claims are about runs that last. The figure binaries print the claims with the comparison table
 //! (`figN-compare.md`), and the tests of `verification/sim.rs` assert them through
 //! [`claims`], so what is printed is what is tested.
 
@@ -121,7 +122,27 @@ impl Sheet<'_> {
         self.m.get(key).unwrap_or(f64::NAN)
     }
 
-    fn push(&mut self, key: &str, text: String, measured: String, holds: bool) {
+    /// Adds a claim about the runs with metric suffixes `runs`. Only the standing claim itself
+    /// (`runs` empty) holds for a run that ended early: every other claim is the paper's about
+    /// a run that lasts, so it does not hold when one of its runs ended before `stand_s`, and
+    /// says so beside its value.
+    fn push(
+        &mut self,
+        runs: &[&str],
+        key: &str,
+        text: String,
+        mut measured: String,
+        mut holds: bool,
+        lim: &Limits,
+    ) {
+        for suf in runs {
+            let stood = self.get(&format!("stood_s{suf}"));
+            if !(stood >= lim.stand_s - 1e-9) {
+                holds = false;
+                let _ = write!(measured, " (its run ended at {stood:.2} s)");
+                break;
+            }
+        }
         self.out.push(Claim {
             key: format!("{}.{key}", self.fig),
             text,
@@ -145,10 +166,12 @@ impl Sheet<'_> {
     fn stands_with(&mut self, run: &str, label: &str, suf: &str, lim: &Limits, x_only: bool) {
         let s = self.get(&format!("stood_s{suf}"));
         self.push(
+            &[],
             &format!("{run}.stands"),
             format!("{label} stands {} s", lim.stand_s),
             format!("{s:.2} s"),
             s >= lim.stand_s - 1e-9,
+            lim,
         );
         let (metric, within) = if x_only {
             ("pelvis_drift_x_max_m", " in x (its descent is the task)")
@@ -157,6 +180,7 @@ impl Sheet<'_> {
         };
         let d = self.get(&format!("{metric}{suf}"));
         self.push(
+            &[suf],
             &format!("{run}.pelvis"),
             format!(
                 "{label}: pelvis within {} cm of its start{within}",
@@ -164,9 +188,11 @@ impl Sheet<'_> {
             ),
             format!("{:.2} cm", d * 100.0),
             Self::within(d, 0.0, lim.pelvis_drift_max_m),
+            lim,
         );
         let sl = self.get(&format!("contact_slide_max_m{suf}"));
         self.push(
+            &[suf],
             &format!("{run}.contacts"),
             format!(
                 "{label}: no foot contact slides more than {} cm",
@@ -174,6 +200,7 @@ impl Sheet<'_> {
             ),
             format!("{:.3} cm", sl * 100.0),
             Self::within(sl, 0.0, lim.contact_slide_max_m),
+            lim,
         );
     }
 
@@ -182,10 +209,12 @@ impl Sheet<'_> {
         let f = self.get("freq_main_hz");
         let (f0, f1) = lim.freq_main_hz;
         self.push(
+            &[""],
             "stance.frequency",
             format!("main sway frequency within {f0}–{f1} Hz"),
             format!("{f:.2} Hz"),
             Self::within(f, f0, f1),
+            lim,
         );
         let (hp, kn, an) = (
             self.get("sway_hp_fe_deg"),
@@ -193,24 +222,30 @@ impl Sheet<'_> {
             self.get("sway_an_fe_deg"),
         );
         self.push(
+            &[""],
             "stance.hp_sway_largest",
             "Hp sway larger than Kn and An sway".into(),
             format!("Hp / Kn / An {hp:.2} / {kn:.2} / {an:.2}°"),
             hp > kn && hp > an,
+            lim,
         );
         let c = self.get("corr_kn_an");
         self.push(
+            &[""],
             "stance.kn_an_in_phase",
             "Kn and An in phase".into(),
             format!("r = {c:+.3}"),
             c > 0.0,
+            lim,
         );
         let c = self.get("corr_hp_an");
         self.push(
+            &[""],
             "stance.hp_anti_phase",
             "Hp in anti-phase to An".into(),
             format!("r = {c:+.3}"),
             c < 0.0,
+            lim,
         );
     }
 
@@ -218,6 +253,7 @@ impl Sheet<'_> {
         self.stands("noise", "noise", "", lim);
         let dd = self.get("hp_angle_rms_diff_deg");
         self.push(
+            &[""],
             "noise.hp_angle",
             format!(
                 "Hp angle RMS difference to the unperturbed run below {}°",
@@ -225,6 +261,7 @@ impl Sheet<'_> {
             ),
             format!("{dd:.2}°"),
             dd < lim.noise_hp_angle_rms_diff_max_deg,
+            lim,
         );
         let (a, b) = (
             self.get("tau_err_rms_hp_nm"),
@@ -233,10 +270,12 @@ impl Sheet<'_> {
         let r = a / b;
         let (r0, r1) = lim.noise_tau_err_rms_ratio;
         self.push(
+            &[""],
             "noise.tau_err_ratio",
             format!("noise raises the Hp torque-error RMS {r0}–{r1}×"),
             format!("{a:.3} / {b:.3} N m = {r:.1}×"),
             Self::within(r, r0, r1),
+            lim,
         );
     }
 
@@ -261,15 +300,18 @@ impl Sheet<'_> {
                     ("lowers", v < zero)
                 };
                 self.push(
+                    &[suf, "_0"],
                     &format!("zeta_{run}.{}", stim.trim_end_matches("_mean")),
                     format!("ζ^θ = {zeta} {verb} the mean {name} stimulation"),
                     format!("{v:.4} against {zero:.4} at ζ^θ = 0"),
                     holds,
+                    lim,
                 );
             }
             let d =
                 (self.get(&format!("an_fe_mean_deg{suf}")) - self.get("an_fe_mean_deg_0")).abs();
             self.push(
+                &[suf, "_0"],
                 &format!("zeta_{run}.an_angle"),
                 format!(
                     "ζ^θ = {zeta}: the mean An angle moves less than {}°",
@@ -277,6 +319,7 @@ impl Sheet<'_> {
                 ),
                 format!("{d:.2}°"),
                 d < lim.cocontraction_an_shift_max_deg,
+                lim,
             );
         }
     }
@@ -289,35 +332,32 @@ impl Sheet<'_> {
             let suf = format!("_{run}");
             let squat = format!("squat_{run}");
             self.stands_with(&squat, &format!("{run} squat"), &suf, lim, true);
-            // Tracking and drift are measured over the time the run lasted.
-            let stood = self.get(&format!("stood_s{suf}"));
-            let until = if stood < lim.stand_s - 1e-9 {
-                format!(" (until it ended at {stood:.2} s)")
-            } else {
-                String::new()
-            };
             let errs: Vec<f64> = ["hp", "kn", "an"]
                 .iter()
                 .map(|j| self.get(&format!("angle_rms_err_{j}_deg{suf}")))
                 .collect();
             self.push(
+                &[&suf],
                 &format!("{squat}.tracking"),
                 format!("{run} squat: Hp, Kn and An track their ramps within {bound}° RMS"),
                 format!(
-                    "Hp / Kn / An {:.2} / {:.2} / {:.2}°{until}",
+                    "Hp / Kn / An {:.2} / {:.2} / {:.2}°",
                     errs[0], errs[1], errs[2]
                 ),
                 errs.iter().all(|&e| Self::within(e, 0.0, bound)),
+                lim,
             );
             let h = self.get(&format!("hip_x_drift_max_m{suf}"));
             self.push(
+                &[&suf],
                 &format!("{squat}.hip"),
                 format!(
                     "{run} squat: the hip within {} cm of its initial x",
                     lim.squat_hip_x_drift_max_m * 100.0
                 ),
-                format!("{:.2} cm{until}", h * 100.0),
+                format!("{:.2} cm", h * 100.0),
                 Self::within(h, 0.0, lim.squat_hip_x_drift_max_m),
+                lim,
             );
         }
     }
@@ -421,7 +461,6 @@ mod tests {
         assert_eq!(all.len(), 7);
         assert!(all.iter().all(|c| c.holds), "{all:?}");
         for (k, bad, claim) in [
-            ("stood_s", 29.5, "fig5.stance.stands"),
             ("pelvis_drift_max_m", 0.06, "fig5.stance.pelvis"),
             ("contact_slide_max_m", 0.02, "fig5.stance.contacts"),
             ("freq_main_hz", 0.7, "fig5.stance.frequency"),
@@ -441,6 +480,19 @@ mod tests {
                 .collect();
             assert_eq!(failing, [claim], "{k} = {bad}");
         }
+        // A run that ended early holds none of its claims, and says when it ended.
+        let ended: Vec<(&str, f64)> = good
+            .iter()
+            .map(|&(n, v)| (n, if n == "stood_s" { 12.5 } else { v }))
+            .collect();
+        let all = claims_of("fig5", &metrics(&ended), &lim);
+        assert!(all.iter().all(|c| !c.holds), "{all:?}");
+        assert!(
+            all[1..]
+                .iter()
+                .all(|c| c.measured.ends_with("(its run ended at 12.50 s)")),
+            "{all:?}"
+        );
     }
 
     #[test]
