@@ -137,7 +137,9 @@ impl Sheet<'_> {
     ) {
         for suf in runs {
             let stood = self.get(&format!("stood_s{suf}"));
-            if !(stood >= lim.stand_s - 1e-9) {
+            // A missing (NaN) stood time counts as ended.
+            let lasted = stood >= lim.stand_s - 1e-9;
+            if !lasted {
                 holds = false;
                 let _ = write!(measured, " (its run ended at {stood:.2} s)");
                 break;
