@@ -358,25 +358,33 @@ fn stability_lists_the_fastest_growing_modes_with_their_states() {
     assert_clean_failure(&o, &["no-such-scenario"]);
 }
 
+/// `synmove bench <args> --json`: the object it prints and a reader of its numeric keys.
+fn bench_json(args: &[&str]) -> (serde_json::Value, impl Fn(&str) -> f64) {
+    let mut all = vec!["bench"];
+    all.extend_from_slice(args);
+    all.push("--json");
+    let o = synmove(&all);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    let w = v.clone();
+    let num = move |k: &str| -> f64 {
+        w.get(k)
+            .and_then(serde_json::Value::as_f64)
+            .unwrap_or_else(|| panic!("`{k}` is not a number in {w}"))
+    };
+    (v, num)
+}
+
 #[test]
 fn bench_json_has_the_documented_keys_with_sensible_numbers() {
-    let o = synmove(&[
-        "bench",
+    let (v, num) = bench_json(&[
         "--scenario",
         "stance",
         "--duration",
         "0.05",
         "--rhs-evals",
         "50",
-        "--json",
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
-    let num = |k: &str| -> f64 {
-        v.get(k)
-            .and_then(serde_json::Value::as_f64)
-            .unwrap_or_else(|| panic!("`{k}` is not a number in {v}"))
-    };
     // Strictly positive and finite: what a run of 50 ms cannot do without.
     for k in [
         "realtime_factor",
@@ -417,23 +425,7 @@ fn bench_json_has_the_documented_keys_with_sensible_numbers() {
 
 #[test]
 fn bench_repeat_reports_the_median_and_the_fastest_of_identical_runs() {
-    let o = synmove(&[
-        "bench",
-        "--duration",
-        "0.03",
-        "--rhs-evals",
-        "20",
-        "--repeat",
-        "3",
-        "--json",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
-    let num = |k: &str| -> f64 {
-        v.get(k)
-            .and_then(serde_json::Value::as_f64)
-            .unwrap_or_else(|| panic!("`{k}` is not a number in {v}"))
-    };
+    let (v, num) = bench_json(&["--duration", "0.03", "--rhs-evals", "20", "--repeat", "3"]);
     assert_eq!(v["repeat"], 3);
     assert_eq!(v["identical_runs"], true);
     let mut walls: Vec<f64> = v["wall_s_runs"]

@@ -180,28 +180,45 @@ impl Sheet<'_> {
         } else {
             ("pelvis_drift_max_m", "")
         };
-        let d = self.get(&format!("{metric}{suf}"));
-        self.push(
-            &[suf],
+        self.within_cm(
+            suf,
             &format!("{run}.pelvis"),
             format!(
                 "{label}: pelvis within {} cm of its start{within}",
                 lim.pelvis_drift_max_m * 100.0
             ),
-            format!("{:.2} cm", d * 100.0),
-            Self::within(d, 0.0, lim.pelvis_drift_max_m),
+            (metric, lim.pelvis_drift_max_m, 2),
             lim,
         );
-        let sl = self.get(&format!("contact_slide_max_m{suf}"));
-        self.push(
-            &[suf],
+        self.within_cm(
+            suf,
             &format!("{run}.contacts"),
             format!(
                 "{label}: no foot contact slides more than {} cm",
                 lim.contact_slide_max_m * 100.0
             ),
-            format!("{:.3} cm", sl * 100.0),
-            Self::within(sl, 0.0, lim.contact_slide_max_m),
+            ("contact_slide_max_m", lim.contact_slide_max_m, 3),
+            lim,
+        );
+    }
+
+    /// The claim `key` of run `suf` that the distance `metric{suf}` \[m\] lies within
+    /// `[0, bound]`, shown in cm with `digits` decimals.
+    fn within_cm(
+        &mut self,
+        suf: &str,
+        key: &str,
+        text: String,
+        (metric, bound, digits): (&str, f64, usize),
+        lim: &Limits,
+    ) {
+        let d = self.get(&format!("{metric}{suf}"));
+        self.push(
+            &[suf],
+            key,
+            text,
+            format!("{:.digits$} cm", d * 100.0),
+            Self::within(d, 0.0, bound),
             lim,
         );
     }
@@ -349,16 +366,14 @@ impl Sheet<'_> {
                 errs.iter().all(|&e| Self::within(e, 0.0, bound)),
                 lim,
             );
-            let h = self.get(&format!("hip_x_drift_max_m{suf}"));
-            self.push(
-                &[&suf],
+            self.within_cm(
+                &suf,
                 &format!("{squat}.hip"),
                 format!(
                     "{run} squat: the hip within {} cm of its initial x",
                     lim.squat_hip_x_drift_max_m * 100.0
                 ),
-                format!("{:.2} cm", h * 100.0),
-                Self::within(h, 0.0, lim.squat_hip_x_drift_max_m),
+                ("hip_x_drift_max_m", lim.squat_hip_x_drift_max_m, 2),
                 lim,
             );
         }
