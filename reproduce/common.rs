@@ -4,7 +4,9 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use synmove::report::paper::{Figure, ScenarioRun, run_scenario, write_figure};
+use synmove::report::paper::{
+    Figure, ScenarioRun, build_figure, figure_scenarios, figure_sets, run_scenario, write_figure,
+};
 use synmove::sim::metrics::Metrics;
 
 /// `--out DIR` (default `target/reproduce`), `--duration S` (shorter runs for a quick look),
@@ -59,7 +61,23 @@ pub fn args() -> Result<Args> {
     })
 }
 
-pub fn run(name: &str, a: &Args) -> Result<ScenarioRun> {
+/// The binary `reproduce-<fig>`: its scenarios (with [`figure_sets`]'s overrides), the figure,
+/// its files and the comparison.
+pub fn main(fig: &str) -> Result<()> {
+    let a = args()?;
+    let names = figure_scenarios(fig).with_context(|| format!("no figure {fig}"))?;
+    let runs = names
+        .iter()
+        .map(|name| {
+            let mut own = a.clone();
+            own.sets = figure_sets(fig, name, &a.sets);
+            run(name, &own)
+        })
+        .collect::<Result<Vec<_>>>()?;
+    finish(&build_figure(fig, &runs)?, &a)
+}
+
+fn run(name: &str, a: &Args) -> Result<ScenarioRun> {
     eprint!("running {name} …");
     let mut last = -1.0;
     let r = run_scenario(name, &a.sets, a.duration, &mut |t| {
@@ -76,7 +94,7 @@ pub fn run(name: &str, a: &Args) -> Result<ScenarioRun> {
     Ok(r)
 }
 
-pub fn finish(fig: &Figure, a: &Args) -> Result<()> {
+fn finish(fig: &Figure, a: &Args) -> Result<()> {
     let golden_path = golden_dir().join(format!("{}-metrics.json", fig.name));
     let golden = std::fs::read_to_string(&golden_path)
         .ok()

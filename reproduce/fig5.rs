@@ -4,7 +4,5 @@
 mod common;
 
 fn main() -> anyhow::Result<()> {
-    let a = common::args()?;
-    let stance = common::run("stance", &a)?;
-    common::finish(&synmove::report::paper::fig5(&stance), &a)
+    common::main("fig5")
 }

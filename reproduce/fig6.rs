@@ -8,10 +8,5 @@
 mod common;
 
 fn main() -> anyhow::Result<()> {
-    let a = common::args()?;
-    let noise = common::run("noise", &a)?;
-    let mut plain = a.clone();
-    plain.sets.retain(|s| !s.trim_start().starts_with("noise."));
-    let stance = common::run("stance", &plain)?;
-    common::finish(&synmove::report::paper::fig6(&noise, &stance), &a)
+    common::main("fig6")
 }

@@ -3,13 +3,6 @@
 #[path = "common.rs"]
 mod common;
 
-use synmove::report::paper::{COCONTRACTION, fig7};
-
 fn main() -> anyhow::Result<()> {
-    let a = common::args()?;
-    let runs = COCONTRACTION
-        .iter()
-        .map(|(name, _, _)| common::run(name, &a))
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    common::finish(&fig7(&[&runs[0], &runs[1], &runs[2]]), &a)
+    common::main("fig7")
 }

@@ -4,12 +4,5 @@
 mod common;
 
 fn main() -> anyhow::Result<()> {
-    let a = common::args()?;
-    let slow = common::run("squat-slow", &a)?;
-    let fast = common::run("squat-fast", &a)?;
-    let (dofs, mtus) = synmove::report::paper::controller_names(&slow)?;
-    common::finish(
-        &synmove::report::paper::fig8(&slow, &fast, &dofs, &mtus),
-        &a,
-    )
+    common::main("fig8")
 }

@@ -722,6 +722,88 @@ pub fn fig8(slow: &ScenarioRun, fast: &ScenarioRun, dofs: &[String], mtus: &[Str
     }
 }
 
+/// The reproduced figures and the built-in scenarios each runs, in the order
+/// [`build_figure`] takes them (Fig. 7's are [`COCONTRACTION`]'s).
+pub const FIGURE_SCENARIOS: [(&str, &[&str]); 4] = [
+    ("fig5", &["stance"]),
+    ("fig6", &["noise", "stance"]),
+    (
+        "fig7",
+        &[COCONTRACTION[0].0, COCONTRACTION[1].0, COCONTRACTION[2].0],
+    ),
+    ("fig8", &["squat-slow", "squat-fast"]),
+];
+
+/// The scenarios figure `fig` runs, or `None` for a name that is not a figure.
+#[must_use]
+pub fn figure_scenarios(fig: &str) -> Option<&'static [&'static str]> {
+    FIGURE_SCENARIOS
+        .iter()
+        .find(|(f, _)| *f == fig)
+        .map(|(_, s)| *s)
+}
+
+/// The overrides figure `fig` passes to its scenario `scenario`: all of `sets`, except that
+/// Fig. 6's unperturbed stance (the comparison for the noise run) leaves out the `noise.` ones.
+#[must_use]
+pub fn figure_sets(fig: &str, scenario: &str, sets: &[String]) -> Vec<String> {
+    let mut out = sets.to_vec();
+    if fig == "fig6" && scenario == "stance" {
+        out.retain(|s| !s.trim_start().starts_with("noise."));
+    }
+    out
+}
+
+/// Figure `fig` from its runs, given in [`figure_scenarios`] order.
+///
+/// # Errors
+/// A [`SimError::Setup`] for a name that is not a figure or a wrong number of runs, and for
+/// Fig. 8 the error of building its controller (the axes of J^λθ).
+pub fn build_figure(fig: &str, runs: &[ScenarioRun]) -> Result<Figure, SimError> {
+    let want = figure_scenarios(fig)
+        .ok_or_else(|| SimError::Setup(format!("no figure `{fig}` (fig5 … fig8)")))?
+        .len();
+    if runs.len() != want {
+        return Err(SimError::Setup(format!(
+            "{fig} takes {want} runs, got {}",
+            runs.len()
+        )));
+    }
+    Ok(match fig {
+        "fig5" => fig5(&runs[0]),
+        "fig6" => fig6(&runs[0], &runs[1]),
+        "fig7" => fig7(&[&runs[0], &runs[1], &runs[2]]),
+        _ => {
+            let (dofs, mtus) = controller_names(&runs[0])?;
+            fig8(&runs[0], &runs[1], &dofs, &mtus)
+        }
+    })
+}
+
+/// Runs figure `fig`'s scenarios with the figures' recording ([`run_scenario`]), `sets`
+/// ([`figure_sets`]) and an optional shorter duration, and builds it: what `reproduce-figN`
+/// draws. `progress(scenario, t)` is called at every output of each run.
+///
+/// # Errors
+/// As [`run_scenario`] and [`build_figure`].
+pub fn reproduce(
+    fig: &str,
+    sets: &[String],
+    duration: Option<f64>,
+    progress: &mut dyn FnMut(&str, f64),
+) -> Result<Figure, SimError> {
+    let names = figure_scenarios(fig)
+        .ok_or_else(|| SimError::Setup(format!("no figure `{fig}` (fig5 … fig8)")))?;
+    let mut runs = Vec::with_capacity(names.len());
+    for name in names {
+        let r = run_scenario(name, &figure_sets(fig, name, sets), duration, &mut |t| {
+            progress(name, t);
+        })?;
+        runs.push(r);
+    }
+    build_figure(fig, &runs)
+}
+
 /// The paper's value of a metric (`golden/paper.toml`, table `[figN]`), if it reports one.
 #[must_use]
 pub fn paper_value(fig: &str, key: &str) -> Option<f64> {
