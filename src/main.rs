@@ -130,6 +130,11 @@ integrator's counters and events, reason, and last the wall-clock columns wall_s
 realtime_factor. A run that falls, fails or cannot be set up is a row with completed = false \
 and its reason.
 
+A figure sweep names a figure in place of the scenario (`figure = \"fig7\"`, fig5 … fig8; no \
+model file): every point runs the figure's scenarios as reproduce-figN does and its row holds \
+claims_held, claims_total, one column per claim of the paper on the figure (true | false), the \
+runs' endings, an error (a point that could not be set up), and wall_s.
+
 --shard i/n (1 ≤ i ≤ n) runs the i-th of n contiguous slices of the runs. Every shard's CSV \
 has the header; join the shards in order 1 … n keeping the header once:
 

@@ -533,6 +533,51 @@ fn sweep_writes_one_row_per_run_and_shards_join_to_the_whole() {
     assert_eq!(joined, rows);
 }
 
+/// A figure sweep reproduces the figure at every point and writes the paper's claims on it:
+/// Fig. 5 over 1 s and 30 s of stance. The 30 s point holds all seven claims, as
+/// `reproduce-fig5` prints; the 1 s point holds none (a run that ends early holds no claim but
+/// how long it stood), and says how long its run lasted.
+#[test]
+fn a_figure_sweep_writes_the_papers_claims_per_point() {
+    let path = tmp("figure-grid.toml");
+    std::fs::write(
+        &path,
+        "[sweep]\nfigure = \"fig5\"\n\n[[param]]\nkey = \"scenario.duration\"\nvalues = [1.0, 30.0]\n",
+    )
+    .expect("write grid");
+    let out = tmp("figure-grid.csv");
+    let o = synmove(&[
+        "sweep",
+        path.to_str().expect("utf-8"),
+        "--out",
+        out.to_str().expect("utf-8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("most claims: run 2, 7 of 7 hold"),
+        "{}",
+        stderr(&o)
+    );
+    let (header, rows) = deterministic_rows(&out);
+    assert_eq!(
+        &header[..5],
+        [
+            "run",
+            "scenario.duration",
+            "claims_held",
+            "claims_total",
+            "fig5.stance.stands"
+        ]
+    );
+    assert_eq!(header.len(), 2 + 2 + 7 + 2, "{header:?}");
+    assert_eq!(&header[11..], ["runs", "error"]);
+    assert_eq!(rows[0][2..5], ["0", "7", "false"]);
+    assert!(rows[0][11].contains("stood 1.0 s"), "{:?}", rows[0]);
+    assert_eq!(rows[1][2..4], ["7", "7"]);
+    assert!(rows[1][4..11].iter().all(|c| c == "true"), "{:?}", rows[1]);
+    assert_eq!(rows[1][12], "");
+}
+
 #[test]
 fn sweep_reports_a_failing_run_as_a_row() {
     // A negative ϖ_opt does not validate: that run cannot start, the sweep still succeeds.

@@ -5,7 +5,6 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{Context, Result, bail};
 use synmove::report::write_atomic;
-use synmove::sim::summary::Ending;
 use synmove::sim::sweep::{Grid, Shard, SweepRow};
 
 /// Runs the grid file's shard on `threads` threads (default: the available cores) and writes
@@ -53,35 +52,40 @@ pub fn sweep(
     let start = std::time::Instant::now();
     let done = |row: &SweepRow| {
         let k = finished.fetch_add(1, Ordering::Relaxed) + 1;
-        eprintln!(
-            "  [{k}/{n}] run {}: {} after {:.2} s simulated",
-            row.run,
-            row.summary.end.as_str(),
-            row.summary.simulated_s
-        );
+        eprintln!("  [{k}/{n}] run {}: {}", row.run, row.status());
     };
     let rows = grid.run_all(runs, threads, &done)?;
     let wall = start.elapsed().as_secs_f64();
     let csv = grid.to_csv(&rows).context("writing the CSV")?;
     write_atomic(&out, csv.as_bytes())
         .with_context(|| format!("cannot write {}", out.display()))?;
-    let completed = rows.iter().filter(|r| r.summary.completed).count();
+    let completed = rows.iter().filter(|r| r.completed()).count();
     eprintln!(
         "wrote {} ({} row(s), {completed} completed) in {wall:.1} s",
         out.display(),
         rows.len()
     );
-    let not_started: Vec<&SweepRow> = rows
+    let best = rows
         .iter()
-        .filter(|r| r.summary.end == Ending::NotStarted)
-        .collect();
-    if let Some(r) = not_started.first() {
+        .filter_map(|r| r.figure().filter(|f| f.error.is_none()).map(|f| (r.run, f)))
+        .max_by_key(|(run, f)| (f.held(), std::cmp::Reverse(*run)));
+    if let Some((run, f)) = best {
         eprintln!(
-            "warning: {} of {} run(s) did not start; run {}: {}",
+            "most claims: run {run}, {} of {} hold",
+            f.held(),
+            f.claims.len()
+        );
+    }
+    let not_started: Vec<(&SweepRow, &str)> = rows
+        .iter()
+        .filter_map(|r| r.not_started().map(|why| (r, why)))
+        .collect();
+    if let Some((r, why)) = not_started.first() {
+        eprintln!(
+            "warning: {} of {} run(s) did not start; run {}: {why}",
             not_started.len(),
             rows.len(),
             r.run,
-            r.summary.reason
         );
     }
     Ok(())

@@ -34,6 +34,13 @@
 //! unsharded CSV row for row (except the wall-clock columns `wall_s` and `realtime_factor`,
 //! the only ones that differ from one execution to the next).
 //!
+//! **Figure sweeps.** `figure = "fig7"` (`fig5` … `fig8`) in place of `scenario`: every point
+//! runs the figure's scenarios with the point's overrides, builds the figure as
+//! `reproduce-figN` does ([`reproduce`]) and evaluates the paper's claims on it; the row is a
+//! [`FigureOutcome`] and the CSV has `claims_held`, `claims_total`, one column per claim
+//! ([`Grid::claim_keys`], `true`/`false`), `runs`, `error` and `wall_s`. A figure sweep takes no
+//! `model`: the figures run the built-in scenarios.
+//!
 //! Each run loads the scenario afresh with the grid's overrides and the point's values
 //! ([`Scenario::load`]) and simulates it ([`Scenario::simulate`]) recording only the channels
 //! of [`SUMMARY_RECORD`]. A run that cannot be set up, falls or fails is a row with
@@ -48,9 +55,12 @@ use serde::Deserialize;
 use toml::{Table, Value};
 
 use super::SimError;
+use super::metrics::Metrics;
 use super::scenario::{BUILT_IN, Scenario, check_key};
-use super::summary::{RunSummary, SUMMARY_RECORD};
+use super::summary::{Ending, RunSummary, SUMMARY_RECORD};
 use crate::model::{FieldPath, ModelError, ModelSource, Validator};
+use crate::report::claims::{Claim, Limits, claims, claims_of};
+use crate::report::paper::{FIGURE_SCENARIOS, figure_scenarios, reproduce};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -65,7 +75,10 @@ struct GridFile {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Head {
-    scenario: String,
+    #[serde(default)]
+    scenario: Option<String>,
+    #[serde(default)]
+    figure: Option<String>,
     #[serde(default)]
     duration: Option<f64>,
     #[serde(default)]
@@ -115,8 +128,12 @@ impl Param {
 pub struct Grid {
     /// The grid file, as named in messages.
     pub origin: String,
-    /// The scenario: a built-in name, or a file path resolved against the grid's directory.
+    /// The scenario: a built-in name, or a file path resolved against the grid's directory; for
+    /// a figure sweep the figure's name.
     pub scenario: String,
+    /// The figure (`fig5` … `fig8`) of a figure sweep: every run reproduces it and its row
+    /// holds the paper's claims on it ([`crate::report::claims`]); `None` for a scenario sweep.
+    pub figure: Option<String>,
     /// The duration replacing the scenario's \[s\], if given.
     pub duration: Option<f64>,
     /// The model file replacing the scenario's, resolved against the grid's directory.
@@ -128,7 +145,7 @@ pub struct Grid {
     runs: usize,
 }
 
-/// One run of a sweep: its number, its parameter values and its summary.
+/// One run of a sweep: its number, its parameter values and what it gave.
 #[derive(Debug, Clone)]
 pub struct SweepRow {
     /// The run's number in grid order, 1 … N.
@@ -136,7 +153,96 @@ pub struct SweepRow {
     /// The value of each parameter, in the grid's order.
     pub values: Vec<Value>,
     /// How the run went.
-    pub summary: RunSummary,
+    pub outcome: Outcome,
+}
+
+/// What one point of a sweep gave.
+#[derive(Debug, Clone)]
+pub enum Outcome {
+    /// A scenario sweep's run.
+    Run(Box<RunSummary>),
+    /// A figure sweep's runs, the figure and the paper's claims on it.
+    Figure(FigureOutcome),
+}
+
+/// One point of a figure sweep.
+#[derive(Debug, Clone)]
+pub struct FigureOutcome {
+    /// The paper's claims on the figure's runs, in [`crate::report::claims::claims`]' order
+    /// (empty when the figure could not be built).
+    pub claims: Vec<Claim>,
+    /// How each of the figure's runs ended, one line each.
+    pub endings: Vec<String>,
+    /// Why the figure could not be built, if it could not (a bad override, say).
+    pub error: Option<String>,
+    /// Wall-clock time of the point \[s\].
+    pub wall_s: f64,
+}
+
+impl FigureOutcome {
+    /// How many of its claims hold.
+    #[must_use]
+    pub fn held(&self) -> usize {
+        self.claims.iter().filter(|c| c.holds).count()
+    }
+}
+
+impl SweepRow {
+    /// The run's summary (a scenario sweep).
+    #[must_use]
+    pub fn summary(&self) -> Option<&RunSummary> {
+        match &self.outcome {
+            Outcome::Run(s) => Some(s),
+            Outcome::Figure(_) => None,
+        }
+    }
+
+    /// The point's figure and claims (a figure sweep).
+    #[must_use]
+    pub fn figure(&self) -> Option<&FigureOutcome> {
+        match &self.outcome {
+            Outcome::Figure(f) => Some(f),
+            Outcome::Run(_) => None,
+        }
+    }
+
+    /// One line on how the point went, for progress output.
+    #[must_use]
+    pub fn status(&self) -> String {
+        match &self.outcome {
+            Outcome::Run(s) => format!("{} after {:.2} s simulated", s.end.as_str(), s.simulated_s),
+            Outcome::Figure(f) => match &f.error {
+                Some(e) => format!("not built: {e}"),
+                None => format!("{} of {} claims hold", f.held(), f.claims.len()),
+            },
+        }
+    }
+
+    /// Why the point did not start, if it did not: the scenario or the figure could not be set
+    /// up.
+    #[must_use]
+    pub fn not_started(&self) -> Option<&str> {
+        match &self.outcome {
+            Outcome::Run(s) => (s.end == Ending::NotStarted).then_some(s.reason.as_str()),
+            Outcome::Figure(f) => f.error.as_deref(),
+        }
+    }
+
+    /// Whether the point ran to its end: the scenario completed, or every run of the figure
+    /// stood its 30 s.
+    #[must_use]
+    pub fn completed(&self) -> bool {
+        match &self.outcome {
+            Outcome::Run(s) => s.completed,
+            Outcome::Figure(f) => {
+                f.error.is_none()
+                    && f.claims
+                        .iter()
+                        .filter(|c| c.key.ends_with(".stands"))
+                        .all(|c| c.holds)
+            }
+        }
+    }
 }
 
 impl Grid {
@@ -161,11 +267,33 @@ impl Grid {
         let file: GridFile = src.parse()?;
         let mut v = Validator::new();
         let head = FieldPath::root().key("sweep");
-        v.check(
-            !file.sweep.scenario.trim().is_empty(),
-            head.key("scenario"),
-            || "name a built-in scenario or a scenario file".into(),
-        );
+        match (&file.sweep.scenario, &file.sweep.figure) {
+            (Some(_), Some(_)) => v.error(
+                head.key("figure"),
+                "give `scenario` (one run per point) or `figure` (a figure's runs per point), \
+                 not both",
+            ),
+            (None, None) => v.error(
+                head.key("scenario"),
+                "name a built-in scenario or a scenario file (or a figure: `figure = \"fig7\"`)",
+            ),
+            (Some(sc), None) => {
+                v.check(!sc.trim().is_empty(), head.key("scenario"), || {
+                    "name a built-in scenario or a scenario file".into()
+                });
+            }
+            (None, Some(f)) => {
+                v.check(figure_scenarios(f).is_some(), head.key("figure"), || {
+                    let names: Vec<&str> = FIGURE_SCENARIOS.iter().map(|(n, _)| *n).collect();
+                    format!("`{f}` is not a figure ({})", names.join(", "))
+                });
+                v.check(file.sweep.model.is_none(), head.key("model"), || {
+                    "a figure sweep runs the built-in scenarios: give model changes as `[set]` \
+                     keys or parameters"
+                        .into()
+                });
+            }
+        }
         if let Some(d) = file.sweep.duration {
             v.non_negative(d, head.key("duration"), "the duration");
         }
@@ -221,8 +349,14 @@ impl Grid {
             Some(d) if p.is_relative() => d.join(p),
             _ => p.to_path_buf(),
         };
-        let s = &file.sweep.scenario;
-        let scenario = if BUILT_IN.iter().any(|(n, _)| n == s) {
+        let s = file
+            .sweep
+            .scenario
+            .clone()
+            .or_else(|| file.sweep.figure.clone())
+            .unwrap_or_default();
+        let s = &s;
+        let scenario = if file.sweep.figure.is_some() || BUILT_IN.iter().any(|(n, _)| n == s) {
             s.clone()
         } else {
             let p = resolve(Path::new(s));
@@ -250,6 +384,7 @@ impl Grid {
         Ok(Self {
             origin: src.origin.clone(),
             scenario,
+            figure: file.sweep.figure,
             duration: file.sweep.duration,
             model,
             sets: file.set.iter().map(|(k, v)| format!("{k}={v}")).collect(),
@@ -309,6 +444,13 @@ impl Grid {
     #[must_use]
     pub fn run_one(&self, run: usize) -> SweepRow {
         let values = self.point(run);
+        if let Some(fig) = &self.figure {
+            return SweepRow {
+                run,
+                values,
+                outcome: Outcome::Figure(self.figure_point(fig, run)),
+            };
+        }
         let summary = match self.load_run(run) {
             Err(e) => RunSummary::not_started(&self.scenario, self.duration.unwrap_or(0.0), &e),
             Ok(sc) => match sc.simulate(&mut |_| {}) {
@@ -319,7 +461,31 @@ impl Grid {
         SweepRow {
             run,
             values,
-            summary,
+            outcome: Outcome::Run(Box::new(summary)),
+        }
+    }
+
+    /// Reproduces figure `fig` at point `run` ([`reproduce`]) and evaluates the claims on it.
+    fn figure_point(&self, fig: &str, run: usize) -> FigureOutcome {
+        let start = std::time::Instant::now();
+        let built = Limits::paper().map_err(SimError::Setup).and_then(|lim| {
+            let f = reproduce(fig, &self.sets_of(run), self.duration, &mut |_, _| {})?;
+            Ok((claims(&f, &lim), f.endings))
+        });
+        let wall_s = start.elapsed().as_secs_f64();
+        match built {
+            Ok((claims, endings)) => FigureOutcome {
+                claims,
+                endings,
+                error: None,
+                wall_s,
+            },
+            Err(e) => FigureOutcome {
+                claims: Vec::new(),
+                endings: Vec::new(),
+                error: Some(e.to_string()),
+                wall_s,
+            },
         }
     }
 
@@ -370,19 +536,40 @@ impl Grid {
                     .map(ToString::to_string)
                     .or_else(|| p.downcast_ref::<String>().cloned())
                     .unwrap_or_default();
-                let mut summary = RunSummary::not_started(
-                    &self.scenario,
-                    self.duration.unwrap_or(0.0),
-                    &SimError::Setup(format!("internal error: {what}")),
-                );
-                summary.end = super::summary::Ending::Failed;
+                let err = SimError::Setup(format!("internal error: {what}"));
+                let outcome = if self.figure.is_some() {
+                    Outcome::Figure(FigureOutcome {
+                        claims: Vec::new(),
+                        endings: Vec::new(),
+                        error: Some(err.to_string()),
+                        wall_s: f64::NAN,
+                    })
+                } else {
+                    let mut summary =
+                        RunSummary::not_started(&self.scenario, self.duration.unwrap_or(0.0), &err);
+                    summary.end = Ending::Failed;
+                    Outcome::Run(Box::new(summary))
+                };
                 SweepRow {
                     run,
                     values: self.point(run),
-                    summary,
+                    outcome,
                 }
             },
         )
+    }
+
+    /// The claim keys of a figure sweep's CSV columns, in the figure's order (none for a
+    /// scenario sweep).
+    #[must_use]
+    pub fn claim_keys(&self) -> Vec<String> {
+        match (&self.figure, Limits::paper()) {
+            (Some(fig), Ok(lim)) => claims_of(fig, &Metrics::default(), &lim)
+                .into_iter()
+                .map(|c| c.key)
+                .collect(),
+            _ => Vec::new(),
+        }
     }
 
     /// The CSV of `rows` (module docs): header `run`, the parameter keys, then the summary's
@@ -395,7 +582,15 @@ impl Grid {
         let mut w = csv::Writer::from_writer(Vec::new());
         let mut header = vec!["run".to_string()];
         header.extend(self.params.iter().map(Param::name));
-        header.extend(CSV_COLUMNS.iter().map(|c| (*c).to_string()));
+        let keys = self.claim_keys();
+        match &self.figure {
+            None => header.extend(CSV_COLUMNS.iter().map(|c| (*c).to_string())),
+            Some(_) => {
+                header.extend(["claims_held".to_string(), "claims_total".to_string()]);
+                header.extend(keys.iter().cloned());
+                header.extend(["runs", "error", "wall_s"].map(String::from));
+            }
+        }
         w.write_record(&header)?;
         for r in rows {
             let mut rec = vec![r.run.to_string()];
@@ -403,7 +598,10 @@ impl Grid {
                 Value::String(s) => s.clone(),
                 other => other.to_string(),
             }));
-            rec.extend(summary_fields(&r.summary));
+            match &r.outcome {
+                Outcome::Run(s) => rec.extend(summary_fields(s)),
+                Outcome::Figure(f) => rec.extend(figure_fields(f, &keys)),
+            }
             w.write_record(&rec)?;
         }
         let bytes = w.into_inner().map_err(|e| e.into_error())?;
@@ -438,6 +636,31 @@ pub const CSV_COLUMNS: [&str; 23] = [
     "wall_s",
     "realtime_factor",
 ];
+
+/// A figure point's fields after the parameters: claims held and in all, each claim (`true`,
+/// `false`, empty when the figure was not built), the runs' endings, the error, the wall time.
+fn figure_fields(f: &FigureOutcome, keys: &[String]) -> Vec<String> {
+    let built = f.error.is_none();
+    let mut out = if built {
+        vec![f.held().to_string(), f.claims.len().to_string()]
+    } else {
+        vec![String::new(), String::new()]
+    };
+    out.extend(keys.iter().map(|k| {
+        f.claims
+            .iter()
+            .find(|c| &c.key == k)
+            .map_or_else(String::new, |c| c.holds.to_string())
+    }));
+    out.push(f.endings.join("; "));
+    out.push(f.error.clone().unwrap_or_default());
+    out.push(if f.wall_s.is_finite() {
+        format!("{}", f.wall_s)
+    } else {
+        String::new()
+    });
+    out
+}
 
 fn summary_fields(s: &RunSummary) -> Vec<String> {
     let f = |x: f64| {
@@ -570,8 +793,14 @@ mod tests {
             }
             let g = Grid::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             assert!(!g.is_empty(), "{}", path.display());
-            Scenario::load(&g.scenario, &g.sets_of(1), None)
-                .unwrap_or_else(|e| panic!("{}, run 1: {e}", path.display()));
+            let scenarios = match &g.figure {
+                Some(f) => figure_scenarios(f).expect("a figure").to_vec(),
+                None => vec![g.scenario.as_str()],
+            };
+            for sc in scenarios {
+                Scenario::load(sc, &g.sets_of(1), None)
+                    .unwrap_or_else(|e| panic!("{}, run 1, {sc}: {e}", path.display()));
+            }
             n += 1;
         }
         assert!(n >= 4, "{n} grids");
@@ -618,6 +847,31 @@ mod tests {
             e.to_string().starts_with("grid.toml:2:") && e.to_string().contains("sweep.scenario"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_figure_grid_names_a_figure_and_no_model() {
+        let g = grid("[sweep]\nfigure = \"fig7\"\n[[param]]\nkey = \"a\"\nvalues = [1, 2]\n")
+            .expect("figure grid");
+        assert_eq!(g.figure.as_deref(), Some("fig7"));
+        assert_eq!((g.len(), g.scenario.as_str()), (2, "fig7"));
+        assert_eq!(g.claim_keys().len(), 15);
+        assert!(g.claim_keys().iter().all(|k| k.starts_with("fig7.")));
+        for (text, field) in [
+            ("[sweep]\nfigure = \"fig9\"\n", "sweep.figure"),
+            (
+                "[sweep]\nfigure = \"fig5\"\nscenario = \"stance\"\n",
+                "sweep.figure",
+            ),
+            ("[sweep]\nduration = 1.0\n", "sweep.scenario"),
+            (
+                "[sweep]\nfigure = \"fig5\"\nmodel = \"body.toml\"\n",
+                "sweep.model",
+            ),
+        ] {
+            let e = grid(text).expect_err(text).to_string();
+            assert!(e.contains(field), "{text}: {e}");
+        }
     }
 
     #[test]
