@@ -99,7 +99,8 @@ impl Limits {
 /// One claim on one figure's runs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Claim {
-    /// A stable key: `figN.<run>.<claim>`, e.g. `fig7.p02.stands` or `fig6.noise.tau_err_ratio`.
+    /// A stable key: `figN.<run>.<claim>`, e.g. `fig7.zeta_p02.stands` or
+    /// `fig6.noise.tau_err_ratio`.
     pub key: String,
     /// What the paper claims, in words.
     pub text: String,
