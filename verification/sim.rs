@@ -29,7 +29,7 @@ use synmove::ode::{Adams, Integrator, OdeOptions};
 use synmove::plant::contact::ContactPhase;
 use synmove::report::claims::{Limits, claims};
 use synmove::report::paper::{
-    COCONTRACTION, Figure, ScenarioRun, bless, compare_traces, controller_names, fig5, fig6, fig7,
+    FIGURE_SCENARIOS, Figure, ScenarioRun, bless, build_figure, compare_traces, controller_names,
     fig8, run_scenario,
 };
 use synmove::sim::metrics::Metrics;
@@ -43,39 +43,42 @@ fn golden_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("golden")
 }
 
-struct Runs {
-    stance: ScenarioRun,
-    noise: ScenarioRun,
-    coc_m005: ScenarioRun,
-    coc_p02: ScenarioRun,
-    squat_slow: ScenarioRun,
-    squat_fast: ScenarioRun,
-}
-
-fn runs() -> &'static Runs {
-    static RUNS: OnceLock<Runs> = OnceLock::new();
+/// Every scenario the figures run, once each, by name.
+fn runs() -> &'static Vec<ScenarioRun> {
+    static RUNS: OnceLock<Vec<ScenarioRun>> = OnceLock::new();
     RUNS.get_or_init(|| {
-        let go = |n: &str| run_scenario(n, &[], None, &mut |_| {}).expect(n);
-        Runs {
-            stance: go("stance"),
-            noise: go("noise"),
-            coc_m005: go(COCONTRACTION[0].0),
-            coc_p02: go(COCONTRACTION[2].0),
-            squat_slow: go("squat-slow"),
-            squat_fast: go("squat-fast"),
-        }
+        let mut names: Vec<&str> = FIGURE_SCENARIOS
+            .iter()
+            .flat_map(|(_, s)| s.iter().copied())
+            .collect();
+        names.sort_unstable();
+        names.dedup();
+        names
+            .into_iter()
+            .map(|n| run_scenario(n, &[], None, &mut |_| {}).expect(n))
+            .collect()
     })
 }
 
+/// The shared run of scenario `name`.
+fn run_of(name: &str) -> &'static ScenarioRun {
+    runs()
+        .iter()
+        .find(|r| r.scenario.name == name)
+        .unwrap_or_else(|| panic!("no run of {name}"))
+}
+
+/// The four figures, built by the same calls as the `reproduce-figN` binaries
+/// (`FIGURE_SCENARIOS`, `build_figure`) from the shared runs (without overrides
+/// `figure_sets` passes every run unchanged).
 fn figures() -> Vec<Figure> {
-    let r = runs();
-    let (dofs, mtus) = controller_names(&r.squat_slow).expect("names");
-    vec![
-        fig5(&r.stance),
-        fig6(&r.noise, &r.stance),
-        fig7(&[&r.coc_m005, &r.stance, &r.coc_p02]),
-        fig8(&r.squat_slow, &r.squat_fast, &dofs, &mtus),
-    ]
+    FIGURE_SCENARIOS
+        .iter()
+        .map(|(fig, names)| {
+            let runs: Vec<ScenarioRun> = names.iter().map(|n| run_of(n).clone()).collect();
+            build_figure(fig, &runs).expect(fig)
+        })
+        .collect()
 }
 
 #[test]
