@@ -533,19 +533,12 @@ fn sweep_writes_one_row_per_run_and_shards_join_to_the_whole() {
     assert_eq!(joined, rows);
 }
 
-/// A figure sweep reproduces the figure at every point and writes the paper's claims on it:
-/// Fig. 5 over 1 s and 30 s of stance. The 30 s point holds all seven claims, as
-/// `reproduce-fig5` prints; the 1 s point holds none (a run that ends early holds no claim but
-/// how long it stood), and says how long its run lasted.
-#[test]
-fn a_figure_sweep_writes_the_papers_claims_per_point() {
-    let path = tmp("figure-grid.toml");
-    std::fs::write(
-        &path,
-        "[sweep]\nfigure = \"fig5\"\n\n[[param]]\nkey = \"scenario.duration\"\nvalues = [1.0, 30.0]\n",
-    )
-    .expect("write grid");
-    let out = tmp("figure-grid.csv");
+/// Writes the grid `text` as `<name>.toml`, runs `synmove sweep` on it into `<name>.csv` and
+/// checks that it succeeded: its output and the CSV's path.
+fn sweep_grid(name: &str, text: &str) -> (std::process::Output, PathBuf) {
+    let path = tmp(&format!("{name}.toml"));
+    std::fs::write(&path, text).expect("write grid");
+    let out = tmp(&format!("{name}.csv"));
     let o = synmove(&[
         "sweep",
         path.to_str().expect("utf-8"),
@@ -553,6 +546,19 @@ fn a_figure_sweep_writes_the_papers_claims_per_point() {
         out.to_str().expect("utf-8"),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
+    (o, out)
+}
+
+/// A figure sweep reproduces the figure at every point and writes the paper's claims on it:
+/// Fig. 5 over 1 s and 30 s of stance. The 30 s point holds all seven claims, as
+/// `reproduce-fig5` prints; the 1 s point holds none (a run that ends early holds no claim but
+/// how long it stood), and says how long its run lasted.
+#[test]
+fn a_figure_sweep_writes_the_papers_claims_per_point() {
+    let (o, out) = sweep_grid(
+        "figure-grid",
+        "[sweep]\nfigure = \"fig5\"\n\n[[param]]\nkey = \"scenario.duration\"\nvalues = [1.0, 30.0]\n",
+    );
     assert!(
         stderr(&o).contains("most claims: run 2, 7 of 7 hold"),
         "{}",
@@ -581,21 +587,11 @@ fn a_figure_sweep_writes_the_papers_claims_per_point() {
 #[test]
 fn sweep_reports_a_failing_run_as_a_row() {
     // A negative ϖ_opt does not validate: that run cannot start, the sweep still succeeds.
-    let path = tmp("failing-grid.toml");
-    std::fs::write(
-        &path,
+    let (_, out) = sweep_grid(
+        "failing-grid",
         "[sweep]\nscenario = \"stance\"\nduration = 0.01\n\n[[param]]\n\
          key = \"muscle_model.varpi_opt\"\nvalues = [-1.0]\n",
-    )
-    .expect("write grid");
-    let out = tmp("failing.csv");
-    let o = synmove(&[
-        "sweep",
-        path.to_str().expect("utf-8"),
-        "--out",
-        out.to_str().expect("utf-8"),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    );
     let (header, rows) = deterministic_rows(&out);
     let col = |n: &str| header.iter().position(|h| h == n).expect(n);
     assert_eq!(rows.len(), 1);
