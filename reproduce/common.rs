@@ -4,14 +4,11 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use synmove::report::paper::{
-    Figure, ScenarioRun, build_figure, figure_scenarios, figure_sets, run_scenario, write_figure,
-};
+use synmove::report::paper::{Figure, reproduce, write_figure};
 use synmove::sim::metrics::Metrics;
 
 /// `--out DIR` (default `target/reproduce`), `--duration S` (shorter runs for a quick look),
 /// `--set key=value` (passed to every scenario).
-#[derive(Clone)]
 pub struct Args {
     pub out: PathBuf,
     pub duration: Option<f64>,
@@ -61,37 +58,36 @@ pub fn args() -> Result<Args> {
     })
 }
 
-/// The binary `reproduce-<fig>`: its scenarios (with [`figure_sets`]'s overrides), the figure,
-/// its files and the comparison.
+/// The binary `reproduce-<fig>`: its scenarios ([`reproduce`], with a progress line per run),
+/// the figure, its files and the comparison.
 pub fn main(fig: &str) -> Result<()> {
     let a = args()?;
-    let names = figure_scenarios(fig).with_context(|| format!("no figure {fig}"))?;
-    let runs = names
-        .iter()
-        .map(|name| {
-            let mut own = a.clone();
-            own.sets = figure_sets(fig, name, &a.sets);
-            run(name, &own)
-        })
-        .collect::<Result<Vec<_>>>()?;
-    finish(&build_figure(fig, &runs)?, &a)
-}
-
-fn run(name: &str, a: &Args) -> Result<ScenarioRun> {
-    eprint!("running {name} …");
+    let mut current = String::new();
     let mut last = -1.0;
-    let r = run_scenario(name, &a.sets, a.duration, &mut |t| {
-        if t - last >= 5.0 {
-            last = t;
-            eprint!(" {t:.0} s");
-        }
-    })
-    .with_context(|| format!("scenario {name}"))?;
-    eprintln!(
-        " done ({:.1} s simulated in {:.1} s)",
-        r.result.t_end, r.result.wall_s
-    );
-    Ok(r)
+    let figure = reproduce(
+        fig,
+        &a.sets,
+        a.duration,
+        &mut |name, t| {
+            if name != current {
+                eprint!("running {name} …");
+                current = name.to_string();
+                last = -1.0;
+            }
+            if t - last >= 5.0 {
+                last = t;
+                eprint!(" {t:.0} s");
+            }
+        },
+        &mut |r| {
+            eprintln!(
+                " done ({:.1} s simulated in {:.1} s)",
+                r.result.t_end, r.result.wall_s
+            );
+        },
+    )
+    .with_context(|| format!("reproducing {fig}"))?;
+    finish(&figure, &a)
 }
 
 fn finish(fig: &Figure, a: &Args) -> Result<()> {

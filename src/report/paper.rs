@@ -782,15 +782,17 @@ pub fn build_figure(fig: &str, runs: &[ScenarioRun]) -> Result<Figure, SimError>
 
 /// Runs figure `fig`'s scenarios with the figures' recording ([`run_scenario`]), `sets`
 /// ([`figure_sets`]) and an optional shorter duration, and builds it: what `reproduce-figN`
-/// draws. `progress(scenario, t)` is called at every output of each run.
+/// draws. `progress(scenario, t)` is called at every output of each run, `finished(run)` after
+/// each run.
 ///
 /// # Errors
-/// As [`run_scenario`] and [`build_figure`].
+/// As [`run_scenario`] (with the scenario's name) and [`build_figure`].
 pub fn reproduce(
     fig: &str,
     sets: &[String],
     duration: Option<f64>,
     progress: &mut dyn FnMut(&str, f64),
+    finished: &mut dyn FnMut(&ScenarioRun),
 ) -> Result<Figure, SimError> {
     let names = figure_scenarios(fig)
         .ok_or_else(|| SimError::Setup(format!("no figure `{fig}` (fig5 … fig8)")))?;
@@ -798,7 +800,9 @@ pub fn reproduce(
     for name in names {
         let r = run_scenario(name, &figure_sets(fig, name, sets), duration, &mut |t| {
             progress(name, t);
-        })?;
+        })
+        .map_err(|e| SimError::Setup(format!("scenario {name}: {e}")))?;
+        finished(&r);
         runs.push(r);
     }
     build_figure(fig, &runs)

@@ -469,7 +469,13 @@ impl Grid {
     fn figure_point(&self, fig: &str, run: usize) -> FigureOutcome {
         let start = std::time::Instant::now();
         let built = Limits::paper().map_err(SimError::Setup).and_then(|lim| {
-            let f = reproduce(fig, &self.sets_of(run), self.duration, &mut |_, _| {})?;
+            let f = reproduce(
+                fig,
+                &self.sets_of(run),
+                self.duration,
+                &mut |_, _| {},
+                &mut |_| {},
+            )?;
             Ok((claims(&f, &lim), f.endings))
         });
         let wall_s = start.elapsed().as_secs_f64();
