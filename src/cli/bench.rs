@@ -47,34 +47,30 @@ pub fn bench(req: &BenchRequest<'_>) -> Result<()> {
     if req.repeat == 0 {
         bail!("--repeat must be at least 1");
     }
-    let mut walls = Vec::with_capacity(req.repeat as usize);
-    let mut directs = Vec::with_capacity(req.repeat as usize);
-    let mut first: Option<(RunSummary, RunResult)> = None;
-    for r in 0..req.repeat {
+    let run_once = || -> Result<(RunSummary, RunResult, f64)> {
         let result = sc
             .simulate(&mut |_| {})
             .with_context(|| format!("cannot run scenario {}", sc.name))?;
-        let s = RunSummary::new(&sc, &result);
-        walls.push(s.wall_s);
-        match &first {
-            None => first = Some((s, result)),
-            Some((_, r0)) => {
-                if let Some(what) = difference(r0, &result) {
-                    bail!(
-                        "repeat {} of {} differs from the first run ({what}): the same inputs \
-                         must give the same trace",
-                        r + 1,
-                        req.repeat
-                    );
-                }
-            }
-        }
+        let summary = RunSummary::new(&sc, &result);
         let direct = time_rhs(&sc, req.rhs_evals).context("timing the right-hand side")?;
-        directs.push(direct.us_per_eval());
-    }
-    let Some((s, _)) = first else {
-        bail!("--repeat must be at least 1");
+        Ok((summary, result, direct.us_per_eval()))
     };
+    let (s, first, direct) = run_once()?;
+    let mut walls = vec![s.wall_s];
+    let mut directs = vec![direct];
+    for r in 1..req.repeat {
+        let (again, result, direct) = run_once()?;
+        if let Some(what) = difference(&first, &result) {
+            bail!(
+                "repeat {} of {} differs from the first run ({what}): the same inputs must give \
+                 the same trace",
+                r + 1,
+                req.repeat
+            );
+        }
+        walls.push(again.wall_s);
+        directs.push(direct);
+    }
     let wall_med = median(&walls);
     let wall_min = walls.iter().copied().fold(f64::INFINITY, f64::min);
     let direct_med = median(&directs);
