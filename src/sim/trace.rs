@@ -180,17 +180,21 @@ impl Trace {
 
 /// Whether `name` matches `pattern`, where `*` stands for any (possibly empty) run of
 /// characters, e.g. `q.Hp_*_l`, `f_mtu.*`.
+///
+/// Matched byte by byte, without allocating: a run's catalogue of channels is filtered through
+/// every record pattern once per run. On UTF-8 this is the same as matching characters, since a
+/// literal run of the pattern starts on a character boundary and UTF-8 never has one
+/// character's bytes start inside another's.
 #[must_use]
 pub fn glob(pattern: &str, name: &str) -> bool {
-    let p: Vec<char> = pattern.chars().collect();
-    let s: Vec<char> = name.chars().collect();
+    let (p, s) = (pattern.as_bytes(), name.as_bytes());
     let (mut pi, mut si) = (0, 0);
     let (mut star, mut mark) = (None, 0);
     while si < s.len() {
-        if pi < p.len() && p[pi] != '*' && p[pi] == s[si] {
+        if pi < p.len() && p[pi] != b'*' && p[pi] == s[si] {
             pi += 1;
             si += 1;
-        } else if pi < p.len() && p[pi] == '*' {
+        } else if pi < p.len() && p[pi] == b'*' {
             star = Some(pi);
             mark = si;
             pi += 1;
@@ -202,7 +206,7 @@ pub fn glob(pattern: &str, name: &str) -> bool {
             return false;
         }
     }
-    while pi < p.len() && p[pi] == '*' {
+    while pi < p.len() && p[pi] == b'*' {
         pi += 1;
     }
     pi == p.len()
@@ -220,6 +224,12 @@ mod tests {
         assert!(!glob("q.Hp_*_r", "q.Hp_FE_l"));
         assert!(glob("com.x", "com.x"));
         assert!(!glob("com.x", "com.xy"));
+        // Non-ASCII names and patterns: the same answers as a match character by character.
+        assert!(glob("τ.*", "τ.Kn_FE_l"));
+        assert!(glob("*θ*", "λθ.Kn"));
+        assert!(!glob("*θ", "θλ"));
+        assert!(glob("a*ü", "aüü"));
+        assert!(!glob("ü*", "u"));
     }
 
     #[test]
