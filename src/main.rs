@@ -101,6 +101,14 @@ With --repeat N the run and the direct timing are repeated N times; every repeat
 the first one's trace bit for bit (else an error), and the times are reported as median and \
 fastest.
 
+With --phases one more run measures where its wall time goes: the right-hand side's three \
+stages (the plant's forces: kinematics, paths, MTU laws, contacts; the controller; the plant's \
+rates: activation and ABA), the event functions, the recorder (its evaluation at each output \
+time and the reading of the channels) and the integrator's own work (the rest), per step and \
+as a share of the run; and the real-time factor the run would have if the controller, the \
+event functions and the recorder cost nothing. Its clock reads (two to four per call) make it \
+slightly slower than the others; it must compute the same trace.
+
 A fall or a failed integration is not an error: the numbers are for the time simulated, the \
 exit code is 0, and `completed` is false with the reason.";
 
@@ -167,6 +175,10 @@ struct BenchArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     json: bool,
+    /// After the runs, one more run timed by part: the plant's forces, the controller, the
+    /// plant's rates, the event functions, the recorder and the integrator's own work, per step.
+    #[arg(long)]
+    phases: bool,
 }
 
 #[derive(Args)]
@@ -472,6 +484,7 @@ fn run(command: Command) -> Result<()> {
             rhs_evals: args.rhs_evals,
             repeat: args.repeat,
             json: args.json,
+            phases: args.phases,
         }),
         Command::Sweep(args) => {
             cli::sweep::sweep(&args.grid, args.shard, args.out.as_deref(), args.threads)

@@ -450,6 +450,61 @@ fn bench_repeat_reports_the_median_and_the_fastest_of_identical_runs() {
     assert_clean_failure(&o, &["--repeat"]);
 }
 
+#[test]
+fn bench_phases_split_the_timed_run_into_parts_that_sum_to_its_wall_time() {
+    let (v, _) = bench_json(&["--duration", "0.05", "--rhs-evals", "20", "--phases"]);
+    let p = &v["phases"];
+    let num = |x: &serde_json::Value, k: &str| -> f64 {
+        x[k].as_f64()
+            .unwrap_or_else(|| panic!("phases `{k}` is not a number in {p}"))
+    };
+    let wall = num(p, "wall_s");
+    assert!(wall > 0.0 && wall.is_finite(), "wall_s = {wall}");
+    // The six parts partition the wall time: the integrator's is the rest by definition, so
+    // the others must each be positive (the three stages, the recorder: every run has them)
+    // and together less than the whole.
+    let parts = [
+        "plant_forces",
+        "controller",
+        "plant_rates",
+        "event_functions",
+        "recorder",
+        "integrator",
+    ];
+    let secs = &p["seconds"];
+    let sum: f64 = parts.iter().map(|k| num(secs, &format!("{k}_s"))).sum();
+    assert!(
+        (sum - wall).abs() <= 1e-9 * wall.max(1.0),
+        "{sum} against {wall}"
+    );
+    for k in ["plant_forces", "controller", "plant_rates", "recorder"] {
+        assert!(num(secs, &format!("{k}_s")) > 0.0, "{k}: {secs}");
+    }
+    assert!(
+        num(secs, "integrator_s") > 0.0,
+        "the integrator's rest: {secs}"
+    );
+    // Per step: the same parts divided by the accepted steps.
+    let steps = v["steps"].as_f64().expect("steps");
+    for k in parts {
+        let per = num(&p["per_step_us"], k);
+        let whole = num(secs, &format!("{k}_s"));
+        assert!(
+            (per - whole * 1e6 / steps).abs() <= 1e-9 * per.abs().max(1.0),
+            "{k}"
+        );
+    }
+    // Every right-hand side the integrator asked for was timed, and the recorder once per
+    // output sample after the first (100 Hz over 50 ms: five).
+    assert_eq!(p["rhs_calls"], v["f_evals"]);
+    assert_eq!(p["recorder_calls"], 5);
+    // Leaving out the controller, events and recorder can only speed the run up.
+    assert!(num(p, "realtime_factor_plant_and_integrator") > num(p, "realtime_factor"));
+    // Without --phases there is no breakdown.
+    let (v, _) = bench_json(&["--duration", "0.01", "--rhs-evals", "10"]);
+    assert!(v["phases"].is_null(), "{}", v["phases"]);
+}
+
 /// A grid of `values.len()` runs of the stance scenario over the hip gain, `duration` long.
 fn write_grid(name: &str, duration: f64, values: &str) -> PathBuf {
     let path = tmp(name);

@@ -10,7 +10,7 @@ use serde_json::json;
 use synmove::ode::Tolerance;
 use synmove::sim::perf::time_rhs;
 use synmove::sim::summary::RunSummary;
-use synmove::sim::{RunResult, Scenario};
+use synmove::sim::{PhaseTimes, RunResult, Scenario};
 
 /// What `synmove bench` was asked for.
 pub struct BenchRequest<'a> {
@@ -28,6 +28,8 @@ pub struct BenchRequest<'a> {
     pub repeat: u32,
     /// One JSON object instead of the table.
     pub json: bool,
+    /// One more run that measures where the wall time goes ([`PhaseTimes`]).
+    pub phases: bool,
 }
 
 /// Runs the benchmark and prints its numbers. A fall or a failed integration is reported, not
@@ -71,6 +73,24 @@ pub fn bench(req: &BenchRequest<'_>) -> Result<()> {
         walls.push(again.wall_s);
         directs.push(direct);
     }
+    // The timed run comes after the others, so that its clock reads do not touch their times.
+    let phases = if req.phases {
+        sc.run.time_phases = true;
+        let result = sc
+            .simulate(&mut |_| {})
+            .with_context(|| format!("cannot run scenario {}", sc.name))?;
+        if let Some(what) = difference(&first, &result) {
+            bail!(
+                "the run timed by phases differs from the first run ({what}): timing must not \
+                 change the trace"
+            );
+        }
+        result
+            .phases
+            .map(|p| Phases::new(&p, result.wall_s, result.t_end, result.stats.steps))
+    } else {
+        None
+    };
     let wall_med = median(&walls);
     let wall_min = walls.iter().copied().fold(f64::INFINITY, f64::min);
     let direct_med = median(&directs);
@@ -124,6 +144,7 @@ pub fn bench(req: &BenchRequest<'_>) -> Result<()> {
             "completed": s.completed,
             "end": s.end,
             "reason": s.reason,
+            "phases": phases.as_ref().map(Phases::json),
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
@@ -204,6 +225,9 @@ pub fn bench(req: &BenchRequest<'_>) -> Result<()> {
         ("contact transitions", s.contact_transitions.to_string()),
         ("ended", s.ending_line()),
     ]);
+    if let Some(p) = &phases {
+        rows.extend(p.rows());
+    }
     let w = rows
         .iter()
         .map(|(k, _)| k.chars().count())
@@ -214,6 +238,109 @@ pub fn bench(req: &BenchRequest<'_>) -> Result<()> {
         println!("  {k}{:pad$}  {v}", "");
     }
     Ok(())
+}
+
+/// Where one run's wall time went, per step and in all ([`PhaseTimes`]); the integrator's own
+/// work is the rest of the run's wall time.
+struct Phases {
+    times: PhaseTimes,
+    wall_s: f64,
+    simulated_s: f64,
+    steps: u64,
+    integrator_s: f64,
+}
+
+impl Phases {
+    fn new(times: &PhaseTimes, wall_s: f64, simulated_s: f64, steps: u64) -> Self {
+        let integrator_s = wall_s - times.rhs_s - times.events_s - times.recorder_s;
+        Phases {
+            times: *times,
+            wall_s,
+            simulated_s,
+            steps,
+            integrator_s,
+        }
+    }
+
+    /// The parts of the wall time: (name, seconds), in the order of a step's work.
+    fn parts(&self) -> [(&'static str, f64); 6] {
+        let t = &self.times;
+        [
+            ("plant forces", t.plant_forces_s),
+            ("controller", t.controller_s),
+            ("plant rates", t.plant_rates_s),
+            ("event functions", t.events_s),
+            ("recorder", t.recorder_s),
+            ("integrator", self.integrator_s),
+        ]
+    }
+
+    /// The real-time factor the run would have if the controller, the event functions and the
+    /// recorder cost nothing: the plant and the integrator alone.
+    fn plant_and_integrator_rtf(&self) -> f64 {
+        let t = &self.times;
+        self.simulated_s / (self.wall_s - t.controller_s - t.events_s - t.recorder_s)
+    }
+
+    fn per_step_us(&self, seconds: f64) -> f64 {
+        if self.steps > 0 {
+            seconds * 1e6 / self.steps as f64
+        } else {
+            f64::NAN
+        }
+    }
+
+    fn json(&self) -> serde_json::Value {
+        let t = &self.times;
+        let parts: serde_json::Map<String, serde_json::Value> = self
+            .parts()
+            .iter()
+            .map(|(k, v)| (k.replace(' ', "_") + "_s", json!(v)))
+            .collect();
+        let per_step: serde_json::Map<String, serde_json::Value> = self
+            .parts()
+            .iter()
+            .map(|(k, v)| (k.replace(' ', "_"), json!(self.per_step_us(*v))))
+            .collect();
+        json!({
+            "wall_s": self.wall_s,
+            "seconds": parts,
+            "per_step_us": per_step,
+            "step_us": self.per_step_us(self.wall_s),
+            "rhs_calls": t.rhs_calls,
+            "rhs_us": if t.rhs_calls > 0 { t.rhs_s * 1e6 / t.rhs_calls as f64 } else { f64::NAN },
+            "event_calls": t.event_calls,
+            "recorder_calls": t.recorder_calls,
+            "realtime_factor": self.simulated_s / self.wall_s,
+            "realtime_factor_plant_and_integrator": self.plant_and_integrator_rtf(),
+        })
+    }
+
+    fn rows(&self) -> Vec<(&'static str, String)> {
+        let mut rows = vec![(
+            "phases (one more run, timed by part)",
+            format!(
+                "{:.3} s wall, {:.2} µs per step",
+                self.wall_s,
+                self.per_step_us(self.wall_s)
+            ),
+        )];
+        for (k, v) in self.parts() {
+            rows.push((
+                k,
+                format!(
+                    "{:.2} µs per step, {:.1} %",
+                    self.per_step_us(v),
+                    100.0 * v / self.wall_s
+                ),
+            ));
+        }
+        rows.push((
+            "real-time factor of the plant and integrator alone",
+            format!("{:.1}", self.plant_and_integrator_rtf()),
+        ));
+        rows
+    }
 }
 
 /// The median of a non-empty sample (the mean of the middle two for an even count).

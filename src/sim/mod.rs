@@ -28,7 +28,7 @@ pub use layout::SimLayout;
 pub use run::{Fall, RunOptions, RunResult, run};
 pub use scenario::Scenario;
 pub use summary::RunSummary;
-pub use system::{ClosedLoop, EventCounts, NoiseRedraw, NoiseSpec};
+pub use system::{ClosedLoop, EventCounts, NoiseRedraw, NoiseSpec, PhaseTimes};
 pub use trace::Trace;
 
 /// What can go wrong in a closed-loop simulation.

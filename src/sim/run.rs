@@ -12,12 +12,13 @@
 use std::time::Instant;
 
 use super::SimError;
-use super::system::{ClosedLoop, EventCounts};
+use super::system::{ClosedLoop, EventCounts, MtuValues, PhaseTimes};
 use super::trace::{Column, Trace, glob};
 use crate::control::SIGNALS;
 use crate::control::SignalDomain;
 use crate::ode::{Adams, DormandPrince, Integrator, OdeError, OdeOptions, OutputMode, Stats};
 use crate::plant::JointKind;
+use crate::plant::skeleton::Data;
 
 /// Which integrator runs the loop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -61,6 +62,9 @@ pub struct RunOptions {
     /// rows of time and the recorded channels, 8 bytes each) would exceed it is refused before
     /// it starts, instead of running out of memory part-way.
     pub max_trace_mib: f64,
+    /// Measure where the wall time goes ([`RunResult::phases`]); off in every run but
+    /// `synmove bench --phases`.
+    pub time_phases: bool,
 }
 
 impl Default for RunOptions {
@@ -79,6 +83,7 @@ impl Default for RunOptions {
             },
             pelvis_drop: 0.25,
             max_trace_mib: 2048.0,
+            time_phases: false,
         }
     }
 }
@@ -128,6 +133,8 @@ pub struct RunResult {
     pub wall_s: f64,
     /// The events the closed loop handled, by kind (contact, joint limit, noise, transitions).
     pub events: EventCounts,
+    /// Where the wall time went, when [`RunOptions::time_phases`] asked for it.
+    pub phases: Option<PhaseTimes>,
 }
 
 impl RunResult {
@@ -376,7 +383,7 @@ impl Probe {
             return SimError::Ode(e);
         }
         let z = sys.plant_data().skel.o_m_i[self.pelvis_joint].pos.z;
-        let com_err = value(sys, self, t, &y, &[], Source::ComErr);
+        let com_err = Sample::new(sys, self, t, &y, &[]).value(Source::ComErr);
         let mut state = format!(
             "the pelvis was {:.3} m below its start and the COM {:+.3} m ahead of its set-point",
             self.z0_pelvis - z,
@@ -418,59 +425,85 @@ impl Probe {
     }
 }
 
-/// Channel `s` at time `t` of the state `y` that `sys` last evaluated; `reach`: the torque
-/// reach at `y` ([`ClosedLoop::torque_reach`]) when a reach channel is recorded, else empty.
-fn value(
-    sys: &ClosedLoop,
-    probe: &Probe,
-    t: f64,
-    y: &[f64],
-    reach: &[(f64, f64)],
-    s: Source,
-) -> f64 {
-    let mv = sys.mtu_values();
-    let data = &sys.plant_data().skel;
-    let (com, ankles) = sys.com();
-    let x_com_des = || 0.5 * (ankles[0] + ankles[1]) + sys.x_com_offset(t);
-    match s {
-        Source::State(i) => y[i],
-        Source::LceDot(k) => mv.l_ce_dot[k],
-        Source::Fmtu(k) => mv.f_mtu[k],
-        Source::Activity(k) => mv.activity[k],
-        Source::U(k) => mv.u[k],
-        Source::Unoise(k) => mv.u_noise[k],
-        Source::DfDlce(k) => mv.df_mtu_dl_ce[k],
-        Source::Ksee(k) => mv.df_see_dl_see[k],
-        Source::TauMtu(j) => sys.tau_mtu()[j],
-        Source::KthetaDiag(i) => {
-            let c = sys.controller.torque_dofs().len();
-            sys.controller.signals().k_theta[i * c + i]
+/// One output sample's view of what `sys` last evaluated, at time `t` and state `y`: what every
+/// channel reads is looked up once per sample, not once per channel.
+struct Sample<'a> {
+    sys: &'a ClosedLoop,
+    probe: &'a Probe,
+    y: &'a [f64],
+    reach: &'a [(f64, f64)],
+    mv: MtuValues<'a>,
+    data: &'a Data,
+    com: [f64; 3],
+    x_com_des: f64,
+}
+
+impl<'a> Sample<'a> {
+    /// `reach`: the torque reach at `y` ([`ClosedLoop::torque_reach`]) when a reach channel is
+    /// recorded, else empty.
+    fn new(
+        sys: &'a ClosedLoop,
+        probe: &'a Probe,
+        t: f64,
+        y: &'a [f64],
+        reach: &'a [(f64, f64)],
+    ) -> Self {
+        let (com, ankles) = sys.com();
+        Sample {
+            sys,
+            probe,
+            y,
+            reach,
+            mv: sys.mtu_values(),
+            data: &sys.plant_data().skel,
+            com,
+            x_com_des: 0.5 * (ankles[0] + ankles[1]) + sys.x_com_offset(t),
         }
-        Source::ReachMin(j) => reach.get(j).map_or(f64::NAN, |r| r.0),
-        Source::ReachMax(j) => reach.get(j).map_or(f64::NAN, |r| r.1),
-        Source::Signal(slot, i) => sys
-            .controller
-            .signals()
-            .get_at(slot)
-            .map_or(f64::NAN, |v| v[i]),
-        Source::Com(a) => com[a],
-        Source::XComDes => x_com_des(),
-        Source::ComErr => com[0] - x_com_des(),
-        Source::PelvisX => data.o_m_i[probe.pelvis_joint].pos.x,
-        Source::PelvisZ => data.o_m_i[probe.pelvis_joint].pos.z,
-        Source::HipX => {
-            let n = probe.hip_joints.len().max(1) as f64;
-            probe
-                .hip_joints
-                .iter()
-                .map(|&j| data.o_m_i[j].pos.x)
-                .sum::<f64>()
-                / n
-        }
-        Source::ContactNormal(c) => sys.contact_outputs()[c].normal,
-        Source::ContactSlide(c) => {
-            let p = sys.plant.contact_kinematics(sys.plant_data(), c).p.xy();
-            (p - probe.contact_start[c]).norm()
+    }
+
+    /// Channel `s`.
+    fn value(&self, s: Source) -> f64 {
+        let (sys, probe, data, mv) = (self.sys, self.probe, self.data, &self.mv);
+        match s {
+            Source::State(i) => self.y[i],
+            Source::LceDot(k) => mv.l_ce_dot[k],
+            Source::Fmtu(k) => mv.f_mtu[k],
+            Source::Activity(k) => mv.activity[k],
+            Source::U(k) => mv.u[k],
+            Source::Unoise(k) => mv.u_noise[k],
+            Source::DfDlce(k) => mv.df_mtu_dl_ce[k],
+            Source::Ksee(k) => mv.df_see_dl_see[k],
+            Source::TauMtu(j) => sys.tau_mtu()[j],
+            Source::KthetaDiag(i) => {
+                let c = sys.controller.torque_dofs().len();
+                sys.controller.signals().k_theta[i * c + i]
+            }
+            Source::ReachMin(j) => self.reach.get(j).map_or(f64::NAN, |r| r.0),
+            Source::ReachMax(j) => self.reach.get(j).map_or(f64::NAN, |r| r.1),
+            Source::Signal(slot, i) => sys
+                .controller
+                .signals()
+                .get_at(slot)
+                .map_or(f64::NAN, |v| v[i]),
+            Source::Com(a) => self.com[a],
+            Source::XComDes => self.x_com_des,
+            Source::ComErr => self.com[0] - self.x_com_des,
+            Source::PelvisX => data.o_m_i[probe.pelvis_joint].pos.x,
+            Source::PelvisZ => data.o_m_i[probe.pelvis_joint].pos.z,
+            Source::HipX => {
+                let n = probe.hip_joints.len().max(1) as f64;
+                probe
+                    .hip_joints
+                    .iter()
+                    .map(|&j| data.o_m_i[j].pos.x)
+                    .sum::<f64>()
+                    / n
+            }
+            Source::ContactNormal(c) => sys.contact_outputs()[c].normal,
+            Source::ContactSlide(c) => {
+                let p = sys.plant.contact_kinematics(sys.plant_data(), c).p.xy();
+                (p - probe.contact_start[c]).norm()
+            }
         }
     }
 }
@@ -554,6 +587,7 @@ fn run_with<I: Integrator>(
     );
     // The size check above bounds this reservation.
     trace.reserve(rows as usize);
+    sys.time_phases(opts.time_phases);
     let start = Instant::now();
     let mut y = x0.to_vec();
     let mut row = vec![0.0; chosen.len()];
@@ -573,6 +607,7 @@ fn run_with<I: Integrator>(
         stats: integ.stats().clone(),
         wall_s: start.elapsed().as_secs_f64(),
         events: sys.event_counts(),
+        phases: sys.phase_times(),
     };
 
     if let Err(e) = integ.init(sys, 0.0, &y) {
@@ -596,8 +631,9 @@ fn run_with<I: Integrator>(
         if !reach.is_empty() && sys.torque_reach(y, &mut reach).is_err() {
             reach.fill((f64::NAN, f64::NAN));
         }
+        let at = Sample::new(sys, &probe, t, y, &reach);
         for (o, (_, _, s)) in row.iter_mut().zip(&chosen) {
-            *o = value(sys, &probe, t, y, &reach, *s);
+            *o = at.value(*s);
         }
         trace.push(t, &row);
     };
@@ -625,12 +661,14 @@ fn run_with<I: Integrator>(
             };
             return Ok(result(trace, snapshots, None, Some(err), t_end, integ, sys));
         }
+        let recording = Instant::now();
         if let Err(e) = sys.observe(tout, &y, integ.history()) {
             return Ok(result(trace, snapshots, None, Some(e), t_end, integ, sys));
         }
         t_end = tout;
         transitions_then = sys.contact_transitions();
         sample(tout, &y, sys, &mut trace);
+        sys.add_recorder_time(recording.elapsed().as_secs_f64());
         take_snapshot(tout, sys, &mut snapshots);
         progress(tout);
         if let Some(what) = probe.fall(sys, opts.pelvis_drop) {

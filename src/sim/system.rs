@@ -24,6 +24,7 @@
 //! period. Nothing is allocated after construction.
 
 use std::borrow::Cow;
+use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -89,6 +90,36 @@ pub struct EventCounts {
     pub noise: u64,
     /// Contact events that changed a contact's phase or anchor (a subset of `contact`).
     pub contact_transitions: u64,
+}
+
+/// Where the wall time of a run went, measured by the closed loop when asked to
+/// ([`ClosedLoop::time_phases`]; `synmove bench --phases`). The integrator's own work (its
+/// step, interpolation and event location, less the event functions) is the run's wall time
+/// less these parts.
+///
+/// Each timed call reads the clock two to four times (tens of ns each), so a timed run is a
+/// little slower than an untimed one; it computes the same trace bit for bit.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PhaseTimes {
+    /// Right-hand sides the integrator asked for.
+    pub rhs_calls: u64,
+    /// Their wall time \[s\], all three stages.
+    pub rhs_s: f64,
+    /// Of `rhs_s`: the plant's forces (kinematics, paths, MTU laws, contacts) \[s\].
+    pub plant_forces_s: f64,
+    /// Of `rhs_s`: the controller \[s\].
+    pub controller_s: f64,
+    /// Of `rhs_s`: the plant's rates (activation, ABA) \[s\].
+    pub plant_rates_s: f64,
+    /// Evaluations of the event functions.
+    pub event_calls: u64,
+    /// Their wall time \[s\].
+    pub events_s: f64,
+    /// Output samples: the recorder's evaluation at each output time and the reading of its
+    /// channels.
+    pub recorder_calls: u64,
+    /// Their wall time \[s\].
+    pub recorder_s: f64,
 }
 
 impl EventCounts {
@@ -209,6 +240,8 @@ pub struct ClosedLoop {
     /// Per MTU, the force–velocity branch every evaluation uses instead of the one the sign of
     /// l̇_CE picks ([`ClosedLoop::force_branches`]); `None` in every simulation.
     forced_branches: Option<Vec<Branch>>,
+    /// Where the wall time goes, when asked for ([`ClosedLoop::time_phases`]).
+    phases: Option<PhaseTimes>,
 }
 
 /// Names the closed loop needs in the model.
@@ -475,6 +508,7 @@ impl ClosedLoop {
             kin_at: vec![0.0; n_kin],
             kin_valid: false,
             forced_branches: None,
+            phases: None,
         };
         sys.scratch = vec![0.0; sys.layout.len()];
         let mut x0 = vec![0.0; sys.layout.len()];
@@ -899,6 +933,53 @@ impl ClosedLoop {
         self.plant_rates(y, dydt, true)
     }
 
+    /// [`Self::evaluate`] with each stage's wall time added to `times`: the same calls in the
+    /// same order, so the same result bit for bit.
+    fn evaluate_timed(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        dydt: &mut [f64],
+        history: &History,
+        times: &mut PhaseTimes,
+    ) -> Result<(), SimError> {
+        let t0 = Instant::now();
+        let r = self.plant_forces(t, y, history);
+        let t1 = Instant::now();
+        times.plant_forces_s += (t1 - t0).as_secs_f64();
+        r?;
+        let r = self.run_controller(t, y);
+        let t2 = Instant::now();
+        times.controller_s += (t2 - t1).as_secs_f64();
+        r?;
+        let r = self.plant_rates(y, dydt, true);
+        let t3 = Instant::now();
+        times.plant_rates_s += (t3 - t2).as_secs_f64();
+        times.rhs_s += (t3 - t0).as_secs_f64();
+        times.rhs_calls += 1;
+        r
+    }
+
+    /// Measures from now on where the wall time goes ([`PhaseTimes`], read by
+    /// [`Self::phase_times`]); `false` stops measuring and forgets the times.
+    pub fn time_phases(&mut self, on: bool) {
+        self.phases = on.then(PhaseTimes::default);
+    }
+
+    /// The times measured since [`Self::time_phases`], if it was asked for.
+    #[must_use]
+    pub fn phase_times(&self) -> Option<PhaseTimes> {
+        self.phases
+    }
+
+    /// Adds an output sample's wall time \[s\] to the recorder's (when times are measured).
+    pub fn add_recorder_time(&mut self, seconds: f64) {
+        if let Some(p) = self.phases.as_mut() {
+            p.recorder_calls += 1;
+            p.recorder_s += seconds;
+        }
+    }
+
     /// The plant's forces: `(t, y, contact states) => τ_MTU, sensed (and delayed) signals,
     /// T = τ_MTU + τ_lmt + τ_bsh + Σ Jᵀ f_contact` (everything of the right-hand side before the
     /// controller).
@@ -1014,6 +1095,21 @@ impl ClosedLoop {
         history: &History,
     ) -> Result<(), SimError> {
         self.evaluate(t, y, dydt, history)
+    }
+
+    /// The event functions at `y` into `g`: the contacts' transition functions, then the joint
+    /// limits'.
+    fn event_values(&mut self, y: &[f64], g: &mut [f64]) {
+        let l = &self.layout;
+        let (q, qd) = (&y[l.q.clone()], &y[l.qd.clone()]);
+        if self.kinematics(q, qd, true).is_err() {
+            g.fill(f64::NAN);
+            return;
+        }
+        let (gc, gl) = g.split_at_mut(self.n_contact_events);
+        self.plant
+            .contact_event_values(&self.data, &self.contacts, gc);
+        self.plant.passive.limit_event_values(q, gl);
     }
 
     /// The component of the state the fault most concerns, for the integrator's NaN message.
@@ -1195,7 +1291,15 @@ impl OdeSystem for ClosedLoop {
     }
 
     fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64], history: &History) {
-        if let Err(e) = self.evaluate(t, y, dydt, history) {
+        let r = match self.phases.take() {
+            None => self.evaluate(t, y, dydt, history),
+            Some(mut times) => {
+                let r = self.evaluate_timed(t, y, dydt, history, &mut times);
+                self.phases = Some(times);
+                r
+            }
+        };
+        if let Err(e) = r {
             // The integrator stops at a non-finite derivative and names the component; the
             // fault keeps the full message for the caller.
             let i = self.fault_component(&e);
@@ -1211,16 +1315,15 @@ impl OdeSystem for ClosedLoop {
     }
 
     fn events(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
-        let l = &self.layout;
-        let (q, qd) = (&y[l.q.clone()], &y[l.qd.clone()]);
-        if self.kinematics(q, qd, true).is_err() {
-            g.fill(f64::NAN);
+        let Some(mut times) = self.phases.take() else {
+            self.event_values(y, g);
             return;
-        }
-        let (gc, gl) = g.split_at_mut(self.n_contact_events);
-        self.plant
-            .contact_event_values(&self.data, &self.contacts, gc);
-        self.plant.passive.limit_event_values(q, gl);
+        };
+        let start = Instant::now();
+        self.event_values(y, g);
+        times.events_s += start.elapsed().as_secs_f64();
+        times.event_calls += 1;
+        self.phases = Some(times);
     }
 
     fn event_direction(&self, index: usize) -> Direction {
