@@ -74,10 +74,7 @@ struct State {
 }
 
 fn pt(body: usize, x: f64, y: f64, z: f64) -> PathPoint {
-    PathPoint {
-        body,
-        local: Vector3::new(x, y, z),
-    }
+    PathPoint::fixed(body, Vector3::new(x, y, z))
 }
 
 impl Plant {

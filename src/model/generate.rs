@@ -519,6 +519,7 @@ pub fn generate(params: &ChainBodyParams, base: &ModelFile) -> Result<ModelFile,
                     let pt = |b: String, x: [f64; 3]| PathPointSpec {
                         body: b,
                         at: add(x, off),
+                        ellipse: None,
                     };
                     let path = vec![
                         pt(body(k - 1), add(j, scaled(up, a))),
@@ -538,6 +539,7 @@ pub fn generate(params: &ChainBodyParams, base: &ModelFile) -> Result<ModelFile,
                     let pt = |b: String, x: [f64; 3]| PathPointSpec {
                         body: b,
                         at: add(x, off),
+                        ellipse: None,
                     };
                     let path = vec![
                         pt(body(k - 2), add(ja, scaled(up, a))),

@@ -7,14 +7,33 @@ use serde::{Deserialize, Serialize};
 
 use super::{FieldPath, Validator};
 
-/// One path point.
+/// One path point, or with `ellipse` a via-ellipse: an elliptic ring the path runs through,
+/// straight where it passes inside, else bent through the rim point that makes it shortest
+/// (`plant::routing::ring`).
+///
+/// ```toml
+/// { body = "thigh_l", at = [0.06, 0.085, 0.51], ellipse = { a = [0.0, 0.0, 0.02], b = [0.0, 0.03, 0.0] } }
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PathPointSpec {
-    /// The body the point is fixed to.
+    /// The body the point (or ring) is fixed to.
     pub body: String,
-    /// World coordinates in the neutral posture \[m\].
+    /// World coordinates in the neutral posture \[m\]: the point, or the ring's centre.
     pub at: [f64; 3],
+    /// The ring's semi-axis vectors, world directions in the neutral posture \[m\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ellipse: Option<EllipseSpec>,
+}
+
+/// A via-ellipse's semi-axes: the rim is at + a cos φ + b sin φ (neutral world coordinates).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EllipseSpec {
+    /// First semi-axis vector \[m\].
+    pub a: [f64; 3],
+    /// Second semi-axis vector \[m\], not parallel to `a`.
+    pub b: [f64; 3],
 }
 
 /// Segments shorter than this are rejected as zero-length \[m\]: a path point placed twice.
@@ -57,7 +76,44 @@ pub fn validate_path(
         if !p.at.iter().all(|x| x.is_finite()) {
             v.error(pp.key("at"), "coordinates must be finite");
         }
+        if let Some(e) = &p.ellipse {
+            let ep = pp.key("ellipse");
+            let finite = e.a.iter().chain(&e.b).all(|x| x.is_finite());
+            let cross = [
+                e.a[1] * e.b[2] - e.a[2] * e.b[1],
+                e.a[2] * e.b[0] - e.a[0] * e.b[2],
+                e.a[0] * e.b[1] - e.a[1] * e.b[0],
+            ];
+            let norm = |x: &[f64; 3]| (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
+            let area = norm(&cross);
+            let scale = norm(&e.a) * norm(&e.b);
+            v.check(
+                finite && scale >= MIN_SEGMENT_LENGTH.powi(2) && area > 1e-6 * scale,
+                ep,
+                || {
+                    "a via-ellipse needs finite, non-zero semi-axes a and b that are not parallel"
+                        .to_string()
+                },
+            );
+            if i == 0 || i + 1 == path.len() {
+                v.error(
+                    pp.key("ellipse"),
+                    "a path must start and end at a plain point, not a via-ellipse",
+                );
+            }
+        }
     }
+    let n_rings = path.iter().filter(|p| p.ellipse.is_some()).count();
+    v.check(
+        n_rings <= crate::plant::routing::MAX_RINGS,
+        base.clone(),
+        || {
+            format!(
+                "{n_rings} via-ellipses in one path (at most {})",
+                crate::plant::routing::MAX_RINGS
+            )
+        },
+    );
     for i in 1..path.len() {
         let (a, b) = (path[i - 1].at, path[i].at);
         let len = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
@@ -127,6 +183,7 @@ mod tests {
         PathPointSpec {
             body: body.into(),
             at: [0.0, 0.0, z],
+            ellipse: None,
         }
     }
 

@@ -14,7 +14,9 @@ use super::contact::{
 use super::kinematics::{body_pose_at, forward_kinematics, point_position_at};
 use super::muscle::{InvalidParameter, MtuError, MuscleSet, l_see0_for_length};
 use super::passive::{DofLimits, PassiveParams};
-use super::routing::{PathPoint, Routing, RoutingData, RoutingError, RoutingTopology, TreeFrames};
+use super::routing::{
+    PathPoint, RingAxes, Routing, RoutingData, RoutingError, RoutingTopology, TreeFrames,
+};
 use super::skeleton::{Data, DofRole, JointKind, Skeleton, SkeletonError};
 use super::spatial::{Force, Pose};
 use crate::model::ModelFile;
@@ -100,6 +102,10 @@ impl Plant {
                 path.push(PathPoint {
                     body,
                     local: pose.rot.transpose() * (at - pose.pos),
+                    ring: p.ellipse.map(|e| RingAxes {
+                        a: pose.rot.transpose() * Vector3::from(e.a),
+                        b: pose.rot.transpose() * Vector3::from(e.b),
+                    }),
                 });
             }
             paths.push(path);

@@ -25,15 +25,35 @@
 //! `(body poses, joint axes) => (l_MTU, R, ∂R/∂θ)`; `(…, q̇) => l̇_MTU`. Evaluation allocates
 //! nothing; the workspace is [`RoutingData`].
 
-use nalgebra::{DMatrix, Matrix3, Vector3};
+use nalgebra::{DMatrix, Matrix3, Matrix4, Vector3};
 
-/// One path point: a body index and the point's coordinates in that body's frame.
+pub mod ring;
+
+pub use ring::{MAX_RINGS, RingAxes};
+use ring::{Node, WorldRing};
+
+/// One path point: a body index and the point's coordinates in that body's frame; or, with
+/// `ring`, a via-ellipse fixed to that body, centred at `local` ([`ring`] module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PathPoint {
     /// Index of the body the point is fixed to.
     pub body: usize,
-    /// Coordinates in the body frame \[m\].
+    /// Coordinates in the body frame \[m\] (a ring's centre).
     pub local: Vector3<f64>,
+    /// The ring's semi-axes in the body frame, for a via-ellipse; `None` for a plain point.
+    pub ring: Option<RingAxes>,
+}
+
+impl PathPoint {
+    /// A plain point fixed to `body` at `local` (body frame) \[m\].
+    #[must_use]
+    pub fn fixed(body: usize, local: Vector3<f64>) -> Self {
+        Self {
+            body,
+            local,
+            ring: None,
+        }
+    }
 }
 
 /// The tree structure routing needs: for each body, the q indices of the revolute joints from
@@ -102,6 +122,12 @@ pub struct Routing {
     /// Per MTU: for each pair of its spanned DoFs (row-major), which one is nearer the root.
     /// Derived from the ancestor lists; stored as a flat list of booleans per MTU block.
     ancestor_of: Vec<Vec<usize>>,
+    /// Per MTU: whether its path holds a via-ellipse (then it is solved per evaluation by
+    /// [`ring`], and its static segments serve only [`Routing::point_range`]).
+    has_rings: Vec<bool>,
+    /// Per path point of an MTU with rings: bit k set when the MTU's k-th spanned DoF is an
+    /// ancestor of the point's body (0 for the points of other MTUs).
+    point_mask: Vec<u64>,
 }
 
 /// Workspace and results of one routing evaluation.
@@ -122,6 +148,26 @@ pub struct RoutingData {
     ds: Vec<Vector3<f64>>,
     unit: Vec<Vector3<f64>>,
     len: Vec<f64>,
+    /// Ring paths: the nodes (per path point, flat) with their solved state.
+    nodes: Vec<Node>,
+    /// Ring paths: the nodes on the solved path, as indices into the MTU's nodes.
+    path_idx: Vec<usize>,
+    /// Ring paths: the Hessian over (spanned DoFs, active rim angles), row-major.
+    hess: Vec<f64>,
+    /// Ring paths: one segment's first-derivative terms.
+    ring_terms: Vec<RingTerm>,
+}
+
+/// One first-derivative term of a ring path's segment: ∂s/∂v for variable `var` (a spanned
+/// DoF's local index, or n + r for the r-th active ring's angle).
+#[derive(Debug, Clone, Copy)]
+struct RingTerm {
+    var: usize,
+    ds: Vector3<f64>,
+    /// +1: the variable moves the segment's end b, −1: its start a.
+    side: f64,
+    /// The global DoF index (DoF terms) or `usize::MAX` (ring angles).
+    dof: usize,
 }
 
 /// Errors in building paths.
@@ -132,6 +178,14 @@ pub enum RoutingError {
     TooFewPoints {
         /// MTU index.
         mtu: usize,
+    },
+    /// A via-ellipse at a path's origin or insertion, or more than [`MAX_RINGS`] in one path.
+    #[error("MTU {mtu}: {what}")]
+    Ring {
+        /// MTU index.
+        mtu: usize,
+        /// What is wrong.
+        what: String,
     },
     /// A path point refers to a body that does not exist.
     #[error("MTU {mtu}, point {point}: body index {body} does not exist")]
@@ -158,9 +212,24 @@ impl Routing {
         let mut mtu_dofs = Vec::new();
         let mut dofs = Vec::new();
         let mut ancestor_of = Vec::new();
+        let mut has_rings = Vec::new();
+        let mut point_mask = Vec::new();
         for (m, path) in paths.iter().enumerate() {
             if path.len() < 2 {
                 return Err(RoutingError::TooFewPoints { mtu: m });
+            }
+            let n_rings = path.iter().filter(|p| p.ring.is_some()).count();
+            if path[0].ring.is_some() || path[path.len() - 1].ring.is_some() {
+                return Err(RoutingError::Ring {
+                    mtu: m,
+                    what: "a path must start and end at a plain point, not a via-ellipse".into(),
+                });
+            }
+            if n_rings > MAX_RINGS {
+                return Err(RoutingError::Ring {
+                    mtu: m,
+                    what: format!("{n_rings} via-ellipses in one path (at most {MAX_RINGS})"),
+                });
             }
             for (i, p) in path.iter().enumerate() {
                 if p.body >= topo.ancestors.len() {
@@ -184,6 +253,27 @@ impl Routing {
             }
             spanned.sort_unstable();
             spanned.dedup();
+            if n_rings > 0 && spanned.len() > 64 {
+                return Err(RoutingError::Ring {
+                    mtu: m,
+                    what: format!(
+                        "a path with via-ellipses spans {} DoFs (at most 64)",
+                        spanned.len()
+                    ),
+                });
+            }
+            for p in path {
+                point_mask.push(if n_rings > 0 {
+                    spanned
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, d)| topo.ancestors[p.body].contains(d))
+                        .fold(0u64, |acc, (k, _)| acc | (1u64 << k))
+                } else {
+                    0
+                });
+            }
+            has_rings.push(n_rings > 0);
             let seg_start = segments.len();
             let p0 = points.len();
             points.extend_from_slice(path);
@@ -240,8 +330,12 @@ impl Routing {
             dofs.extend_from_slice(&spanned);
             mtu_dofs.push((d0, dofs.len()));
         }
-        let mut moving_points: Vec<usize> = segments
+        // Ring paths place their own points.
+        let mut moving_points: Vec<usize> = mtu_segments
             .iter()
+            .zip(&has_rings)
+            .filter(|(_, r)| !**r)
+            .flat_map(|(&(s0, s1), _)| segments[s0..s1].iter())
             .filter(|s| !s.rigid)
             .flat_map(|s| [s.a, s.b])
             .collect();
@@ -257,7 +351,15 @@ impl Routing {
             dofs,
             n_q: topo.n_q,
             ancestor_of,
+            has_rings,
+            point_mask,
         })
+    }
+
+    /// Whether MTU `m`'s path holds a via-ellipse.
+    #[must_use]
+    pub fn has_rings(&self, m: usize) -> bool {
+        self.has_rings[m]
     }
 
     /// Number of MTUs.
@@ -297,6 +399,15 @@ impl Routing {
             .map(|s| s.terms.1 - s.terms.0)
             .max()
             .unwrap_or(0);
+        let ring_mtus = || (0..self.n_mtu()).filter(|&m| self.has_rings[m]);
+        let max_nodes = ring_mtus()
+            .map(|m| self.point_range(m).len())
+            .max()
+            .unwrap_or(0);
+        let max_vars = ring_mtus()
+            .map(|m| self.r_range(m).len() + MAX_RINGS)
+            .max()
+            .unwrap_or(0);
         RoutingData {
             points_world: vec![Vector3::zeros(); self.points.len()],
             l_mtu: vec![0.0; self.n_mtu()],
@@ -308,6 +419,19 @@ impl Routing {
             unit: vec![Vector3::zeros(); self.segments.len()],
             // Rigid segments keep their constant length; the others are set by `evaluate`.
             len: self.segments.iter().map(|s| s.fixed_len).collect(),
+            nodes: self
+                .points
+                .iter()
+                .map(|_| Node {
+                    x: Vector3::zeros(),
+                    ring: None,
+                    phi: 0.0,
+                    active: true,
+                })
+                .collect(),
+            path_idx: vec![0; max_nodes.max(1)],
+            hess: vec![0.0; max_vars * max_vars],
+            ring_terms: Vec::with_capacity(max_vars + 2),
         }
     }
 
@@ -339,6 +463,9 @@ impl Routing {
         let points_world = &data.points_world[..];
         let (axis, origin) = (frames.joint_axis, frames.joint_origin);
         for m in 0..n {
+            if self.has_rings[m] {
+                continue;
+            }
             let (s0, s1) = mtu_segments[m];
             let (d0, d1) = mtu_dofs[m];
             let r_m = &mut data.r_vals[d0..d1];
@@ -372,6 +499,200 @@ impl Routing {
             }
             data.l_mtu[m] = l;
         }
+        for m in 0..n {
+            if self.has_rings[m] {
+                self.evaluate_rings(m, frames, data);
+            }
+        }
+    }
+
+    /// One path with via-ellipses: places its nodes, solves which rings deflect it and where
+    /// ([`ring`]), and sums l_MTU and R over the deflected path with the rim points moving with
+    /// their rings' bodies (the envelope theorem, [`ring`] module docs).
+    /// `(frames) => data.{nodes, points_world, l_mtu, r_vals}` for MTU `m`.
+    fn evaluate_rings(&self, m: usize, frames: &TreeFrames<'_>, data: &mut RoutingData) {
+        let range = self.point_range(m);
+        let p0 = range.start;
+        for i in range.clone() {
+            let p = &self.points[i];
+            let (rot, org) = (frames.body_rotation[p.body], frames.body_origin[p.body]);
+            let x = rot * p.local + org;
+            data.nodes[i] = match p.ring {
+                None => Node {
+                    x,
+                    ring: None,
+                    phi: 0.0,
+                    active: true,
+                },
+                Some(ax) => Node {
+                    x,
+                    ring: Some(WorldRing {
+                        c: x,
+                        a: rot * ax.a,
+                        b: rot * ax.b,
+                    }),
+                    phi: 0.0,
+                    active: false,
+                },
+            };
+        }
+        ring::solve(&mut data.nodes[range.clone()]);
+        for i in range.clone() {
+            data.points_world[i] = data.nodes[i].x;
+        }
+        let k = ring::path_nodes(&data.nodes[range], &mut data.path_idx);
+        let (d0, d1) = self.mtu_dofs[m];
+        let dofs = &self.dofs[d0..d1];
+        let r_m = &mut data.r_vals[d0..d1];
+        r_m.fill(0.0);
+        let mut l = 0.0;
+        for w in data.path_idx[..k].windows(2) {
+            let (a, b) = (p0 + w[0], p0 + w[1]);
+            let (xa, xb) = (data.nodes[a].x, data.nodes[b].x);
+            let s = xb - xa;
+            let len = s.norm();
+            l += len;
+            if len <= 0.0 {
+                continue;
+            }
+            let e = s / len;
+            let (ma, mb) = (self.point_mask[a], self.point_mask[b]);
+            for (dl, &d) in dofs.iter().enumerate() {
+                let (ina, inb) = ((ma >> dl) & 1 == 1, (mb >> dl) & 1 == 1);
+                if ina != inb {
+                    let (x, side) = if inb { (xb, 1.0) } else { (xa, -1.0) };
+                    r_m[dl] +=
+                        side * e.dot(&frames.joint_axis[d].cross(&(x - frames.joint_origin[d])));
+                }
+            }
+        }
+        data.l_mtu[m] = l;
+    }
+
+    /// ∂R/∂θ of one path with via-ellipses (needs [`Routing::evaluate`] first): the Hessian of
+    /// the deflected path's length over the spanned DoFs and the active rings' angles, reduced
+    /// by its Schur complement ([`ring`] module docs). `(frames, data.nodes) => data.dr_vals`
+    /// for MTU `m`.
+    fn ring_derivatives(&self, m: usize, frames: &TreeFrames<'_>, data: &mut RoutingData) {
+        let range = self.point_range(m);
+        let p0 = range.start;
+        let k = ring::path_nodes(&data.nodes[range], &mut data.path_idx);
+        let (d0, d1) = self.mtu_dofs[m];
+        let n = d1 - d0;
+        let dofs = &self.dofs[d0..d1];
+        // The active rings' angles are variables n, n + 1, … in their order along the path.
+        let nr = data.path_idx[..k]
+            .iter()
+            .filter(|&&i| data.nodes[p0 + i].ring.is_some())
+            .count();
+        let nv = n + nr;
+        let mut rings_before = 0;
+        let h = &mut data.hess[..nv * nv];
+        h.fill(0.0);
+        let anc = &self.ancestor_of[m];
+        let (axis, origin) = (frames.joint_axis, frames.joint_origin);
+        for pos in 0..k.saturating_sub(1) {
+            let (a, b) = (p0 + data.path_idx[pos], p0 + data.path_idx[pos + 1]);
+            let (na, nb) = (data.nodes[a], data.nodes[b]);
+            let s = nb.x - na.x;
+            let len = s.norm();
+            if len <= 0.0 {
+                continue;
+            }
+            let e = s / len;
+            let terms = &mut data.ring_terms;
+            terms.clear();
+            let (ma, mb) = (self.point_mask[a], self.point_mask[b]);
+            for (dl, &d) in dofs.iter().enumerate() {
+                let (ina, inb) = ((ma >> dl) & 1 == 1, (mb >> dl) & 1 == 1);
+                if ina != inb {
+                    let (x, side) = if inb { (nb.x, 1.0) } else { (na.x, -1.0) };
+                    terms.push(RingTerm {
+                        var: dl,
+                        ds: axis[d].cross(&(x - origin[d])) * side,
+                        side,
+                        dof: d,
+                    });
+                }
+            }
+            let var_a = n + rings_before;
+            if na.ring.is_some() {
+                rings_before += 1;
+            }
+            let var_b = n + rings_before;
+            for (node, side, var) in [(na, -1.0, var_a), (nb, 1.0, var_b)] {
+                if let Some(r) = node.ring {
+                    terms.push(RingTerm {
+                        var,
+                        ds: r.tangent(node.phi) * side,
+                        side,
+                        dof: usize::MAX,
+                    });
+                }
+            }
+            for tu in terms.iter() {
+                for tv in terms.iter() {
+                    let mut hv = (tu.ds.dot(&tv.ds) - e.dot(&tu.ds) * e.dot(&tv.ds)) / len;
+                    if tu.side == tv.side {
+                        let node = if tu.side > 0.0 { nb } else { na };
+                        match (tu.dof != usize::MAX, tv.dof != usize::MAX) {
+                            (true, true) => {
+                                let root = anc[tu.var * n + tv.var];
+                                if root != usize::MAX {
+                                    let (mj, nj) = if root == tu.dof {
+                                        (tu.dof, tv.dof)
+                                    } else {
+                                        (tv.dof, tu.dof)
+                                    };
+                                    let inner = axis[nj].cross(&(node.x - origin[nj]));
+                                    hv += tu.side * e.dot(&axis[mj].cross(&inner));
+                                }
+                            }
+                            (true, false) | (false, true) => {
+                                let j = if tu.dof != usize::MAX { tu.dof } else { tv.dof };
+                                if let Some(r) = node.ring {
+                                    hv += tu.side * e.dot(&axis[j].cross(&r.tangent(node.phi)));
+                                }
+                            }
+                            (false, false) => {
+                                if let Some(r) = node.ring {
+                                    hv -= tu.side * e.dot(&(node.x - r.c));
+                                }
+                            }
+                        }
+                    }
+                    h[tu.var * nv + tv.var] += hv;
+                }
+            }
+        }
+        // ∂R/∂θ = H_θθ − H_θφ H_φφ⁻¹ H_φθ.
+        let mut hpp = Matrix4::identity();
+        for r in 0..nr {
+            for c in 0..nr {
+                hpp[(r, c)] = h[(n + r) * nv + n + c];
+            }
+        }
+        let inv = if nr > 0 {
+            hpp.cholesky()
+                .map(|c| c.inverse())
+                .or_else(|| hpp.try_inverse())
+        } else {
+            None
+        };
+        let off = data.dr_offsets[m];
+        for x in 0..n {
+            for y in 0..n {
+                let mut v = h[x * nv + y];
+                if let Some(inv) = inv {
+                    for r in 0..nr {
+                        for c in 0..nr {
+                            v -= h[x * nv + n + r] * inv[(r, c)] * h[(n + c) * nv + y];
+                        }
+                    }
+                }
+                data.dr_vals[off + x * n + y] = v;
+            }
+        }
     }
 
     /// Length rates l̇_MTU from the world velocities of the path points' bodies: needs
@@ -386,6 +707,23 @@ impl Routing {
     ) {
         for (m, &(s0, s1)) in self.mtu_segments.iter().enumerate() {
             let mut ld = 0.0;
+            if self.has_rings[m] {
+                // Along the deflected path, rim points moving with their rings' bodies.
+                let range = self.point_range(m);
+                let p0 = range.start;
+                let k = ring::path_nodes(&data.nodes[range], &mut data.path_idx);
+                for w in data.path_idx[..k].windows(2) {
+                    let (a, b) = (p0 + w[0], p0 + w[1]);
+                    let (pa, pb) = (data.nodes[a].x, data.nodes[b].x);
+                    let s = pb - pa;
+                    let e = unit(&s, s.norm());
+                    let va = point_velocity(self.points[a].body, &pa);
+                    let vb = point_velocity(self.points[b].body, &pb);
+                    ld += e.dot(&(vb - va));
+                }
+                data.ld_mtu[m] = ld;
+                continue;
+            }
             for si in s0..s1 {
                 let seg = self.segments[si];
                 if seg.rigid {
@@ -415,6 +753,10 @@ impl Routing {
     /// [`Routing::evaluate`] first. The block of MTU m is `dr_block(data, m)`.
     pub fn moment_arm_derivatives(&self, frames: &TreeFrames<'_>, data: &mut RoutingData) {
         for (m, &(s0, s1)) in self.mtu_segments.iter().enumerate() {
+            if self.has_rings[m] {
+                self.ring_derivatives(m, frames, data);
+                continue;
+            }
             let (d0, d1) = self.mtu_dofs[m];
             let n = d1 - d0;
             let off = data.dr_offsets[m];
@@ -490,9 +832,16 @@ impl Routing {
     /// Places every path point in the world, the rigid segments' too (what a drawing of the
     /// paths needs; [`Routing::evaluate`] places only the points whose positions enter a
     /// length that changes). `(frames) => data.points_world`.
+    /// A via-ellipse's point is where the path passes it: its rim point when it deflects the
+    /// path, else where the straight path crosses its plane.
     pub fn place_all_points(&self, frames: &TreeFrames<'_>, data: &mut RoutingData) {
         for (w, p) in data.points_world.iter_mut().zip(&self.points) {
             *w = frames.body_rotation[p.body] * p.local + frames.body_origin[p.body];
+        }
+        for m in 0..self.n_mtu() {
+            if self.has_rings[m] {
+                self.evaluate_rings(m, frames, data);
+            }
         }
     }
 
@@ -603,10 +952,7 @@ mod tests {
     }
 
     fn paths() -> Vec<Vec<PathPoint>> {
-        let pt = |body, x: f64, y: f64, z: f64| PathPoint {
-            body,
-            local: Vector3::new(x, y, z),
-        };
+        let pt = |body, x: f64, y: f64, z: f64| PathPoint::fixed(body, Vector3::new(x, y, z));
         vec![
             // Mono-articular over joint 2, with a via point on each side.
             vec![
@@ -734,5 +1080,184 @@ mod tests {
         let power: f64 = tau.iter().zip(&qd).map(|(t, v)| t * v).sum();
         let muscle: f64 = f.iter().zip(&data.ld_mtu).map(|(f, l)| f * l).sum();
         assert!((power + muscle).abs() < 1e-9 * muscle.abs().max(1.0));
+    }
+
+    /// Paths with via-ellipses on the test chain: one ring over joint 2, two consecutive rings
+    /// over joints 2 and 3, and a ring on a branch; rings tilted out of every coordinate plane.
+    fn ring_paths() -> Vec<Vec<PathPoint>> {
+        let pt = |body, x: f64, y: f64, z: f64| PathPoint::fixed(body, Vector3::new(x, y, z));
+        let ring = |body, c: [f64; 3], a: [f64; 3], b: [f64; 3]| PathPoint {
+            body,
+            local: Vector3::from(c),
+            ring: Some(RingAxes {
+                a: Vector3::from(a),
+                b: Vector3::from(b),
+            }),
+        };
+        vec![
+            vec![
+                pt(1, 0.06, 0.0, -0.1),
+                ring(
+                    1,
+                    [0.05, 0.01, -0.38],
+                    [0.0, 0.0, 0.015],
+                    [0.004, 0.02, 0.0],
+                ),
+                pt(2, 0.05, 0.0, -0.08),
+            ],
+            vec![
+                pt(1, 0.07, 0.0, -0.15),
+                ring(
+                    1,
+                    [0.04, 0.0, -0.39],
+                    [0.012, 0.0, 0.01],
+                    [0.0, 0.02, 0.002],
+                ),
+                ring(
+                    2,
+                    [0.045, 0.005, -0.02],
+                    [0.01, 0.0, -0.008],
+                    [0.0, 0.025, 0.0],
+                ),
+                pt(3, 0.04, 0.01, -0.12),
+            ],
+            vec![
+                pt(4, 0.0, 0.05, 0.03),
+                ring(1, [0.01, 0.0, -0.05], [0.0, 0.02, 0.0], [0.015, 0.0, 0.01]),
+                pt(2, 0.0, 0.05, -0.2),
+            ],
+        ]
+    }
+
+    /// How many rings deflect each path.
+    fn deflecting(routing: &Routing, data: &RoutingData, m: usize) -> usize {
+        routing
+            .point_range(m)
+            .filter(|&i| data.nodes[i].ring.is_some() && data.nodes[i].active)
+            .count()
+    }
+
+    #[test]
+    fn ring_paths_moment_arms_and_their_derivatives_match_finite_differences() {
+        let chain = Chain::new();
+        let routing = Routing::new(&ring_paths(), &chain.topology()).expect("valid paths");
+        // Central differences with h = 1e-6 as above; the ring solution is converged to
+        // ~1e-13 rad, which moves l by far less (dl/dφ = 0 at the optimum). A configuration
+        // whose ±h straddles a switch between straight and deflected is skipped for ∂R/∂θ
+        // (∂R/∂θ jumps there) but not for R (continuous).
+        let h = 1e-6;
+        let mut deflected = [0usize; 3];
+        let mut checked = 0;
+        for i in 0..60 {
+            let f = f64::from(i);
+            let q = [
+                0.0,
+                0.9 * (0.37 * f).sin(),
+                1.3 * (0.23 * f + 0.5).sin(),
+                1.1 * (0.31 * f + 1.0).cos(),
+                0.8 * (0.17 * f).sin(),
+            ];
+            let d = eval(&chain, &routing, &q);
+            for m in 0..routing.n_mtu() {
+                deflected[m] += deflecting(&routing, &d, m);
+                let dofs = routing.spanned_dofs(m).to_vec();
+                let n = dofs.len();
+                for j in 0..5 {
+                    let (mut qp, mut qm) = (q, q);
+                    qp[j] += h;
+                    qm[j] -= h;
+                    let (dp, dm) = (eval(&chain, &routing, &qp), eval(&chain, &routing, &qm));
+                    let fd = (dp.l_mtu[m] - dm.l_mtu[m]) / (2.0 * h);
+                    let an = dofs
+                        .iter()
+                        .position(|&x| x == j)
+                        .map_or(0.0, |k| d.r_vals[routing.r_range(m).start + k]);
+                    assert!(
+                        (fd - an).abs() < 1e-8,
+                        "R[{m},{j}] at {q:?}: {an} vs fd {fd}"
+                    );
+                    let same_set = routing.point_range(m).all(|i| {
+                        dp.nodes[i].active == d.nodes[i].active
+                            && dm.nodes[i].active == d.nodes[i].active
+                    });
+                    if let (Some(jl), true) = (dofs.iter().position(|&x| x == j), same_set) {
+                        for kl in 0..n {
+                            let r0 = routing.r_range(m).start + kl;
+                            let fd2 = (dp.r_vals[r0] - dm.r_vals[r0]) / (2.0 * h);
+                            let an2 = routing.dr_block(&d, m)[kl * n + jl];
+                            assert!(
+                                (fd2 - an2).abs() < 1e-6,
+                                "dR[{m}][{kl},{jl}] at {q:?}: {an2} vs {fd2}"
+                            );
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+        // The test is only worth something if the rings did deflect the paths, and two at once.
+        assert!(
+            deflected.iter().all(|&c| c > 5),
+            "deflections {deflected:?}"
+        );
+        assert!(checked > 200);
+    }
+
+    #[test]
+    fn ring_path_is_continuous_where_a_ring_starts_to_deflect_it() {
+        let chain = Chain::new();
+        let routing = Routing::new(&ring_paths(), &chain.topology()).expect("valid paths");
+        // Sweep joint 2 finely; wherever the active set changes between neighbouring samples,
+        // l and R must not jump (steps of 1e-5 rad move R by at most ~|∂R/∂θ| 1e-5).
+        let mut switches = 0;
+        let dq = 1e-5;
+        let mut prev: Option<RoutingData> = None;
+        for i in 0..=300_000 {
+            let q = [0.0, 0.1, -1.5 + dq * f64::from(i), 0.2, 0.0];
+            let d = eval(&chain, &routing, &q);
+            if let Some(p) = &prev {
+                let m = 0;
+                let changed = routing
+                    .point_range(m)
+                    .any(|i| p.nodes[i].active != d.nodes[i].active);
+                if changed {
+                    switches += 1;
+                    let r = routing.r_range(m).start;
+                    assert!((d.l_mtu[m] - p.l_mtu[m]).abs() < 1e-6, "l jumps");
+                    assert!((d.r_vals[r] - p.r_vals[r]).abs() < 1e-6, "R jumps");
+                }
+            }
+            prev = Some(d);
+        }
+        assert!(switches >= 1, "the sweep never switched");
+    }
+
+    #[test]
+    fn ring_path_rates_equal_moment_arms_times_velocities() {
+        let chain = Chain::new();
+        let routing = Routing::new(&ring_paths(), &chain.topology()).expect("valid paths");
+        let q = [0.0, 0.2, 0.9, -0.6, 0.5];
+        let qd = [0.0, 0.7, -1.3, 0.4, 0.9];
+        let (rot, org, ax, jo) = chain.fk(&q);
+        let frames = TreeFrames {
+            body_rotation: &rot,
+            body_origin: &org,
+            joint_axis: &ax,
+            joint_origin: &jo,
+        };
+        let mut data = routing.data();
+        routing.evaluate(&frames, &mut data);
+        let topo = chain.topology();
+        routing.rates(&mut data, |body, p| {
+            topo.ancestors[body]
+                .iter()
+                .map(|&j| ax[j].cross(&(p - jo[j])) * qd[j])
+                .sum()
+        });
+        let from_points = data.ld_mtu.clone();
+        routing.rates_from_moment_arms(&qd, &mut data);
+        for (a, b) in from_points.iter().zip(&data.ld_mtu) {
+            assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+        }
     }
 }
