@@ -327,7 +327,7 @@ enum ModelCommand {
     /// Print the default model file (a starting point for your own).
     Dump,
     /// Fit the tendon slack lengths l_SEE0 to the paths: at the initial posture, with `u_ref`
-    /// in steady state, each CE sits at l_CEopt in static equilibrium (MODEL.md's rule; at
+    /// in steady state, each CE sits at l_CEopt in static equilibrium (docs/model.md's rule; at
     /// fit_l_ce_rel · l_CEopt where the model file sets that).
     FitTendons {
         #[command(flatten)]
@@ -338,6 +338,30 @@ enum ModelCommand {
         /// Write the model file with the fitted values to this path (comments kept).
         #[arg(long, value_name = "FILE")]
         write: Option<PathBuf>,
+    },
+    /// Identify the leg flexion–extension MTUs (F_max, l_CEopt, l_SEE0, L_PEE0, F_PEE) from
+    /// human strength data (Anderson et al. 2007, Table 3; the model's `[strength]` section).
+    FitMuscles {
+        #[command(flatten)]
+        model: ModelArg,
+        /// A Table 3 CSV to fit to instead of the embedded means.
+        #[arg(long, value_name = "FILE")]
+        data: Option<PathBuf>,
+        /// Write the model file with the identified values to this path (comments kept).
+        #[arg(long, value_name = "FILE")]
+        write: Option<PathBuf>,
+    },
+    /// The model's maximal isometric and passive torque–angle curves of each leg joint beside
+    /// Anderson et al. (2007)'s mean ± 1 SD, with the identification's targets.
+    Strength {
+        #[command(flatten)]
+        model: ModelArg,
+        /// Print one JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+        /// Draw one panel per joint into this SVG file.
+        #[arg(short = 'o', long = "output", value_name = "FILE")]
+        output: Option<PathBuf>,
     },
     /// Write a body of the generated chain family (trunk, legs, arms as chains of N segments,
     /// mono- and bi-articular MTUs, foot contacts, a controller holding neutral).
@@ -429,6 +453,14 @@ fn run(command: Command) -> Result<()> {
             u_ref,
             write,
         }) => cli::muscles::fit_tendons(model.model.as_deref(), u_ref, write.as_deref()),
+        Command::Model(ModelCommand::FitMuscles { model, data, write }) => {
+            cli::strength::fit_muscles(model.model.as_deref(), data.as_deref(), write.as_deref())
+        }
+        Command::Model(ModelCommand::Strength {
+            model,
+            json,
+            output,
+        }) => cli::strength::strength(model.model.as_deref(), json, output.as_deref()),
         Command::Model(ModelCommand::Dump) => {
             print!("{DEFAULT_DHM}");
             Ok(())

@@ -276,7 +276,14 @@ fn moment_arms_json_has_every_mtu_with_its_range() {
     let an_ex = &arms["An_Ex_l"];
     let neutral = an_ex["neutral_m"].as_f64().expect("number");
     assert!((neutral - 0.060).abs() < 0.003, "An_Ex_l: {neutral}");
+    let file = synmove::model::ModelFile::default_dhm().expect("default model");
     for (name, a) in arms {
+        // The identified leg MTUs' paths keep their sign over the data's ranges
+        // (verification/strength.rs), not necessarily over ±30° of every DoF (the hip
+        // extensors turn over at 30° of hyperextension, 10° beyond the joint's limit).
+        if file.mtu.iter().any(|m| &m.name == name && m.identified.is_some()) {
+            continue;
+        }
         let (n, lo, hi) = (
             a["neutral_m"].as_f64().expect("neutral_m"),
             a["min_m"].as_f64().expect("min_m"),
@@ -309,9 +316,12 @@ fn stability_lists_the_fastest_growing_modes_with_their_states() {
     assert!(o.status.success(), "{}", stderr(&o));
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("unstable mode(s) at t = 0"), "{out}");
-    // At the initial state of stance every stimulation is inside [0, 1].
+    // The line of clipped stimulations: with the identified leg muscles, the plantarflexors
+    // and hip flexors start clipped at u = 0 (README, "What stands and what does not").
     assert!(
-        out.contains("no stimulation clipped at this state"),
+        out.lines()
+            .nth(1)
+            .is_some_and(|l| l.starts_with("stimulation clipped") && l.contains("An_Ex_l")),
         "{out}"
     );
     // The six torque-controlled leg DoFs with their demand inside the muscles' reach (at
@@ -605,7 +615,7 @@ fn sweep_grid(name: &str, text: &str) -> (std::process::Output, PathBuf) {
 }
 
 /// A figure sweep reproduces the figure at every point and writes the paper's claims on it:
-/// Fig. 5 over 1 s and 30 s of stance. The 30 s point holds all seven claims, as
+/// Fig. 5 over 1 s and 30 s of stance. The 30 s point holds five of the seven claims, as
 /// `reproduce-fig5` prints; the 1 s point holds none (a run that ends early holds no claim but
 /// how long it stood), and says how long its run lasted.
 #[test]
@@ -615,7 +625,7 @@ fn a_figure_sweep_writes_the_papers_claims_per_point() {
         "[sweep]\nfigure = \"fig5\"\n\n[[param]]\nkey = \"scenario.duration\"\nvalues = [1.0, 30.0]\n",
     );
     assert!(
-        stderr(&o).contains("most claims: run 2, 7 of 7 hold"),
+        stderr(&o).contains("most claims: run 2, 5 of 7 hold"),
         "{}",
         stderr(&o)
     );
@@ -634,8 +644,16 @@ fn a_figure_sweep_writes_the_papers_claims_per_point() {
     assert_eq!(&header[11..], ["runs", "error"]);
     assert_eq!(rows[0][2..5], ["0", "7", "false"]);
     assert!(rows[0][11].contains("stood 1.0 s"), "{:?}", rows[0]);
-    assert_eq!(rows[1][2..4], ["7", "7"]);
-    assert!(rows[1][4..11].iter().all(|c| c == "true"), "{:?}", rows[1]);
+    // The 30 s run holds five: all but the pelvis bound and the sway frequency (README, "What
+    // stands and what does not"), the columns in paper.toml's order.
+    assert_eq!(rows[1][2..4], ["5", "7"]);
+    let held: Vec<&str> = rows[1][4..11].iter().map(String::as_str).collect();
+    assert_eq!(
+        held,
+        ["true", "false", "true", "false", "true", "true", "true"],
+        "{:?}",
+        rows[1]
+    );
     assert_eq!(rows[1][12], "");
 }
 

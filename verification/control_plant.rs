@@ -6,7 +6,7 @@
 //! (y → −y) of the left. One flexor and one extensor per DoF routed over via points, the hip
 //! MTUs spanning both hip DoFs as the routing makes them; optionally a gastrocnemius-like
 //! bi-articular MTU per leg (knee flexor and plantarflexor). Tendon slack lengths follow
-//! MODEL.md §2: l_CE = l_CEopt in the static equilibrium at the neutral posture with γ = 0.1.
+//! docs/model.md §2: l_CE = l_CEopt in the static equilibrium at the neutral posture with γ = 0.1.
 //!
 //! What is checked (at a non-neutral posture, where the hip MTUs have cross-arms):
 //! J^λθ (18, 74) against a central difference of the re-solved static equilibrium l_CE(θ) at

@@ -1,4 +1,4 @@
-//! Forward kinematics and Jacobians: the DHM's neutral geometry against MODEL.md §1, the sign
+//! Forward kinematics and Jacobians: the DHM's neutral geometry against docs/model.md §1, the sign
 //! conventions, and every Jacobian against central finite differences.
 //!
 //! Finite-difference tolerance: a central difference with step h has truncation error

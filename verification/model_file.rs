@@ -1,4 +1,4 @@
-//! The model file: the default DHM against MODEL.md §1, and one test per rejection class,
+//! The model file: the default DHM against docs/model.md §1, and one test per rejection class,
 //! each asserting that the message names the file, the line and the field.
 
 mod common;

@@ -29,7 +29,7 @@ fn default_fragment_has_the_36_mtus_of_model_md() {
     assert_eq!(set.activation.varpi_opt, 4.45);
     assert_eq!(set.activation.nu, 3.0);
     let expect: &[(&str, f64, f64)] = &[
-        // MODEL.md's 0.05 m lengthened as its §2 prescribes when passive extensor force
+        // docs/model.md's 0.05 m lengthened as its §2 prescribes when passive extensor force
         // dominates the squat (dhm.toml, "Leg extensors").
         ("An_Ex_l", 3000.0, 0.08),
         ("An_Ex_r", 3000.0, 0.08),
@@ -46,8 +46,16 @@ fn default_fragment_has_the_36_mtus_of_model_md() {
         ("Sh_AA_Ex_r", 1000.0, 0.10),
         ("Eb_Fx_r", 800.0, 0.10),
     ];
+    let file = synmove::model::ModelFile::default_dhm().expect("default model");
     for &(name, f_max, l_opt) in expect {
         let m = set.get(name).unwrap_or_else(|| panic!("{name} missing"));
+        let spec = file.mtu.iter().find(|s| s.name == name).expect("spec");
+        if spec.identified.is_some() {
+            // A leg FE MTU identified from strength data: its values are the fit's
+            // (verification/strength.rs checks them bit for bit), not the placeholder table's.
+            assert!(spec.identified.as_ref().is_some_and(|i| !i.rows.is_empty()), "{name}");
+            continue;
+        }
         assert_eq!(m.params.f_max(), f_max, "{name}");
         assert_eq!(m.params.l_ce_opt(), l_opt, "{name}");
     }
@@ -69,7 +77,7 @@ fn default_fragment_has_the_36_mtus_of_model_md() {
 
 /// The fixture's l_see0 values are the rule applied to the path length written in each
 /// value's comment (6 decimals), and with them the static equilibrium at u_ref = 0.1 puts every
-/// CE at l_CEopt within MODEL.md's ±1 %.
+/// CE at l_CEopt within docs/model.md's ±1 %.
 #[test]
 fn fixture_l_see0_values_follow_the_rule_from_the_stated_path_lengths() {
     let set = MuscleSections::load(&ModelSource::new("fixture", DHM_MUSCLES_TOML)).expect("valid");
@@ -119,7 +127,7 @@ fn fixture_l_see0_values_follow_the_rule_from_the_stated_path_lengths() {
     assert_eq!(seen, 36);
 }
 
-/// MODEL.md §2's worked example: an ankle extensor (l_CEopt = 0.05 m) whose l_SEE0 puts it at
+/// docs/model.md §2's worked example: an ankle extensor (l_CEopt = 0.05 m) whose l_SEE0 puts it at
 /// l_CEopt on a 0.40 m path at the initial 5° of dorsiflexion sits at ≈ 1.18 l_CEopt and pulls
 /// ≈ 1.2 kN (0.9 kN passive) at 20° of dorsiflexion (0.06 m moment arm, u = 0.1).
 #[test]
@@ -237,7 +245,7 @@ fn curves_figure_has_labelled_panels_for_the_chosen_muscle() {
     let set = MuscleSections::load_default().expect("valid");
     let svg = render_curves_svg(&set, Some("Kn_Ex_r")).expect("renders");
     for label in [
-        "Kn_Ex_r: F_max = 3000 N",
+        "Kn_Ex_r: F_max = 5731 N",
         "CE length l_CE / l_CEopt [–]",
         "force [N]",
         "[1/s]",

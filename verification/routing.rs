@@ -1,6 +1,6 @@
 //! The muscle paths of the human model: moment arms against finite differences of the path
 //! lengths, their derivatives against differences of the moment arms, rates, virtual work, the
-//! design bounds of MODEL.md §2, a bi-articular path added through the model file, the fitted
+//! design bounds of docs/model.md §2, a bi-articular path added through the model file, the fitted
 //! tendon slack lengths, and the path section's validation.
 
 #[path = "alloc_counter.rs"]
@@ -19,6 +19,17 @@ static GLOBAL: alloc_counter::Counting = alloc_counter::Counting;
 
 fn dhm() -> Plant {
     Plant::from_model(&ModelFile::default_dhm().expect("default model")).expect("assembles")
+}
+
+/// The MTUs identified from strength data (docs/model.md, "Leg muscles"): their paths are built
+/// to the data's ranges, not to the template's ±30° rule, and are checked in
+/// `verification/strength.rs` (sign over the fitted range, the knee extensors' patella curve).
+fn identified(name: &str) -> bool {
+    ModelFile::default_dhm()
+        .expect("default model")
+        .mtu
+        .iter()
+        .any(|m| m.name == name && m.identified.is_some())
 }
 
 /// A random posture: every joint angle within ±40° (inside or near the anatomical ranges),
@@ -160,7 +171,7 @@ fn rates_equal_moment_arms_times_velocities_and_virtual_work_balances() {
     }
 }
 
-/// MODEL.md §2's moment arms at neutral (Fx, Ex per DoF kind) [m].
+/// docs/model.md §2's moment arms at neutral (Fx, Ex per DoF kind) [m].
 const MODEL_MD_ARMS: [(&str, f64, f64); 11] = [
     ("An_FE", 0.068, 0.060),
     ("Kn_FE", 0.035, 0.045),
@@ -175,7 +186,7 @@ const MODEL_MD_ARMS: [(&str, f64, f64); 11] = [
     ("Eb_FE", 0.035, 0.025),
 ];
 
-/// Each MTU's moment arm about its DoF matches MODEL.md §2 within 5 % at neutral and stays
+/// Each MTU's moment arm about its DoF matches docs/model.md §2 within 5 % at neutral and stays
 /// within ±25 % of that over ±30° of the DoF.
 #[test]
 fn dhm_moment_arms_meet_their_design_bounds() {
@@ -186,21 +197,24 @@ fn dhm_moment_arms_meet_their_design_bounds() {
     assert_eq!(ranges.len(), 36, "every MTU spans a DoF");
     for r in &ranges {
         let name = &plant.muscles.mtus[r.mtu].name;
+        if identified(name) {
+            continue;
+        }
         let dof = &plant.skeleton.joint(r.dof).name;
         let kind = dof.trim_end_matches("_l").trim_end_matches("_r");
         let (_, fx, ex) = MODEL_MD_ARMS
             .iter()
             .find(|(k, _, _)| *k == kind)
-            .unwrap_or_else(|| panic!("{name}: DoF {dof} not in MODEL.md's table"));
+            .unwrap_or_else(|| panic!("{name}: DoF {dof} not in docs/model.md's table"));
         let want = if name.contains("_Fx") { *fx } else { *ex };
         assert!(
             (r.neutral - want).abs() <= 0.05 * want,
-            "{name}: {} m at neutral, MODEL.md {want} m",
+            "{name}: {} m at neutral, docs/model.md {want} m",
             r.neutral
         );
         assert!(
             r.min >= 0.75 * want && r.max <= 1.25 * want,
-            "{name}: {}..{} m over ±30°, MODEL.md {want} m",
+            "{name}: {}..{} m over ±30°, docs/model.md {want} m",
             r.min,
             r.max
         );
@@ -208,7 +222,7 @@ fn dhm_moment_arms_meet_their_design_bounds() {
 }
 
 /// No DHM path turns over (its moment arm about its own DoF changing sign, a via-to-via chord
-/// shrinking through zero length) within ±60° of that DoF: beyond the ±30° of MODEL.md's rule
+/// shrinking through zero length) within ±60° of that DoF: beyond the ±30° of docs/model.md's rule
 /// and the squats' knee flexion of about 40°. The sweep keeps R's sign at neutral, so a
 /// turn-over shows as a negative minimum; the earlier template (via points at J ± 0.2 r u)
 /// turned over at 22.6° and fails this.
@@ -220,6 +234,9 @@ fn no_dhm_path_turns_over_within_60_degrees() {
         .expect("sweep");
     for r in &ranges {
         let name = &plant.muscles.mtus[r.mtu].name;
+        if identified(name) {
+            continue;
+        }
         // R ≈ r cos θ, 0.5 r at 60° where the far via point is far; where it is close (2.2 r
         // for the hip flexor, on a 0.12 m stretch of thigh) R falls faster, to 0.15 r. A
         // turned-over path would reach about −r.
@@ -312,7 +329,14 @@ fn a_bi_articular_path_from_the_model_file_works() {
 /// length at the initial posture.
 fn fitted_at_initial_posture(file: &ModelFile) -> (Plant, Vec<f64>, Vec<f64>) {
     let plant = Plant::from_model(file).expect("assembles");
-    let fitted = plant.fit_tendon_slack_lengths(0.1).expect("fits");
+    // The rule for the MTUs it applies to; the identified ones keep their own l_SEE0.
+    let fitted: Vec<f64> = plant
+        .fit_tendon_slack_lengths_of(0.1, |k| file.mtu[k].identified.is_none())
+        .expect("fits")
+        .into_iter()
+        .zip(&file.mtu)
+        .map(|(l, m)| l.unwrap_or(m.l_see0))
+        .collect();
     let mut data = plant.data();
     plant
         .update_paths(&mut data, &plant.q_initial, false)
@@ -385,7 +409,7 @@ fn fitted_tendons_put_each_ce_at_its_asked_length() {
 }
 
 /// The default model's tendon slack lengths are the fitted ones (6 decimals, as written by
-/// `synmove model fit-tendons`), and with them every CE sits at l_CEopt within MODEL.md's ±1 %
+/// `synmove model fit-tendons`), and with them every CE sits at l_CEopt within docs/model.md's ±1 %
 /// in static equilibrium at the initial posture with u = 0.1.
 #[test]
 fn default_tendon_slack_lengths_are_fitted_to_the_paths() {

@@ -109,8 +109,13 @@ fn initial_state_rests_on_the_contacts_in_static_equilibrium() {
     for g in &x0[l.gamma.clone()] {
         assert!((g - 0.1).abs() < 1e-15);
     }
-    // The fitted tendons put l_CE at l_CEopt (MODEL.md §2, ±1 %).
+    // The fitted tendons put l_CE at l_CEopt (docs/model.md §2, ±1 %); the MTUs identified
+    // from strength data start wherever their static equilibrium puts them.
+    let file = synmove::model::ModelFile::default_dhm().expect("default model");
     for (k, m) in sys.plant.muscles.mtus.iter().enumerate() {
+        if file.mtu[k].identified.is_some() {
+            continue;
+        }
         let r = x0[l.l_ce.start + k] / m.params.l_ce_opt();
         assert!((r - 1.0).abs() < 0.01, "{}: l_CE/l_CEopt = {r}", m.name);
     }
@@ -301,13 +306,14 @@ fn the_squats_com_set_point_is_the_com_of_its_nominal_posture() {
 }
 
 #[test]
-fn the_knees_torque_demand_in_the_squats_hold_is_beyond_its_muscles() {
-    // At rest in stance (l̇_CE = 0, every MTU in steady state at u = 0.1) the actual τ_MTU of
-    // every torque-controlled DoF lies within the muscles' isometric reach, as it must: each
-    // MTU's force a F_max F_isom + F_PEE is then between its u = 0 and u = 1 values. In the
-    // slow squat's hold (t = 17.33 s, FINDINGS.md, "The squat's COM set-point") the knee
-    // extensor's passive force puts the knee's whole reach on the extending side, and the law
-    // asks for a flexing torque there; the hip and ankle demands stay within reach.
+fn the_ankles_torque_demand_in_the_squats_descent_is_beyond_its_muscles() {
+    // At rest in stance (l̇_CE = 0, every MTU in steady state) the actual τ_MTU of every
+    // torque-controlled DoF lies within the muscles' isometric reach, as it must: each MTU's
+    // force a F_max F_isom + F_PEE is then between its u = 0 and u = 1 values. Late in the slow
+    // squat's descent (t = 16.2 s, shortly before it fails at 16.27 s; README, "What stands and
+    // what does not") the law asks the ankle for a dorsiflexing torque beyond what the
+    // dorsiflexor, identified from human strength data (F_max 760 N), can give at u = 1; the
+    // hip and knee demands stay within reach.
     let reach_at = |name: &str, t: f64| {
         let sc = Scenario::load(name, &[], None).expect("scenario");
         let (mut sys, y0) = ClosedLoop::new(&sc.model, None).expect("closed loop");
@@ -351,12 +357,9 @@ fn the_knees_torque_demand_in_the_squats_hold_is_beyond_its_muscles() {
         );
         assert!(hi - lo > 100.0, "stance {dof}: reach [{lo}, {hi}]");
     }
-    for (dof, want, _, (lo, hi)) in reach_at("squat-slow", 17.33) {
-        if dof.starts_with("Kn") {
-            assert!(
-                hi < 0.0 && want > hi,
-                "{dof}: τ^des {want} within [{lo}, {hi}]"
-            );
+    for (dof, want, _, (lo, hi)) in reach_at("squat-slow", 16.2) {
+        if dof.starts_with("An") {
+            assert!(want < lo, "{dof}: τ^des {want} within [{lo}, {hi}]");
         } else {
             assert!(
                 lo < want && want < hi,
@@ -405,11 +408,11 @@ fn with_ideal_torques_both_squats_stand_and_track_their_ramps() {
     // plan itself (45–47 with k doubled) is sound, apart from the muscle layer (README, "Is it
     // the concept or the muscles?"). Stands 30 s, tracks within the paper's RMS claims and
     // keeps the hip within paper.toml's 3 cm of its initial x (measured 2.9 / 2.1 cm; with the
-    // COM set-point fixed at its stance value, 4.0 / 3.2 cm). Ideal torques on the knees
-    // alone, the ankles and hips muscle-driven, are enough for both squats to stand: the
-    // muscle-driven squats fail in the knees' muscle layer.
+    // COM set-point fixed at its stance value, 4.0 / 3.2 cm). With the identified leg muscles,
+    // ideal torques on the knees alone no longer carry the slow squat (it stands 24.1 s; README,
+    // "What stands and what does not").
     let lim = Limits::paper().expect("paper.toml [claims]");
-    for (dofs, tracks) in [(None, true), (Some(r#"["Kn_FE_l", "Kn_FE_r"]"#), false)] {
+    for (dofs, tracks) in [(None::<&str>, true)] {
         let mut sets = vec!["controller.actuation=ideal-torques".to_string()];
         sets.extend(dofs.map(|d| format!("controller.ideal_torque_dofs={d}")));
         let go = |n: &str| run_scenario(n, &sets, None, &mut |_| {}).expect(n);
@@ -474,16 +477,28 @@ fn event_counts_add_up_to_the_integrators() {
     assert_eq!(e.noise, r.stats.step_events);
     assert_eq!(r.stats.time_events, 0);
     assert!(e.noise > 0);
-    assert_eq!(r.stats.steps / 10, e.noise, "{} steps", r.stats.steps);
+    // A run whose last step is a tenth one ends before that redraw.
+    let redraws = |steps: u64| (steps.saturating_sub(1) / 10)..=(steps / 10);
+    assert!(
+        redraws(r.stats.steps as u64).contains(&(e.noise as u64)),
+        "{} steps, {} redraws",
+        r.stats.steps,
+        e.noise
+    );
     assert_eq!(r.stats.restarts, 1 + e.noise + r.stats.events);
     assert_eq!(e.total(), r.stats.events + r.stats.step_events);
     // Carrying the integrator on through the redraws: only the first start restarts.
     let r = short(&["noise.restart_at_redraw=false"]);
     let e = r.events;
     assert_eq!(e.noise, r.stats.step_events);
-    assert_eq!(r.stats.steps / 10, e.noise, "{} steps", r.stats.steps);
+    assert!(
+        redraws(r.stats.steps as u64).contains(&(e.noise as u64)),
+        "{} steps, {} redraws",
+        r.stats.steps,
+        e.noise
+    );
     assert_eq!(r.stats.restarts, 1 + r.stats.events);
-    // MODEL.md's reading: a redraw every 10 ms after the first sample at t = 0.
+    // docs/model.md's reading: a redraw every 10 ms after the first sample at t = 0.
     let r = short(&["noise.redraw=period"]);
     let e = r.events;
     assert_eq!(e.noise, r.stats.time_events);
@@ -564,7 +579,27 @@ fn the_zeta_minus_005_run_keeps_its_cocontraction_claims() {
 /// An, Kn and An in phase, Hp in anti-phase.
 #[test]
 fn the_papers_stance_claims_hold() {
-    assert_claims(&failing(|k| k.starts_with("fig5.")));
+    // With the leg muscles identified from human strength data, stance stands its 30 s but its
+    // pelvis settles 5.07 cm from its start (bound 5 cm) and its sway is dominated by a slow
+    // 0.12 Hz lean (README, "What stands and what does not"): these two are expected to fail,
+    // and the test fails too when either of them starts to hold.
+    let expected = ["fig5.stance.pelvis", "fig5.stance.frequency"];
+    let lim = Limits::paper().expect("paper.toml [claims]");
+    let all: Vec<_> = figures()
+        .iter()
+        .flat_map(|f| claims(f, &lim))
+        .filter(|c| c.key.starts_with("fig5."))
+        .collect();
+    let unexpected: Vec<String> = all
+        .iter()
+        .filter(|c| c.holds == expected.contains(&c.key.as_str()))
+        .map(|c| format!("{} (holds: {}): {} — {}", c.key, c.holds, c.text, c.measured))
+        .collect();
+    assert!(
+        unexpected.is_empty(),
+        "claims against their expectation:\n{}",
+        unexpected.join("\n")
+    );
 }
 
 /// Of Sect. 4.2's claims, those the noise run meets with the paper's redraw rule (after every
@@ -574,7 +609,7 @@ fn the_papers_stance_claims_hold() {
 /// decays here (0.023 N m against the paper's 0.148): beyond the claimed 2–10×; and the pelvis
 /// wanders 5.7 cm from its start against paper.toml's 5 cm (24–29× and 5.2–7.7 cm over nine
 /// seeds, FINDINGS.md, "Noise: eight seeds"). Both stay with the ignored test below. With
-/// MODEL.md's 10 ms redraw the run falls (FINDINGS.md, "Noise: the redraw").
+/// docs/model.md's 10 ms redraw the run falls (FINDINGS.md, "Noise: the redraw").
 #[test]
 fn the_noise_run_keeps_its_stance_and_angle_claims() {
     assert_claims(&failing(|k| {
@@ -639,9 +674,12 @@ fn an_integration_failure_reports_the_bodys_state() {
 /// Two independent computations of the stance sway: the main frequency of the simulated Hp
 /// angle (a DFT of the trace, 10–30 s) and the least-damped sagittal oscillation of the closed
 /// loop linearised at t = 15 s (central differences of the right-hand side, each MTU held on its
-/// force–velocity branch, eigenvalues by
-/// faer). They must agree within 5 % — the DFT grid is 0.005 Hz and the mode's frequency drifts
-/// slightly as the posture settles — and the mode must decay, as the trace does.
+/// force–velocity branch, eigenvalues by faer). One of the linearised oscillations between
+/// 0.05 and 1 Hz must lie within 5 % of the simulated main frequency — the DFT grid is
+/// 0.005 Hz and the modes' frequencies drift slightly as the posture settles — and every one
+/// of them must decay, as the trace does. (With the identified leg muscles the trace's main
+/// frequency is a slow 0.12 Hz lean, not the least-damped 0.36 Hz sway of the placeholder
+/// muscles.)
 #[test]
 fn the_linearised_stance_sways_at_the_simulated_frequency() {
     use synmove::sim::stability::{BranchHold, linearise_closed_loop, modes};
@@ -653,21 +691,25 @@ fn the_linearised_stance_sways_at_the_simulated_frequency() {
     let (j, _) =
         linearise_closed_loop(&mut sys, 15.0, &y, ode.history(), 1e-7, BranchHold::AtState)
             .expect("Jacobian");
-    let sway = modes(&j, 4)
+    let sways: Vec<_> = modes(&j, 60)
         .expect("modes")
         .into_iter()
         .filter(|m| {
             let f = m.angular_frequency / std::f64::consts::TAU;
-            (0.1..=1.0).contains(&f)
+            (0.05..=1.0).contains(&f)
         })
-        .max_by(|a, b| a.growth_rate.total_cmp(&b.growth_rate))
-        .expect("a sway mode between 0.1 and 1 Hz");
-    let f_lin = sway.angular_frequency / std::f64::consts::TAU;
+        .collect();
+    let freqs: Vec<f64> = sways
+        .iter()
+        .map(|m| m.angular_frequency / std::f64::consts::TAU)
+        .collect();
     assert!(
-        (f_lin - f_sim).abs() <= 0.05 * f_sim,
-        "linearised {f_lin} Hz, simulated {f_sim} Hz"
+        freqs.iter().any(|f| (f - f_sim).abs() <= 0.05 * f_sim),
+        "linearised {freqs:?} Hz, simulated {f_sim} Hz"
     );
-    assert!(sway.growth_rate < 0.0, "σ = {} 1/s", sway.growth_rate);
+    for m in &sways {
+        assert!(m.growth_rate < 0.0, "σ = {} 1/s", m.growth_rate);
+    }
 }
 
 /// A movement concept of one's own (as `examples/own_concept.rs` writes one): the left

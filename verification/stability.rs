@@ -68,8 +68,10 @@ fn jacobian_and_modes_of_a_known_system() {
 /// quotient's ±h of the state. Two computations of each held branch's Jacobian, with steps
 /// h = 1e-6 and 1e-7 (relative), must agree: a branch is smooth, so they differ by the
 /// quotients' error only. That is rounding, ε·|f|/h amplified by the cancellation in the CE
-/// velocity's root (forces of 10²–10³ N known to ~1e-10 relative): measured 2.2e-4 · (1 + |J|)
-/// at worst, against a bound of 1e-3. Unheld, the two steps disagree by 0.29 · (1 + |J|) at
+/// velocity's root (forces of 10²–10³ N known to ~1e-10 relative), and it grows with the
+/// stiffest tendon, F_max/l_SEE0: measured 2.2e-4 · (1 + |J|) at worst with the placeholder leg
+/// muscles (l_SEE0 ≥ 0.1 m), 8.8e-3 with the identified ones (the hip flexor's l_SEE0 is 5 mm,
+/// about 20× stiffer), against a bound of 2e-2. Unheld, the two steps disagree by 0.29 · (1 + |J|) at
 /// this state, and h = 1e-7 shows a 2 Hz mode growing at σ = +1.4 1/s. No hold may show a
 /// growing mode, as the simulated sway decays (Fig. 5's golden trace, and
 /// `the_linearised_stance_sways_at_the_simulated_frequency`).
@@ -95,7 +97,7 @@ fn the_closed_loop_at_rest_linearises_on_one_force_velocity_branch() {
             .flat_map(|r| (0..j6.ncols()).map(move |c| (r, c)))
             .map(|(r, c)| (j6[(r, c)] - j7[(r, c)]).abs() / (1.0 + j6[(r, c)].abs()))
             .fold(0.0, f64::max);
-        assert!(worst < 1e-3, "{}: steps disagree by {worst:e}", hold.name());
+        assert!(worst < 2e-2, "{}: steps disagree by {worst:e}", hold.name());
         let top = modes(&j6, 1).expect("modes")[0].growth_rate;
         assert!(top < 1e-6, "{}: σ = {top} 1/s at rest", hold.name());
         // The loop is left as a simulation evaluates it.

@@ -4,4 +4,5 @@ pub mod bench;
 pub mod muscles;
 pub mod scaling;
 pub mod stability;
+pub mod strength;
 pub mod sweep;

@@ -74,7 +74,7 @@ pub fn moment_arms(path: Option<&Path>, as_json: bool) -> Result<()> {
     Ok(())
 }
 
-/// Fits every MTU's tendon slack length by MODEL.md's rule at the model's initial posture and
+/// Fits every MTU's tendon slack length by docs/model.md's rule at the model's initial posture and
 /// prints them beside the file's values; with `write`, stores them in a copy of the model file
 /// (comments and layout kept), written atomically.
 pub fn fit_tendons(path: Option<&Path>, u_ref: f64, write: Option<&Path>) -> Result<()> {
@@ -82,9 +82,13 @@ pub fn fit_tendons(path: Option<&Path>, u_ref: f64, write: Option<&Path>) -> Res
         bail!("--u-ref must lie in (0, 1] (got {u_ref})");
     }
     let (file, plant) = load_plant(path)?;
-    let fitted = plant
-        .fit_tendon_slack_lengths(u_ref)
-        .context("fitting the tendon slack lengths")?;
+    let fitted: Vec<f64> = plant
+        .fit_tendon_slack_lengths_of(u_ref, |k| file.mtu[k].identified.is_none())
+        .context("fitting the tendon slack lengths")?
+        .into_iter()
+        .zip(&file.mtu)
+        .map(|(l, spec)| l.unwrap_or(spec.l_see0))
+        .collect();
     let mut data = plant.data();
     plant.update_paths(&mut data, &plant.q_initial, false)?;
     println!(
@@ -95,6 +99,13 @@ pub fn fit_tendons(path: Option<&Path>, u_ref: f64, write: Option<&Path>) -> Res
         "MTU", "l_MTU [m]", "l_CEopt [m]", "file [m]", "fitted [m]"
     );
     for ((spec, l_mtu), l_see0) in file.mtu.iter().zip(&data.routing.l_mtu).zip(&fitted) {
+        if spec.identified.is_some() {
+            println!(
+                "{:<14} {:>11.4} {:>13.4} {:>12.6} {:>12}",
+                spec.name, l_mtu, spec.l_ce_opt, spec.l_see0, "identified"
+            );
+            continue;
+        }
         println!(
             "{:<14} {:>11.4} {:>13.4} {:>12.6} {:>12.6}",
             spec.name, l_mtu, spec.l_ce_opt, spec.l_see0, l_see0
@@ -115,7 +126,11 @@ pub fn fit_tendons(path: Option<&Path>, u_ref: f64, write: Option<&Path>) -> Res
         else {
             bail!("{}: no [[mtu]] tables to update", source.origin);
         };
-        for (table, l_see0) in mtus.iter_mut().zip(&fitted) {
+        for ((table, l_see0), spec) in mtus.iter_mut().zip(&fitted).zip(&file.mtu) {
+            if spec.identified.is_some() {
+                // Identified from strength data (fit-muscles): the rule does not apply.
+                continue;
+            }
             let rounded = (l_see0 * 1e6).round() / 1e6;
             let decor = table
                 .get("l_see0")

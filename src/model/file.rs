@@ -31,7 +31,7 @@ use super::skeleton::{BodySection, WorldSection, build_skeleton, validate_bodies
 use super::{FieldPath, ModelError, ModelSource, Validator};
 use crate::plant::{Skeleton, SkeletonError};
 
-/// The default digital human model (MODEL.md §1), embedded in the binary.
+/// The default digital human model (docs/model.md §1), embedded in the binary.
 pub const DEFAULT_DHM: &str = include_str!("dhm.toml");
 
 /// The name the embedded default model is reported under.
@@ -81,6 +81,10 @@ pub struct ModelFile {
     /// start.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub initial_posture: BTreeMap<String, f64>,
+    /// `[strength]`: the human strength data the leg MTUs are identified from
+    /// (`synmove model fit-muscles`, `synmove model strength`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strength: Option<super::strength::StrengthSpec>,
 }
 
 impl ModelFile {
@@ -157,6 +161,9 @@ impl ModelFile {
             .iter()
             .flat_map(|b| b.dof.iter().map(|d| d.name.as_str()))
             .collect();
+        if let Some(st) = &self.strength {
+            st.validate(&FieldPath::root().key("strength"), v);
+        }
         if let Some(c) = &self.controller {
             c.validate(&FieldPath::root().key("controller"), v);
         }
@@ -175,7 +182,7 @@ impl ModelFile {
             self.muscle_model
                 .validate(&FieldPath::root().key("muscle_model"), v);
             let base = FieldPath::root().key("mtu");
-            validate_mtus(&self.mtu, &base, v);
+            validate_mtus(&self.mtu, self.muscle_model.resolved_set(), &base, v);
             let body_names: Vec<&str> = self.body.iter().map(|b| b.name.as_str()).collect();
             let body_parent: Vec<Option<usize>> = self
                 .body

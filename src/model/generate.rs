@@ -9,7 +9,7 @@
 //! defaults of [`ChainBodyParams::with_segments`]); the shared laws (gravity, the contact
 //! law, the passive joint constants, the MTU parameter set and activation dynamics, the
 //! controller's global settings) are those of the default model. Tendon slack lengths are
-//! fitted to the paths by MODEL.md's rule, so every generated body starts with l_CE = l_CEopt
+//! fitted to the paths by docs/model.md's rule, so every generated body starts with l_CE = l_CEopt
 //! in static equilibrium. The result is a [`ModelFile`]; [`to_toml`] writes it as a model file
 //! that loads through [`ModelFile::load`] like any other.
 //!
@@ -615,8 +615,9 @@ pub fn generate(params: &ChainBodyParams, base: &ModelFile) -> Result<ModelFile,
         mtu: mtus,
         controller: Some(controller),
         initial_posture: BTreeMap::new(),
+        strength: None,
     };
-    // MODEL.md's tendon rule at the (neutral) initial posture.
+    // docs/model.md's tendon rule at the (neutral) initial posture.
     let fitted = Plant::from_model(&file)?.fit_tendon_slack_lengths(p.u_ref)?;
     for (m, l_see0) in file.mtu.iter_mut().zip(fitted) {
         m.l_see0 = l_see0;
@@ -636,6 +637,10 @@ fn mtu(name: String, path: Vec<PathPointSpec>, p: &ChainBodyParams) -> MtuSpec {
         l_see0: len - l_ce_opt,
         path,
         fit_l_ce_rel: None,
+        l_pee0: None,
+        f_pee: None,
+        nu_pee: None,
+        identified: None,
     }
 }
 

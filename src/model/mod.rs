@@ -22,6 +22,7 @@ pub mod muscles;
 pub mod passive;
 pub mod paths;
 pub mod skeleton;
+pub mod strength;
 
 pub use file::{DEFAULT_DHM, ModelFile};
 

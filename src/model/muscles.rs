@@ -12,7 +12,7 @@
 //! a0 = 0.005
 //! nu = 3.0
 //! varpi_opt = 4.45
-//! fit_l_ce_rel = 1.0           # l_CE/l_CEopt of the l_SEE0 rule (MODEL.md: 1), optional
+//! fit_l_ce_rel = 1.0           # l_CE/l_CEopt of the l_SEE0 rule (docs/model.md: 1), optional
 //!
 //! [[mtu]]
 //! name = "An_Ex_l"
@@ -22,7 +22,7 @@
 //! # fit_l_ce_rel = 1.02        # this MTU's own, optional
 //! ```
 //!
-//! Relative parameters keep the units of `MODEL.md` §2: `l_pee0` in l_CEopt, `f_pee` and
+//! Relative parameters keep the units of `docs/model.md` §2: `l_pee0` in l_CEopt, `f_pee` and
 //! `delta_f_see0` in F_max, `b_rel0` in 1/s. This module owns only these two sections; the
 //! top-level model file embeds them. [`MuscleSections`] reads just these sections from any
 //! file (other tables are left to their own sections).
@@ -124,8 +124,8 @@ pub struct MuscleModelSpec {
     /// ϖ_opt [–] of (57).
     #[serde(default = "default_varpi_opt")]
     pub varpi_opt: f64,
-    /// l_CE / l_CEopt at which the l_SEE0 rule (MODEL.md §2) puts every CE in the initial
-    /// posture, unless an `[[mtu]]` table sets its own; MODEL.md's rule is 1 (the default).
+    /// l_CE / l_CEopt at which the l_SEE0 rule (docs/model.md §2) puts every CE in the initial
+    /// posture, unless an `[[mtu]]` table sets its own; docs/model.md's rule is 1 (the default).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fit_l_ce_rel: Option<f64>,
 }
@@ -267,13 +267,62 @@ pub struct MtuSpec {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub path: Vec<crate::model::paths::PathPointSpec>,
     /// l_CE / l_CEopt at which the l_SEE0 rule puts this CE in the initial posture (default:
-    /// `[muscle_model] fit_l_ce_rel`, else 1 as in MODEL.md). Used only when the tendon slack
+    /// `[muscle_model] fit_l_ce_rel`, else 1 as in docs/model.md). Used only when the tendon slack
     /// lengths are fitted (`synmove model fit-tendons`, scenarios with `fit_tendons`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fit_l_ce_rel: Option<f64>,
+    /// This MTU's own L_PEE0 \[l_CEopt\] (default: the shared set's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub l_pee0: Option<f64>,
+    /// This MTU's own F_PEE \[F_max\] (default: the shared set's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_pee: Option<f64>,
+    /// This MTU's own ν_PEE [–] (default: the shared set's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nu_pee: Option<f64>,
+    /// Where F_max, l_CEopt, l_SEE0 and the PEE values come from when they were identified
+    /// from human strength data (`synmove model fit-muscles`); such an MTU is left alone by
+    /// the l_SEE0 rule (`fit-tendons`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub identified: Option<IdentifiedFrom>,
+}
+
+/// The provenance of an MTU identified from strength data (written by `fit-muscles`).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdentifiedFrom {
+    /// The data file.
+    pub data: String,
+    /// The rows of the data file the fit used (`joint,direction,sex,age`).
+    pub rows: Vec<String>,
+    /// The fit's objective (sum of squared weighted residuals of the joint's pair).
+    pub objective: f64,
+    /// RMS of the active torque error over the fitted range, relative to the data's peak.
+    pub rms_rel: f64,
+    /// Largest passive torque error relative to its tolerance max(2 N m, 20 %) (≤ 1: inside).
+    pub passive_err_rel: f64,
+    /// The model's and the data's peak angle of the active torque \[deg\], Anderson's
+    /// convention.
+    pub peak_angle_deg: [f64; 2],
 }
 
 impl MtuSpec {
+    /// The shared set with this MTU's own PEE values applied.
+    #[must_use]
+    pub fn own_set(&self, shared: MuscleParameterSet) -> MuscleParameterSet {
+        let mut s = shared;
+        if let Some(x) = self.l_pee0 {
+            s.l_pee0_rel = x;
+        }
+        if let Some(x) = self.f_pee {
+            s.f_pee_rel = x;
+        }
+        if let Some(x) = self.nu_pee {
+            s.nu_pee = x;
+        }
+        s
+    }
+
     /// Records every non-physical value; `base` is the path of this table
     /// (`FieldPath::root().key("mtu").index(k)`).
     pub fn validate(&self, base: &FieldPath, v: &mut Validator) {
@@ -287,13 +336,35 @@ impl MtuSpec {
             v.positive(r, base.key("fit_l_ce_rel"), "fit_l_ce_rel");
         }
     }
+
+    /// Records the problems of this MTU's own PEE values against the shared set `shared`.
+    pub fn validate_own_set(&self, shared: MuscleParameterSet, base: &FieldPath, v: &mut Validator) {
+        for (name, message) in self.own_set(shared).problems() {
+            let own = match name {
+                "l_pee0" => self.l_pee0.is_some(),
+                "f_pee" => self.f_pee.is_some(),
+                "nu_pee" => self.nu_pee.is_some(),
+                _ => false,
+            };
+            if own {
+                v.error(base.key(name), message);
+            }
+        }
+    }
 }
 
-/// Validates every MTU and the uniqueness of their names; `base` is the path of the array
+/// Validates every MTU (its own PEE values against the shared set `shared`) and the
+/// uniqueness of their names; `base` is the path of the array
 /// (`FieldPath::root().key("mtu")`).
-pub fn validate_mtus(mtus: &[MtuSpec], base: &FieldPath, v: &mut Validator) {
+pub fn validate_mtus(
+    mtus: &[MtuSpec],
+    shared: MuscleParameterSet,
+    base: &FieldPath,
+    v: &mut Validator,
+) {
     for (k, m) in mtus.iter().enumerate() {
         m.validate(&base.index(k), v);
+        m.validate_own_set(shared, &base.index(k), v);
         if let Some(first) = mtus[..k].iter().position(|o| o.name == m.name) {
             v.error(
                 base.index(k).key("name"),
@@ -314,7 +385,7 @@ impl MuscleSet {
         let mtus = mtus
             .iter()
             .map(|m| {
-                MtuParams::new(set, m.f_max, m.l_ce_opt, m.l_see0)
+                MtuParams::new(m.own_set(set), m.f_max, m.l_ce_opt, m.l_see0)
                     .map(|params| Mtu {
                         name: m.name.clone(),
                         params,
@@ -350,7 +421,12 @@ impl MuscleSections {
     pub fn validate(&self, v: &mut Validator) {
         self.muscle_model
             .validate(&FieldPath::root().key("muscle_model"), v);
-        validate_mtus(&self.mtu, &FieldPath::root().key("mtu"), v);
+        validate_mtus(
+            &self.mtu,
+            self.muscle_model.resolved_set(),
+            &FieldPath::root().key("mtu"),
+            v,
+        );
     }
 
     /// Parses, validates and resolves the muscle sections of `src`.

@@ -40,7 +40,7 @@ pub struct ActivationParams {
 
 impl Default for ActivationParams {
     /// The values of the default model: M_H = 11.3 1/s, a0 = 0.005, ν = 3, ϖ_opt = 4.45
-    /// (Rockenfeller et al. 2015, fit for ν = 3; see `MODEL.md` §2).
+    /// (Rockenfeller et al. 2015, fit for ν = 3; see `docs/model.md` §2).
     fn default() -> Self {
         Self {
             m_h: 11.3,

@@ -238,7 +238,7 @@ impl Plant {
         }
     }
 
-    /// MODEL.md's tendon-slack-length rule for every MTU: the l_SEE0 at which, at the initial
+    /// docs/model.md's tendon-slack-length rule for every MTU: the l_SEE0 at which, at the initial
     /// posture with stimulation `u_ref` in steady state, the static force equilibrium puts l_CE at
     /// l_CEopt (at `fit_l_ce_rel` · l_CEopt where the model sets that). Returns one value per
     /// MTU, in MTU order \[m\].
@@ -246,13 +246,31 @@ impl Plant {
     /// # Errors
     /// An MTU whose path is too short for the rule (not longer than the CE length it asks for).
     pub fn fit_tendon_slack_lengths(&self, u_ref: f64) -> Result<Vec<f64>, PlantError> {
+        self.fit_tendon_slack_lengths_of(u_ref, |_| true)
+            .map(|v| v.into_iter().flatten().collect())
+    }
+
+    /// [`Plant::fit_tendon_slack_lengths`] for the MTUs `which` selects (by index); `None`
+    /// for the others, which the rule is not asked about (MTUs identified from strength data).
+    ///
+    /// # Errors
+    /// A selected MTU whose path is too short for the rule.
+    pub fn fit_tendon_slack_lengths_of(
+        &self,
+        u_ref: f64,
+        which: impl Fn(usize) -> bool,
+    ) -> Result<Vec<Option<f64>>, PlantError> {
         let mut data = self.data();
         self.update_paths(&mut data, &self.q_initial, false)?;
         self.muscles
             .mtus
             .iter()
             .zip(&data.routing.l_mtu)
-            .map(|(m, &l_mtu)| {
+            .enumerate()
+            .map(|(k, (m, &l_mtu))| {
+                if !which(k) {
+                    return Ok(None);
+                }
                 l_see0_for_length(
                     &self.muscles.set,
                     &self.muscles.activation,
@@ -262,6 +280,7 @@ impl Plant {
                     u_ref,
                     m.fit_l_ce_rel,
                 )
+                .map(Some)
                 .map_err(|source| PlantError::Mtu {
                     mtu: m.name.clone(),
                     source,

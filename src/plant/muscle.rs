@@ -966,7 +966,7 @@ pub struct Mtu {
     /// Its resolved parameters.
     pub params: MtuParams,
     /// l_CE / l_CEopt at which the l_SEE0 rule puts this CE in the initial posture
-    /// (`fit_l_ce_rel` of its `[[mtu]]` table, else of `[muscle_model]`; MODEL.md's rule: 1).
+    /// (`fit_l_ce_rel` of its `[[mtu]]` table, else of `[muscle_model]`; docs/model.md's rule: 1).
     pub fit_l_ce_rel: f64,
 }
 

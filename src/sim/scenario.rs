@@ -7,7 +7,7 @@
 //! description = "Stance with stimulation noise (Sect. 3.3)"
 //! duration = 30.0
 //! # model = "my_body.toml"      # relative to this file; default: the built-in model
-//! fit_tendons = true            # l_SEE0 by MODEL.md §2's rule at run time (default false)
+//! fit_tendons = true            # l_SEE0 by docs/model.md §2's rule at run time (default false)
 //!
 //! [noise]                       # (44); absent or enabled = false: no noise
 //! enabled = true
@@ -149,7 +149,7 @@ fn half() -> f64 {
 
 /// The paper's noise redraw: every tenth accepted integration step (Sect. 3.3).
 const DEFAULT_NOISE_EVERY_STEPS: u32 = 10;
-/// The redraw period of MODEL.md §4's reading of the paper's 100 Hz [s].
+/// The redraw period of docs/model.md §4's reading of the paper's 100 Hz [s].
 const DEFAULT_NOISE_PERIOD: f64 = 0.01;
 
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
@@ -598,10 +598,11 @@ impl Scenario {
     }
 }
 
-/// Replaces every MTU's l_SEE0 by MODEL.md §2's rule (l_CE = l_CEopt in the static
+/// Replaces every MTU's l_SEE0 by docs/model.md §2's rule (l_CE = l_CEopt in the static
 /// equilibrium at the initial posture with u = ζ^u in steady state), as
-/// [`crate::plant::assembly::Plant::fit_tendon_slack_lengths`] computes it. A no-op for a
-/// model whose tendon slack lengths were fitted already.
+/// [`crate::plant::assembly::Plant::fit_tendon_slack_lengths`] computes it, except for the
+/// MTUs identified from strength data (`identified`). A no-op for a model whose tendon slack
+/// lengths were fitted already.
 ///
 /// # Errors
 /// A [`SimError::Setup`] when the plant cannot be built or an MTU path is too short.
@@ -609,11 +610,14 @@ pub fn fit_tendons(model: &mut ModelFile) -> Result<(), SimError> {
     let plant = crate::plant::assembly::Plant::from_model(model)
         .map_err(|e| SimError::Setup(e.to_string()))?;
     let u_ref = model.controller.as_ref().map_or(0.1, |c| c.zeta_u);
+    // MTUs identified from strength data keep their own l_SEE0.
     let fit = plant
-        .fit_tendon_slack_lengths(u_ref)
+        .fit_tendon_slack_lengths_of(u_ref, |k| model.mtu[k].identified.is_none())
         .map_err(|e| SimError::Setup(e.to_string()))?;
     for (m, l) in model.mtu.iter_mut().zip(fit) {
-        m.l_see0 = l;
+        if let Some(l) = l {
+            m.l_see0 = l;
+        }
     }
     Ok(())
 }

@@ -59,7 +59,7 @@ pub struct NoiseSpec {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum NoiseRedraw {
     /// Every `period` seconds of simulated time, as time events: the integrator ends a step on
-    /// each redraw and restarts there (MODEL.md §4's reading of the paper's "100 Hz": 10 ms).
+    /// each redraw and restarts there (docs/model.md §4's reading of the paper's "100 Hz": 10 ms).
     Period(f64),
     /// After every `every`-th accepted integration step: the paper's own rule ("at every tenth
     /// full integration time-step", Sect. 3.3). With `restart` the integrator starts afresh at
@@ -250,7 +250,7 @@ const FOOT_REFERENCE: &str = "foot_l";
 
 impl ClosedLoop {
     /// Builds the closed loop of a (validated) model file and returns it with its initial state
-    /// (MODEL.md §4): q from `[initial_posture]` with the base placed so that the left foot is
+    /// (docs/model.md §4): q from `[initial_posture]` with the base placed so that the left foot is
     /// flat at its neutral pose, then lowered until the contacts' normal springs carry the
     /// weight (m g shared by all contacts: each at penetration m g / (n κ⊥), exact at rest with
     /// flat feet); every contact sticking at its initial point; γ = u_ref = ζ^u; l_CE at each

@@ -10,7 +10,7 @@
 //! the hip's x at its initial value (φ_T(0) = 0, i.e. θ_Kn,0(0) = α(0)) gives
 //!
 //! ```text
-//! θ_Kn,0(t) = α + asin(r (sin α − sin α(0)))                  (46, as derived in MODEL.md §4)
+//! θ_Kn,0(t) = α + asin(r (sin α − sin α(0)))                  (46, as derived in docs/model.md §4)
 //! θ_Hp,0(t) = −θ_Kn,0(t) − θ_An,0(t)                           (47)
 //! ```
 //!
@@ -20,7 +20,7 @@
 //!
 //! # The centre-of-mass set-point
 //! (43)'s x_COM,0 is the COM's offset ahead of the ankles "in accordance to" the nominal
-//! posture (Sect. 3.2; MODEL.md §4: the model's offset at the nominal posture), so that the
+//! posture (Sect. 3.2; docs/model.md §4: the model's offset at the nominal posture), so that the
 //! nominal posture is the law's equilibrium. The squat moves the nominal posture: with the hip
 //! kept over its initial x, the shanks and thighs lean forward and the COM of the nominal
 //! posture moves ahead of the ankles (by 1.8 cm at the slow squat's bottom on the DHM). With a

@@ -1,5 +1,5 @@
 //! The static equilibrium of one MTU (F_SEE = F_CE + F_PEE at l̇_CE = 0) and the tendon
-//! slack length rule of `MODEL.md` §2 that is built on it.
+//! slack length rule of `docs/model.md` §2 that is built on it.
 
 // `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -129,9 +129,9 @@ impl MtuParams {
     }
 }
 
-/// The tendon slack length rule of `MODEL.md` §2: the l_SEE0 \[m\] for which, at MTU length
+/// The tendon slack length rule of `docs/model.md` §2: the l_SEE0 \[m\] for which, at MTU length
 /// `l_mtu` \[m\] and stimulation `u_ref` in steady state (γ = u_ref), the static equilibrium
-/// gives l_CE = `l_ce_rel` · l_CEopt exactly (MODEL.md's rule: `l_ce_rel` = 1, the model
+/// gives l_CE = `l_ce_rel` · l_CEopt exactly (docs/model.md's rule: `l_ce_rel` = 1, the model
 /// file's `fit_l_ce_rel`).
 ///
 /// Closed form: at that l_CE the required SEE force is
@@ -179,7 +179,7 @@ pub fn l_see0_for_length(
     let probe = MtuParams::new(*set, f_max, l_ce_opt, 1.0)
         .map_err(|e| MtuError::InvalidParameter { name: e.name })?;
     let a = act.steady_state(u_ref, l_ce, l_ce_opt).a;
-    // F_isom(l_CEopt) = 1 by definition: MODEL.md's rule does not evaluate it.
+    // F_isom(l_CEopt) = 1 by definition: docs/model.md's rule does not evaluate it.
     let s_star = if l_ce_rel == 1.0 {
         f_max * a + probe.pee(l_ce).0
     } else {

@@ -58,7 +58,7 @@ pub struct MuscleParameterSet {
 }
 
 impl MuscleParameterSet {
-    /// The "standard" set of the authors' reference code (`MODEL.md` §2), consistent with the
+    /// The "standard" set of the authors' reference code (`docs/model.md` §2), consistent with the
     /// paper's A_rel = 0.2, B_rel = 2 1/s. The default.
     pub const STANDARD: Self = Self {
         delta_w_asc: 0.45,
