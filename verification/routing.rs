@@ -356,8 +356,8 @@ fn fitted_tendons_put_each_ce_at_its_asked_length() {
     let own = file
         .mtu
         .iter()
-        .position(|m| m.name == "Kn_Ex_l")
-        .expect("Kn_Ex_l");
+        .position(|m| m.name == "Hp_AA_Fx_l")
+        .expect("Hp_AA_Fx_l");
     file.mtu[own].fit_l_ce_rel = Some(0.96);
     let (plant, fitted, l_mtus) = fitted_at_initial_posture(&file);
     for (k, (mtu, (l_see0, l_mtu))) in plant
@@ -367,6 +367,10 @@ fn fitted_tendons_put_each_ce_at_its_asked_length() {
         .zip(fitted.iter().zip(&l_mtus))
         .enumerate()
     {
+        if file.mtu[k].identified.is_some() {
+            // Identified from strength data: the rule leaves its l_SEE0 alone.
+            continue;
+        }
         let want = if k == own { 0.96 } else { 1.03 };
         assert_eq!(mtu.fit_l_ce_rel, want, "{}", mtu.name);
         let p = MtuParams::new(
@@ -421,6 +425,10 @@ fn default_tendon_slack_lengths_are_fitted_to_the_paths() {
         .zip(&plant.muscles.mtus)
         .zip(fitted.iter().zip(&l_mtus))
     {
+        if spec.identified.is_some() {
+            // Identified from strength data: not the rule's (verification/strength.rs).
+            continue;
+        }
         assert!(
             (spec.l_see0 - l_see0).abs() <= 5e-7,
             "{}: file {} vs fitted {l_see0}; run `synmove model fit-tendons --write`",
