@@ -18,6 +18,7 @@ use crate::control::SIGNALS;
 use crate::control::SignalDomain;
 use crate::ode::{Adams, DormandPrince, Integrator, OdeError, OdeOptions, OutputMode, Stats};
 use crate::plant::JointKind;
+use crate::plant::contact::ContactPhase;
 use crate::plant::skeleton::Data;
 
 /// Which integrator runs the loop.
@@ -194,6 +195,10 @@ enum Source {
     HipX,
     ContactNormal(usize),
     ContactSlide(usize),
+    /// A contact's phase: 0 free, 1 stick, 2 slip.
+    ContactPhase(usize),
+    /// A component (x, y, z) of the ground's force on the body at a contact.
+    ContactForce(usize, usize),
 }
 
 fn unit_of_dof(kind: JointKind, rate: u8) -> &'static str {
@@ -308,6 +313,20 @@ fn catalog(sys: &ClosedLoop) -> Vec<(String, &'static str, Source)> {
             "m",
             Source::ContactSlide(c),
         ));
+    }
+    for (c, p) in sys.plant.contacts.iter().enumerate() {
+        out.push((
+            format!("contact.{}.state", p.name),
+            "0=free 1=stick 2=slip",
+            Source::ContactPhase(c),
+        ));
+        for (a, axis) in ["fx", "fy", "fz"].iter().enumerate() {
+            out.push((
+                format!("contact.{}.{axis}", p.name),
+                "N",
+                Source::ContactForce(c, a),
+            ));
+        }
     }
     out
 }
@@ -504,6 +523,12 @@ impl<'a> Sample<'a> {
                 let p = sys.plant.contact_kinematics(sys.plant_data(), c).p.xy();
                 (p - probe.contact_start[c]).norm()
             }
+            Source::ContactPhase(c) => match sys.contacts()[c].phase {
+                ContactPhase::Free => 0.0,
+                ContactPhase::Stick => 1.0,
+                ContactPhase::Slip => 2.0,
+            },
+            Source::ContactForce(c, a) => sys.contact_outputs()[c].force[a],
         }
     }
 }
