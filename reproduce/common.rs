@@ -1,19 +1,21 @@
 //! What the four figure binaries share: arguments, running scenarios with a progress line,
 //! writing the figure and printing the comparison.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use synmove::report::paper::{Figure, reproduce, write_figure};
+use synmove::report::paper::{Figure, ScenarioRun, reproduce_recording, write_figure};
+use synmove::report::view::{DEFAULT_PLOT, VIEW_RECORD, ViewSpec, motion_html};
 use synmove::sim::metrics::Metrics;
 
 /// `--out DIR` (default `target/reproduce`), `--duration S` (shorter runs for a quick look),
-/// `--set key=value` (passed to every scenario).
+/// `--set key=value` (passed to every scenario), `--bless`, `--no-view` (no motion viewers).
 pub struct Args {
     pub out: PathBuf,
     pub duration: Option<f64>,
     pub sets: Vec<String>,
     pub bless: bool,
+    pub no_view: bool,
 }
 
 pub fn args() -> Result<Args> {
@@ -21,6 +23,7 @@ pub fn args() -> Result<Args> {
     let mut duration = None;
     let mut sets = Vec::new();
     let mut bless = false;
+    let mut no_view = false;
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -31,10 +34,12 @@ pub fn args() -> Result<Args> {
             }
             "--set" => sets.push(it.next().context("--set needs key=value")?),
             "--bless" => bless = true,
+            "--no-view" => no_view = true,
             "-h" | "--help" => {
                 println!(
                     "options: --out DIR (default target/reproduce), --duration S, --set key=value, \
-                     --bless (rewrite golden/figN.csv, golden/figN-metrics.json and golden/figN.svg)"
+                     --bless (rewrite golden/figN.csv, golden/figN-metrics.json and golden/figN.svg), \
+                     --no-view (no figN-<scenario>-motion.html)"
                 );
                 std::process::exit(0);
             }
@@ -55,19 +60,25 @@ pub fn args() -> Result<Args> {
         duration,
         sets,
         bless,
+        no_view,
     })
 }
 
-/// The binary `reproduce-<fig>`: its scenarios ([`reproduce`], with a progress line per run),
-/// the figure, its files and the comparison.
+/// The binary `reproduce-<fig>`: its scenarios ([`reproduce_recording`], with a progress line
+/// per run), the figure, its files and the comparison; and, unless `--no-view`, each run's
+/// motion viewer `<out>/<fig>-<scenario>-motion.html`.
 pub fn main(fig: &str) -> Result<()> {
     let a = args()?;
     let mut current = String::new();
     let mut last = -1.0;
-    let figure = reproduce(
+    let extra: &[&str] = if a.no_view { &[] } else { &VIEW_RECORD };
+    let mut viewers = Vec::new();
+    let mut view_error = None;
+    let figure = reproduce_recording(
         fig,
         &a.sets,
         a.duration,
+        extra,
         &mut |name, t| {
             if name != current {
                 eprint!("running {name} …");
@@ -84,10 +95,43 @@ pub fn main(fig: &str) -> Result<()> {
                 " done ({:.1} s simulated in {:.1} s)",
                 r.result.t_end, r.result.wall_s
             );
+            if !a.no_view && view_error.is_none() {
+                let file = format!("{fig}-{}-motion.html", r.scenario.name);
+                match write_viewer(&a.out.join(&file), r) {
+                    Ok(()) => viewers.push(file),
+                    Err(e) => view_error = Some(e),
+                }
+            }
         },
     )
     .with_context(|| format!("reproducing {fig}"))?;
-    finish(&figure, &a)
+    if let Some(e) = view_error {
+        return Err(e);
+    }
+    finish(&figure, &a)?;
+    if !viewers.is_empty() {
+        println!("wrote {} in {}", viewers.join(", "), a.out.display());
+    }
+    Ok(())
+}
+
+/// The motion viewer of one run of the figure, with the leg FE angles plotted.
+fn write_viewer(path: &Path, r: &ScenarioRun) -> Result<()> {
+    let plot: Vec<String> = DEFAULT_PLOT.iter().map(|s| (*s).to_string()).collect();
+    let ending = match r.result.ending_error() {
+        None => format!("completed, {:.2} s simulated", r.result.t_end),
+        Some(e) => e.to_string(),
+    };
+    let spec = ViewSpec {
+        scenario: &r.scenario.name,
+        description: &r.scenario.description,
+        ending: &ending,
+        plot: &plot,
+    };
+    let html = motion_html(&r.scenario.model, &r.result.trace, &spec)
+        .with_context(|| format!("cannot make the viewer {}", path.display()))?;
+    synmove::report::write_atomic(path, html.as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))
 }
 
 fn finish(fig: &Figure, a: &Args) -> Result<()> {

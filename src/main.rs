@@ -63,6 +63,12 @@ enum Command {
     Curves(CurvesArgs),
     /// Simulate a scenario (built-in name or TOML file): trace.csv, metrics.json (with the run's settings), model.toml (the model as simulated), overview.svg.
     Run(RunArgs),
+    /// Write the motion viewer of a run directory (trace.csv, model.toml, metrics.json): one
+    /// self-contained HTML file that plays the run in a browser, offline.
+    View(ViewArgs),
+    /// Write a run's motion (trace.csv) as an OpenSim motion file (.mot): the joint angles in
+    /// degrees and the pelvis translation; optionally the MTU forces and activations as .sto.
+    ExportMot(ExportMotArgs),
     /// Linear stability of a scenario's closed loop at its initial state (or at `--at T` along
     /// its run): the fastest-growing eigenvalues of ∂f/∂y and the states that carry them, the
     /// clipped stimulations, and each torque concept DoF's τ^des against the muscles' reach.
@@ -258,6 +264,36 @@ struct RunArgs {
     /// Output directory (default `target/run/<scenario name>`).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// Do not write motion.html (nor record the viewer's extra channels: activations, contact
+    /// phases and forces).
+    #[arg(long)]
+    no_view: bool,
+}
+
+#[derive(Args)]
+struct ViewArgs {
+    /// A directory `synmove run` wrote (trace.csv, model.toml, metrics.json).
+    run_dir: PathBuf,
+    /// The HTML file to write (default `<run dir>/motion.html`).
+    #[arg(short, long, value_name = "FILE.html")]
+    output: Option<PathBuf>,
+    /// A channel of the time plot (a pattern such as `q.*_FE_l` or `a.Kn_*`); repeat for more.
+    /// Default: the leg FE angles.
+    #[arg(long = "plot", value_name = "CHANNEL")]
+    plot: Vec<String>,
+}
+
+#[derive(Args)]
+struct ExportMotArgs {
+    /// A directory `synmove run` wrote (trace.csv, model.toml).
+    run_dir: PathBuf,
+    /// The .mot file to write.
+    #[arg(short, long, value_name = "FILE.mot")]
+    output: PathBuf,
+    /// Also write the MTU forces and activations (the trace's `f_mtu.*` and `a.*`) as an
+    /// OpenSim storage file.
+    #[arg(long, value_name = "FILE.sto")]
+    sto: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -351,6 +387,16 @@ enum ModelCommand {
         #[arg(short, long)]
         out: PathBuf,
     },
+    /// Write the model as an OpenSim model (.osim): bodies, joints with the coordinates and
+    /// their ranges, the MTU paths as Millard muscles (a stand-in: the Haeufle MTU dynamics
+    /// are synmove's own).
+    ExportOsim {
+        #[command(flatten)]
+        model: ModelArg,
+        /// Output file.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Write the skeleton as URDF (root link `pelvis`; the free base is left to the reader).
     ExportUrdf {
         #[command(flatten)]
@@ -436,6 +482,9 @@ fn run(command: Command) -> Result<()> {
         Command::Model(ModelCommand::ExportUrdf { model, output }) => {
             export_urdf(model.model.as_deref(), &output)
         }
+        Command::Model(ModelCommand::ExportOsim { model, output }) => {
+            export_osim(model.model.as_deref(), &output)
+        }
         Command::Model(ModelCommand::Generate {
             shape,
             zeta_theta,
@@ -463,6 +512,10 @@ fn run(command: Command) -> Result<()> {
         Command::Draw(args) => draw_cmd(&args),
         Command::Curves(args) => cmd_curves(&args),
         Command::Run(args) => cmd_run(&args),
+        Command::View(args) => cli::view::view(&args.run_dir, args.output.as_deref(), &args.plot),
+        Command::ExportMot(args) => {
+            cli::view::export_mot(&args.run_dir, &args.output, args.sto.as_deref())
+        }
         Command::Stability(args) => cli::stability::stability(
             &args.scenario,
             &args.sets,
@@ -504,6 +557,19 @@ fn cmd_run(args: &RunArgs) -> Result<()> {
         }
         sc.run.duration = d;
     }
+    if !args.no_view {
+        // The viewer's channels on top of the scenario's (they change no number of the run).
+        for p in synmove::report::view::VIEW_RECORD {
+            if !sc.run.record.iter().any(|r| r == p) {
+                sc.run.record.push(p.to_string());
+            }
+        }
+    }
+    let repeat = if args.no_view {
+        format!("{} --no-view", sc.repeat_command())
+    } else {
+        sc.repeat_command()
+    };
     let out = args
         .out
         .clone()
@@ -540,7 +606,7 @@ fn cmd_run(args: &RunArgs) -> Result<()> {
         } else {
             " and l_SEE0 as simulated"
         },
-        sc.repeat_command(),
+        repeat,
         sc.model_overrides
             .iter()
             .map(|(k, v)| format!("#   {k} = {v}\n"))
@@ -551,7 +617,7 @@ fn cmd_run(args: &RunArgs) -> Result<()> {
     let summary = RunSummary::new(&sc, &result);
     let mut provenance = sc.provenance();
     if let Some(p) = provenance.as_object_mut() {
-        p.insert("repeat".into(), json!(sc.repeat_command()));
+        p.insert("repeat".into(), json!(repeat));
     }
     let mut metrics = json!({
         "origin": sc.origin,
@@ -617,13 +683,30 @@ fn cmd_run(args: &RunArgs) -> Result<()> {
     let title = format!("{} — {}", sc.name, sc.description);
     let svg = render(&title, &panels, 2).map_err(|e| anyhow::anyhow!("drawing: {e}"))?;
     write_atomic(&out.join("overview.svg"), svg.as_bytes())?;
+    if !args.no_view {
+        let plot: Vec<String> = synmove::report::view::DEFAULT_PLOT
+            .iter()
+            .filter(|n| tr.index(n).is_some())
+            .map(|s| (*s).to_string())
+            .collect();
+        let ending =
+            cli::view::ending_text(summary.end.as_str(), &summary.reason, summary.simulated_s);
+        let spec = synmove::report::view::ViewSpec {
+            scenario: &sc.name,
+            description: &sc.description,
+            ending: &ending,
+            plot: &plot,
+        };
+        cli::view::write_motion(&out.join("motion.html"), &sc.model, tr, &spec)?;
+    }
     eprintln!(
-        "{}: {:.2} s simulated in {:.1} s (real-time factor {:.2}, {} f-evaluations); wrote trace.csv, metrics.json, model.toml, overview.svg in {}",
+        "{}: {:.2} s simulated in {:.1} s (real-time factor {:.2}, {} f-evaluations); wrote trace.csv, metrics.json, model.toml, overview.svg{} in {}",
         sc.name,
         result.t_end,
         result.wall_s,
         result.real_time_factor(),
         result.stats.f_evals,
+        if args.no_view { "" } else { ", motion.html" },
         out.display()
     );
     if let Some(e) = result.ending_error() {
@@ -784,6 +867,26 @@ fn model_show(path: Option<&Path>, as_json: bool) -> Result<()> {
             );
             paper_ks.insert((*name).into(), json!(p));
         }
+        // Each MTU's length at neutral (q = 0), the routing's own: what an exported model's
+        // paths must reproduce.
+        let mtus: Vec<_> = if file.mtu.is_empty() {
+            Vec::new()
+        } else {
+            let plant = synmove::plant::assembly::Plant::from_model(&file)
+                .context("cannot assemble the muscle paths")?;
+            let mut pd = plant.data();
+            plant.update_paths(&mut pd, &q, false)?;
+            (0..plant.routing.n_mtu())
+                .map(|m| {
+                    json!({
+                        "name": plant.muscles.mtus[m].name,
+                        "l_mtu_neutral_m": pd.routing.l_mtu[m],
+                        "path_points": plant.routing.point_range(m).len(),
+                        "path": "via points",
+                    })
+                })
+                .collect()
+        };
         let out = json!({
             "model": file.model.name,
             "file": path.map_or_else(|| "<embedded dhm.toml>".to_string(), |p| p.display().to_string()),
@@ -795,6 +898,7 @@ fn model_show(path: Option<&Path>, as_json: bool) -> Result<()> {
             "mass_kg": skel.total_mass(),
             "com_height_m": com.z,
             "com_neutral_m": [com.x, com.y, com.z],
+            "mtus": mtus,
             "posture": "neutral (all coordinates zero)",
             "critical_stiffness_nm_per_rad": ks,
             "critical_stiffness_detail": detail,
@@ -894,6 +998,20 @@ fn clean(x: f64) -> f64 {
 fn export_urdf(path: Option<&Path>, output: &Path) -> Result<()> {
     let (file, skel) = load(path)?;
     let text = urdf::to_urdf(&skel, &file.model.name);
+    write_atomic(output, text.as_bytes())
+        .with_context(|| format!("cannot write {}", output.display()))?;
+    eprintln!("wrote {}", output.display());
+    Ok(())
+}
+
+fn export_osim(path: Option<&Path>, output: &Path) -> Result<()> {
+    let (file, _) = load(path)?;
+    let what = path.map_or_else(
+        || "the default model".to_string(),
+        |p| p.display().to_string(),
+    );
+    let text = synmove::report::osim::to_osim(&file, &file.model.name)
+        .with_context(|| format!("cannot export {what} to OpenSim"))?;
     write_atomic(output, text.as_bytes())
         .with_context(|| format!("cannot write {}", output.display()))?;
     eprintln!("wrote {}", output.display());

@@ -5,3 +5,4 @@ pub mod muscles;
 pub mod scaling;
 pub mod stability;
 pub mod sweep;
+pub mod view;

@@ -8,9 +8,11 @@ pub mod claims;
 pub mod curves;
 pub mod draw;
 pub mod figures;
+pub mod osim;
 pub mod paper;
 pub mod scaling;
 pub mod urdf;
+pub mod view;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};

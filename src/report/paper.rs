@@ -61,12 +61,38 @@ pub fn run_scenario(
     duration: Option<f64>,
     progress: &mut dyn FnMut(f64),
 ) -> Result<ScenarioRun, SimError> {
+    run_scenario_recording(name, sets, duration, &[], progress)
+}
+
+/// [`run_scenario`] recording `extra` channel patterns on top of the figures' (for the motion
+/// viewer, [`crate::report::view::VIEW_RECORD`]). Recording more reads more of each output
+/// sample and changes no number of the run; the returned scenario keeps the figures' record,
+/// so its provenance and the figure are those of [`run_scenario`].
+///
+/// # Errors
+/// As [`run_scenario`].
+pub fn run_scenario_recording(
+    name: &str,
+    sets: &[String],
+    duration: Option<f64>,
+    extra: &[&str],
+    progress: &mut dyn FnMut(f64),
+) -> Result<ScenarioRun, SimError> {
     let mut scenario = Scenario::load(name, sets, None)?;
     if let Some(d) = duration {
         scenario.run.duration = d;
     }
     scenario.run.record = FIGURE_RECORD.iter().map(|s| (*s).to_string()).collect();
-    let result = scenario.simulate(progress)?;
+    let result = if extra.is_empty() {
+        scenario.simulate(progress)?
+    } else {
+        let mut recording = scenario.clone();
+        recording
+            .run
+            .record
+            .extend(extra.iter().map(|s| (*s).to_string()));
+        recording.simulate(progress)?
+    };
     Ok(ScenarioRun { scenario, result })
 }
 
@@ -794,13 +820,34 @@ pub fn reproduce(
     progress: &mut dyn FnMut(&str, f64),
     finished: &mut dyn FnMut(&ScenarioRun),
 ) -> Result<Figure, SimError> {
+    reproduce_recording(fig, sets, duration, &[], progress, finished)
+}
+
+/// [`reproduce`] with `extra` channel patterns recorded on top of the figures' in every run
+/// ([`run_scenario_recording`]): the same figure, and runs whose traces also hold those
+/// channels (the figure binaries record the viewer's, [`crate::report::view::VIEW_RECORD`]).
+///
+/// # Errors
+/// As [`reproduce`].
+pub fn reproduce_recording(
+    fig: &str,
+    sets: &[String],
+    duration: Option<f64>,
+    extra: &[&str],
+    progress: &mut dyn FnMut(&str, f64),
+    finished: &mut dyn FnMut(&ScenarioRun),
+) -> Result<Figure, SimError> {
     let names = figure_scenarios(fig)
         .ok_or_else(|| SimError::Setup(format!("no figure `{fig}` (fig5 … fig8)")))?;
     let mut runs = Vec::with_capacity(names.len());
     for name in names {
-        let r = run_scenario(name, &figure_sets(fig, name, sets), duration, &mut |t| {
-            progress(name, t);
-        })
+        let r = run_scenario_recording(
+            name,
+            &figure_sets(fig, name, sets),
+            duration,
+            extra,
+            &mut |t| progress(name, t),
+        )
         .map_err(|e| SimError::Setup(format!("scenario {name}: {e}")))?;
         finished(&r);
         runs.push(r);

@@ -1,0 +1,567 @@
+//! The motion viewer: one self-contained HTML file (`motion.html`) that plays a run in any
+//! browser, offline — no scripts or fonts fetched, the data embedded in the page.
+//!
+//! The page shows the body in a front view (y–z) and a side view (x–z), as `synmove draw` does:
+//! segments, joint centres, segment and whole-body centres of mass with the COM's ground
+//! projection, the foot contact points coloured by their phase (free, stick, slip), the ground
+//! reaction force at each contact as an arrow, and every MTU's path (the routing's world points,
+//! [`Plant::place_path_points`]) coloured by its activation. Play, pause, a speed choice and a
+//! time slider step through the run; the scenario's name and how the run ended are shown; a
+//! small time plot of chosen channels (by default the leg FE angles) has a cursor that follows
+//! the slider.
+//!
+//! Every geometric quantity is computed here, in Rust, by the model's own kinematics at the
+//! trace's q for each kept frame; the page only projects and draws. The trace is thinned to at
+//! most [`MAX_FPS`] frames per simulated second (every `stride`-th sample, stride =
+//! ⌈rate / [`MAX_FPS`]⌉, the last sample always kept). Positions are stored in whole
+//! millimetres, activations in thousandths, forces in newtons, each column as differences from
+//! the frame before, which keeps 30 s of a run at a few MB.
+//!
+//! The page exposes `window.synmoveViewer` (`frames`, `times`, `setFrame(i)`, `setTime(t)`,
+//! `pelvisPixel()`, `geometry` with the pixel scale, and `errors`) so that a browser test can
+//! step it and compare what is drawn with the trace.
+
+use std::fmt::Write as _;
+
+use nalgebra::Vector3;
+use serde_json::json;
+
+use crate::model::ModelFile;
+use crate::plant::Skeleton;
+use crate::plant::assembly::Plant;
+use crate::plant::kinematics::{body_pose_at, point_position_at};
+use crate::sim::trace::{Trace, glob};
+
+/// The channels a run records so that it can be viewed: every coordinate, the activations,
+/// the centre of mass, the pelvis, and each contact's phase and force.
+pub const VIEW_RECORD: [&str; 8] = [
+    "q.*",
+    "a.*",
+    "com.*",
+    "pelvis.*",
+    "contact.*.state",
+    "contact.*.fx",
+    "contact.*.fy",
+    "contact.*.fz",
+];
+
+/// The channels the time plot shows unless others are asked for: the leg FE angles.
+pub const DEFAULT_PLOT: [&str; 6] = [
+    "q.Hp_FE_l",
+    "q.Kn_FE_l",
+    "q.An_FE_l",
+    "q.Hp_FE_r",
+    "q.Kn_FE_r",
+    "q.An_FE_r",
+];
+
+/// The most frames kept per simulated second.
+pub const MAX_FPS: f64 = 60.0;
+
+/// Pixels per metre of the body views.
+const SCALE: f64 = 300.0;
+/// The world height \[m\] drawn at the top pixel row [`TOP_PX`].
+const Z_TOP: f64 = 1.95;
+/// The pixel row of [`Z_TOP`].
+const TOP_PX: f64 = 40.0;
+/// Width of one view \[px\].
+const PANEL_W: f64 = 400.0;
+/// Height of the body views \[px\].
+const PANEL_H: f64 = TOP_PX + Z_TOP * SCALE + 60.0;
+/// Drawn radius of the head \[m\] (as `synmove draw`).
+const HEAD_RADIUS: f64 = 0.11;
+/// Length of a ground reaction arrow per newton \[m/N\].
+const GRF_M_PER_N: f64 = 0.001;
+
+/// What the page says about the run beside the motion.
+#[derive(Debug, Clone)]
+pub struct ViewSpec<'a> {
+    /// The scenario's name.
+    pub scenario: &'a str,
+    /// A line describing it (may be empty).
+    pub description: &'a str,
+    /// How the run ended, in words (`completed`, or the reason of a fall or a failure).
+    pub ending: &'a str,
+    /// The channels of the time plot, as [`glob`] patterns over the trace's columns.
+    pub plot: &'a [String],
+}
+
+/// Why a viewer could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum ViewError {
+    /// The trace lacks what the viewer needs.
+    #[error("{0}")]
+    Trace(String),
+    /// The model cannot be assembled or its kinematics fail.
+    #[error("{0}")]
+    Model(String),
+}
+
+/// How one drawn point is found at a frame.
+#[derive(Debug, Clone, Copy)]
+enum Recipe {
+    /// The origin of joint frame `j` (a joint centre).
+    JointCentre(usize),
+    /// Body `b`'s centre of mass.
+    BodyCom(usize),
+    /// Where body `b`'s segment leaves its parent `p`: the parent's long axis (its joint centre
+    /// → its COM) at the height of `b`'s joint (as `synmove draw`).
+    Attach { b: usize, p: usize },
+    /// The tip of a hand: from its joint through its COM and as far again.
+    Tip(usize),
+    /// Contact point `c`.
+    Contact(usize),
+    /// The whole-body centre of mass.
+    WholeCom,
+    /// Point `k` of the routing's flat list of path points in the world.
+    Path(usize),
+}
+
+/// The static drawing: which points exist and what connects them.
+struct Layout {
+    recipes: Vec<Recipe>,
+    bodies: Vec<serde_json::Value>,
+    contacts: Vec<serde_json::Value>,
+    muscles: Vec<serde_json::Value>,
+    whole_com: usize,
+    pelvis: usize,
+}
+
+fn side(name: &str) -> &'static str {
+    if name.ends_with("_l") {
+        "l"
+    } else if name.ends_with("_r") {
+        "r"
+    } else {
+        "c"
+    }
+}
+
+fn parent_body(skel: &Skeleton, b: usize) -> Option<usize> {
+    skel.support(skel.body(b).joint)
+        .iter()
+        .rev()
+        .skip(1)
+        .find_map(|&j| skel.joint(j).body)
+}
+
+impl Layout {
+    fn new(plant: &Plant) -> Self {
+        let skel = &plant.skeleton;
+        let mut recipes = Vec::new();
+        let mut add = |r: Recipe| {
+            recipes.push(r);
+            recipes.len() - 1
+        };
+        let nb = skel.bodies().len();
+        let centre: Vec<usize> = (0..nb)
+            .map(|b| add(Recipe::JointCentre(skel.body(b).joint)))
+            .collect();
+        let com: Vec<usize> = (0..nb).map(|b| add(Recipe::BodyCom(b))).collect();
+        let mut bodies = Vec::with_capacity(nb);
+        for b in 0..nb {
+            let body = skel.body(b);
+            let mut lines = Vec::new();
+            let parent = parent_body(skel, b);
+            if let Some(p) = parent {
+                let from = add(Recipe::Attach { b, p });
+                let own_side = side(&body.name);
+                let parent_side = side(&skel.body(p).name);
+                lines.push(json!({"a": from, "b": centre[b], "side": own_side, "w": 4}));
+                lines.push(json!({"a": centre[p], "b": from, "side": parent_side, "w": 4}));
+            }
+            let has_child = skel
+                .bodies()
+                .iter()
+                .any(|o| o.joint != body.joint && skel.support(o.joint).contains(&body.joint));
+            let own: Vec<usize> = (0..plant.contacts.len())
+                .filter(|&c| plant.contacts[c].body == b)
+                .collect();
+            let mut outline = Vec::new();
+            let mut head = false;
+            if !own.is_empty() {
+                outline = own.iter().map(|&c| add(Recipe::Contact(c))).collect();
+                outline.push(centre[b]);
+            } else if !has_child {
+                if body.name.starts_with("head") {
+                    head = true;
+                    lines.push(
+                        json!({"a": centre[b], "b": com[b], "side": side(&body.name), "w": 3}),
+                    );
+                } else {
+                    let tip = add(Recipe::Tip(b));
+                    lines.push(json!({"a": centre[b], "b": tip, "side": side(&body.name), "w": 3}));
+                }
+            }
+            bodies.push(json!({
+                "name": body.name,
+                "side": side(&body.name),
+                "centre": centre[b],
+                "com": com[b],
+                "joint": parent.is_some(),
+                "lines": lines,
+                "outline": outline,
+                "head": head,
+            }));
+        }
+        let contacts = plant
+            .contacts
+            .iter()
+            .enumerate()
+            .map(|(c, p)| {
+                json!({
+                    "name": p.name,
+                    "side": side(&skel.body(p.body).name),
+                    "point": add(Recipe::Contact(c)),
+                })
+            })
+            .collect();
+        let whole_com = add(Recipe::WholeCom);
+        let muscles = (0..plant.routing.n_mtu())
+            .map(|m| {
+                let pts: Vec<usize> = plant
+                    .routing
+                    .point_range(m)
+                    .map(|k| add(Recipe::Path(k)))
+                    .collect();
+                json!({ "name": plant.muscles.mtus[m].name, "points": pts })
+            })
+            .collect();
+        let root = (0..nb)
+            .find(|&b| parent_body(skel, b).is_none())
+            .unwrap_or(0);
+        Self {
+            recipes,
+            bodies,
+            contacts,
+            muscles,
+            whole_com,
+            pelvis: centre[root],
+        }
+    }
+
+    /// The world position of every point, in recipe order, from the kinematics and path points
+    /// last placed in `pd`.
+    fn place(&self, plant: &Plant, pd: &crate::plant::assembly::PlantData) -> Vec<Vector3<f64>> {
+        let skel = &plant.skeleton;
+        let data = &pd.skel;
+        let com_of = |b: usize| {
+            let body = skel.body(b);
+            body_pose_at(skel, data, b).act_point(&body.inertia.com)
+        };
+        self.recipes
+            .iter()
+            .map(|r| match *r {
+                Recipe::JointCentre(j) => data.o_m_i[j].pos,
+                Recipe::BodyCom(b) => com_of(b),
+                Recipe::Attach { b, p } => {
+                    let centre = data.o_m_i[skel.body(b).joint].pos;
+                    let pc = data.o_m_i[skel.body(p).joint].pos;
+                    let dir = com_of(p) - pc;
+                    if dir.norm() < 1e-6 {
+                        pc
+                    } else {
+                        let d = dir.normalize();
+                        pc + d * (centre - pc).dot(&d)
+                    }
+                }
+                Recipe::Tip(b) => {
+                    let centre = data.o_m_i[skel.body(b).joint].pos;
+                    centre + (com_of(b) - centre) * 2.0
+                }
+                Recipe::Contact(c) => {
+                    let p = &plant.contacts[c];
+                    point_position_at(skel, data, p.body, &p.point)
+                }
+                Recipe::WholeCom => {
+                    let m: f64 = data.o_inertia.iter().map(|i| i.mass).sum();
+                    if m > 0.0 {
+                        data.o_inertia
+                            .iter()
+                            .map(|i| i.com * i.mass)
+                            .sum::<Vector3<f64>>()
+                            / m
+                    } else {
+                        Vector3::zeros()
+                    }
+                }
+                Recipe::Path(k) => pd.routing.points_world[k],
+            })
+            .collect()
+    }
+}
+
+/// The trace rows kept as frames: every `stride`-th sample with stride = ⌈rate / [`MAX_FPS`]⌉
+/// (the rate from the first and last sample times), and the last sample.
+#[must_use]
+pub fn frame_rows(time: &[f64]) -> Vec<usize> {
+    let n = time.len();
+    if n < 2 {
+        return (0..n).collect();
+    }
+    let span = time[n - 1] - time[0];
+    let rate = if span > 0.0 {
+        (n - 1) as f64 / span
+    } else {
+        MAX_FPS
+    };
+    let stride = ((rate / MAX_FPS) - 1e-9).ceil().max(1.0) as usize;
+    let mut rows: Vec<usize> = (0..n).step_by(stride).collect();
+    if rows.last() != Some(&(n - 1)) {
+        rows.push(n - 1);
+    }
+    rows
+}
+
+/// The HTML of the viewer of a run of `model` recorded in `trace`.
+///
+/// # Errors
+/// [`ViewError::Trace`] when the trace has no samples, lacks a coordinate `q.<DoF>` of the
+/// model, or a plot pattern matches no column; [`ViewError::Model`] when the model cannot be
+/// assembled.
+pub fn motion_html(
+    model: &ModelFile,
+    trace: &Trace,
+    spec: &ViewSpec<'_>,
+) -> Result<String, ViewError> {
+    let plant = Plant::from_model(model).map_err(|e| ViewError::Model(e.to_string()))?;
+    let skel = &plant.skeleton;
+    if trace.is_empty() {
+        return Err(ViewError::Trace("the trace has no samples".into()));
+    }
+    let q_cols: Vec<usize> = skel
+        .joints()
+        .iter()
+        .map(|j| {
+            trace.index(&format!("q.{}", j.name)).ok_or_else(|| {
+                ViewError::Trace(format!(
+                    "the trace has no column `q.{}`: the viewer needs every coordinate \
+                     (record `q.*`)",
+                    j.name
+                ))
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let optional = |name: String| trace.index(&name);
+    let nm = plant.routing.n_mtu();
+    let a_cols: Vec<Option<usize>> = plant
+        .muscles
+        .mtus
+        .iter()
+        .map(|m| optional(format!("a.{}", m.name)))
+        .collect();
+    let nc = plant.contacts.len();
+    let state_cols: Vec<Option<usize>> = plant
+        .contacts
+        .iter()
+        .map(|c| optional(format!("contact.{}.state", c.name)))
+        .collect();
+    let force_cols: Vec<[Option<usize>; 3]> = plant
+        .contacts
+        .iter()
+        .map(|c| ["fx", "fy", "fz"].map(|a| optional(format!("contact.{}.{a}", c.name))))
+        .collect();
+    let mut plot = Vec::new();
+    for p in spec.plot {
+        let hits: Vec<usize> = (0..trace.columns.len())
+            .filter(|&i| glob(p, &trace.columns[i].name))
+            .collect();
+        if hits.is_empty() {
+            return Err(ViewError::Trace(format!(
+                "plot channel `{p}` matches no column of the trace (e.g. `q.Kn_FE_l`, `a.*_l`)"
+            )));
+        }
+        for i in hits {
+            if !plot.contains(&i) {
+                plot.push(i);
+            }
+        }
+    }
+
+    let layout = Layout::new(&plant);
+    let rows = frame_rows(&trace.time);
+    let np = layout.recipes.len();
+    let width = 3 * np + nm + nc + 3 * nc;
+    let ncol = trace.columns.len();
+    let at = |r: usize, c: usize| trace.values[r * ncol + c];
+    let mut pd = plant.data();
+    let mut q = vec![0.0; skel.nv()];
+    let mut prev = vec![0_i64; width];
+    let mut cur = vec![0_i64; width];
+    let mut data = String::with_capacity(rows.len() * width * 3);
+    data.push('[');
+    let mut first_points = Vec::new();
+    let mut ankles: Vec<f64> = Vec::new();
+    for (f, &r) in rows.iter().enumerate() {
+        for (qi, &c) in q.iter_mut().zip(&q_cols) {
+            *qi = at(r, c);
+        }
+        if q.iter().any(|x| !x.is_finite()) {
+            return Err(ViewError::Trace(format!(
+                "the trace's coordinates at t = {} s are not finite",
+                trace.time[r]
+            )));
+        }
+        plant
+            .place_path_points(&mut pd, &q)
+            .map_err(|e| ViewError::Model(e.to_string()))?;
+        let pts = layout.place(&plant, &pd);
+        if f == 0 {
+            first_points.clone_from(&pts);
+            ankles = ["An_FE_l", "An_FE_r"]
+                .iter()
+                .filter_map(|n| skel.dof_index(n))
+                .map(|i| pd.skel.o_m_i[i].pos.x)
+                .collect();
+        }
+        let mut k = 0;
+        for p in &pts {
+            for x in [p.x, p.y, p.z] {
+                cur[k] = (x * 1000.0).round() as i64;
+                k += 1;
+            }
+        }
+        for c in &a_cols {
+            cur[k] = c.map_or(-1, |c| (at(r, c) * 1000.0).round() as i64);
+            k += 1;
+        }
+        for c in &state_cols {
+            cur[k] = c.map_or(-1, |c| at(r, c).round() as i64);
+            k += 1;
+        }
+        for cs in &force_cols {
+            for c in cs {
+                cur[k] = c.map_or(0, |c| at(r, c).round() as i64);
+                k += 1;
+            }
+        }
+        for (i, (c, p)) in cur.iter().zip(prev.iter_mut()).enumerate() {
+            if f > 0 || i > 0 {
+                data.push(',');
+            }
+            let _ = write!(data, "{}", c - *p);
+            *p = *c;
+        }
+    }
+    data.push(']');
+
+    // The views are centred as `synmove draw` centres them, at the first frame, and stay put.
+    let com0 = first_points[layout.whole_com];
+    let side_centre = if ankles.is_empty() {
+        com0.x
+    } else {
+        ankles.iter().sum::<f64>() / ankles.len() as f64 + 0.05
+    };
+
+    let plot_json: Vec<serde_json::Value> = plot
+        .iter()
+        .map(|&i| {
+            let col = &trace.columns[i];
+            let rad = col.unit == "rad";
+            let values: Vec<f64> = rows
+                .iter()
+                .map(|&r| {
+                    let v = at(r, i);
+                    let v = if rad { v.to_degrees() } else { v };
+                    round_sig(v)
+                })
+                .collect();
+            json!({
+                "name": col.name,
+                "unit": if rad { "deg" } else { col.unit.as_str() },
+                "values": values,
+            })
+        })
+        .collect();
+    let times: Vec<f64> = rows
+        .iter()
+        .map(|&r| (trace.time[r] * 1e6).round() / 1e6)
+        .collect();
+    let meta = json!({
+        "scenario": spec.scenario,
+        "description": spec.description,
+        "ending": spec.ending,
+        "model": model.model.name,
+        "width": width,
+        "points": np,
+        "mtus": nm,
+        "contactsN": nc,
+        "hasActivation": a_cols.iter().any(Option::is_some),
+        "hasContactState": state_cols.iter().any(Option::is_some),
+        "hasForce": force_cols.iter().flatten().any(Option::is_some),
+        "t": times,
+        "rows": rows,
+        "geometry": {
+            "scale": SCALE,
+            "zTop": Z_TOP,
+            "topPx": TOP_PX,
+            "panelW": PANEL_W,
+            "panelH": PANEL_H,
+            "headRadius": HEAD_RADIUS,
+            "grfMPerN": GRF_M_PER_N,
+            "panels": [
+                {"view": "front", "x0": 0.0, "centre": com0.y,
+                 "title": "front view, seen from the front (→ +y, the body's left)"},
+                {"view": "side", "x0": PANEL_W + 20.0, "centre": side_centre,
+                 "title": "side view, seen from the right (→ +x, anterior)"},
+            ],
+        },
+        "bodies": layout.bodies,
+        "contacts": layout.contacts,
+        "muscles": layout.muscles,
+        "wholeCom": layout.whole_com,
+        "pelvis": layout.pelvis,
+        "plot": plot_json,
+    });
+    let meta = serde_json::to_string(&meta)
+        .map_err(|e| ViewError::Trace(format!("cannot encode the frames: {e}")))?;
+    let payload = format!("{{\"meta\":{meta},\"data\":{data}}}").replace("</", "<\\/");
+    let title = html_escape(&format!("{} — synmove motion", spec.scenario));
+    Ok(TEMPLATE
+        .replace("__TITLE__", &title)
+        .replace("__DATA__", &payload))
+}
+
+/// A number to four significant digits (enough for a plot), in its shortest form.
+fn round_sig(v: f64) -> f64 {
+    if v == 0.0 || !v.is_finite() {
+        return if v.is_finite() { 0.0 } else { f64::NAN };
+    }
+    let e = v.abs().log10().floor() as i32;
+    let f = 10f64.powi(3 - e);
+    (v * f).round() / f
+}
+
+fn html_escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// The page: markup, style and script, with `__TITLE__` and `__DATA__` to fill.
+const TEMPLATE: &str = include_str!("view.html");
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frames_are_thinned_to_sixty_per_second_keeping_the_last() {
+        let t: Vec<f64> = (0..=300).map(|i| f64::from(i) / 100.0).collect();
+        let rows = frame_rows(&t);
+        assert_eq!(rows[1], 2);
+        assert_eq!(*rows.last().expect("rows"), 300);
+        assert_eq!(rows.len(), 151);
+        let t: Vec<f64> = (0..=10).map(|i| f64::from(i) / 50.0).collect();
+        assert_eq!(frame_rows(&t).len(), 11, "50 Hz is kept whole");
+        let t: Vec<f64> = (0..=9).map(|i| f64::from(i) / 100.0).collect();
+        assert_eq!(frame_rows(&t), vec![0, 2, 4, 6, 8, 9]);
+    }
+
+    #[test]
+    fn significant_digits() {
+        assert_eq!(round_sig(1.234_567), 1.235);
+        assert_eq!(round_sig(-0.000_123_45), -0.000_123_5);
+        assert_eq!(round_sig(0.0), 0.0);
+    }
+}
