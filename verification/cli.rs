@@ -767,8 +767,8 @@ fn run_writes_its_outputs_and_a_model_that_repeats_the_run() {
         .collect();
     assert_eq!(
         names.len(),
-        4,
-        "only the four outputs, no temporary files: {names:?}"
+        5,
+        "only the five outputs (with motion.html), no temporary files: {names:?}"
     );
 
     let model_path = a.join("model.toml");
@@ -818,4 +818,185 @@ fn a_figure_binary_writes_its_runs_settings_beside_the_figure() {
         serde_json::json!(["noise.seed=4"])
     );
     assert_eq!(p[0]["synmove_version"], env!("CARGO_PKG_VERSION"));
+}
+
+/// A run's viewer: what `synmove run` writes beside the trace and what `synmove view` writes
+/// from the directory are the same page, self-contained, and `--no-view` leaves it out.
+#[test]
+fn run_and_view_write_a_self_contained_motion_page() {
+    let dir = tmp("view-run");
+    let d = dir.to_str().expect("utf-8");
+    let o = synmove(&["run", "squat-slow", "--duration", "0.5", "--out", d]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let html = std::fs::read_to_string(dir.join("motion.html")).expect("motion.html");
+    assert!(html.starts_with("<!DOCTYPE html>") && html.trim_end().ends_with("</html>"));
+    assert!(html.contains("window.synmoveViewer") && html.contains("squat-slow"));
+    // Offline: no address but the SVG namespace, nothing loaded from elsewhere.
+    assert!(!html.contains("https://"), "no https address");
+    assert_eq!(
+        html.matches("http://").count(),
+        html.matches("http://www.w3.org/2000/svg").count(),
+        "the only http address is the SVG namespace"
+    );
+    assert!(
+        !html.contains("<link") && !html.contains(" src="),
+        "nothing fetched"
+    );
+    let trace = std::fs::read_to_string(dir.join("trace.csv")).expect("trace");
+    let header = trace.lines().next().expect("header");
+    for c in [
+        "a.Kn_Ex_l [-]",
+        "contact.heel_lat_l.state",
+        "contact.toe_med_r.fz [N]",
+    ] {
+        assert!(header.contains(c), "the viewer's channel {c} is recorded");
+    }
+    // 0.5 s at 100 Hz is 51 samples, thinned to every second one and the last: 26 frames.
+    assert!(html.contains("\"t\":[0.0,0.02,0.04,"), "frame times");
+
+    let again = tmp("view-again.html");
+    let o = synmove(&["view", d, "-o", again.to_str().expect("utf-8")]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let viewed = std::fs::read_to_string(&again).expect("view output");
+    assert!(viewed.contains("window.synmoveViewer"));
+    let frames = |h: &str| {
+        h.split("\"rows\":[")
+            .nth(1)
+            .and_then(|r| r.split(']').next())
+            .map(str::to_string)
+    };
+    assert_eq!(frames(&viewed), frames(&html), "the same frames");
+    assert!(frames(&html).is_some_and(|r| r.split(',').count() == 26));
+
+    let o = synmove(&[
+        "view",
+        d,
+        "--plot",
+        "no_such.*",
+        "-o",
+        again.to_str().expect("utf-8"),
+    ]);
+    assert_clean_failure(&o, &["no_such.*"]);
+    let missing = tmp("no-such-run");
+    let o = synmove(&["view", missing.to_str().expect("utf-8")]);
+    assert_clean_failure(&o, &["no-such-run"]);
+
+    let plain = tmp("view-none");
+    let o = synmove(&[
+        "run",
+        "stance",
+        "--duration",
+        "0.1",
+        "--no-view",
+        "--out",
+        plain.to_str().expect("utf-8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!plain.join("motion.html").exists());
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(plain.join("metrics.json")).expect("json"))
+            .expect("metrics.json parses");
+    assert!(
+        m["provenance"]["repeat"]
+            .as_str()
+            .is_some_and(|r| r.ends_with(" --no-view")),
+        "the repeat command keeps --no-view: {}",
+        m["provenance"]["repeat"]
+    );
+    // Without the viewer's channels the page is still made, from the coordinates alone.
+    let o = synmove(&["view", plain.to_str().expect("utf-8")]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(plain.join("motion.html").is_file());
+}
+
+/// The OpenSim exports: a model with synmove's bodies, coordinates and muscles, a motion in
+/// OpenSim's header format, the commands listed in --help. (OpenSim itself loads them in
+/// `.ci/run`: verification/peers/opensim_check.py.)
+#[test]
+fn opensim_exports_write_the_model_and_the_motion() {
+    let help = String::from_utf8_lossy(&synmove(&["--help"]).stdout).into_owned();
+    assert!(
+        help.contains("export-mot") && help.contains("view"),
+        "{help}"
+    );
+    let help = String::from_utf8_lossy(&synmove(&["model", "--help"]).stdout).into_owned();
+    assert!(help.contains("export-osim"), "{help}");
+
+    let osim = tmp("dhm.osim");
+    let o = synmove(&["model", "export-osim", "-o", osim.to_str().expect("utf-8")]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let x = std::fs::read_to_string(&osim).expect("osim");
+    assert!(x.contains("<OpenSimDocument") && x.trim_end().ends_with("</OpenSimDocument>"));
+    assert_eq!(x.matches("<Body name=").count(), 15);
+    assert_eq!(x.matches("<CustomJoint name=").count(), 15);
+    assert_eq!(x.matches("<Coordinate name=").count(), 26);
+    assert_eq!(x.matches("<Millard2012EquilibriumMuscle name=").count(), 36);
+    assert!(x.contains("<Coordinate name=\"Kn_FE_l\">") && x.contains("stand-in"));
+
+    let dir = tmp("mot-run");
+    let d = dir.to_str().expect("utf-8");
+    let o = synmove(&["run", "stance", "--duration", "0.2", "--out", d]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (mot, sto) = (dir.join("m.mot"), dir.join("m.sto"));
+    let o = synmove(&[
+        "export-mot",
+        d,
+        "-o",
+        mot.to_str().expect("utf-8"),
+        "--sto",
+        sto.to_str().expect("utf-8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&mot).expect("mot");
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(
+        &lines[..6],
+        &[
+            "m.mot",
+            "version=1",
+            "nRows=21",
+            "nColumns=27",
+            "inDegrees=yes",
+            "endheader"
+        ]
+    );
+    let cols: Vec<&str> = lines[6].split('\t').collect();
+    assert_eq!(cols[0], "time");
+    assert_eq!(cols[1], "base_x");
+    assert_eq!(cols[21], "Kn_FE_l");
+    let first: Vec<f64> = lines[7]
+        .split('\t')
+        .map(|v| v.parse().expect("number"))
+        .collect();
+    assert!(
+        (first[21] - 5.0).abs() < 1e-9,
+        "the knee starts at 5 degrees"
+    );
+    assert_eq!(lines.len(), 7 + 21);
+    let sto_text = std::fs::read_to_string(&sto).expect("sto");
+    assert!(
+        sto_text.contains("inDegrees=no") && sto_text.contains("/forceset/Kn_Ex_l/tendon_force")
+    );
+
+    // A trace without the coordinates is refused, naming the file and the channel.
+    let bare = tmp("mot-bare");
+    let o = synmove(&[
+        "run",
+        "stance",
+        "--duration",
+        "0.05",
+        "--no-view",
+        "--set",
+        "output.record=[\"com.*\"]",
+        "--out",
+        bare.to_str().expect("utf-8"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = synmove(&[
+        "export-mot",
+        bare.to_str().expect("utf-8"),
+        "-o",
+        mot.to_str().expect("utf-8"),
+    ]);
+    assert_clean_failure(&o, &["trace.csv", "q.base_x"]);
 }

@@ -59,7 +59,7 @@ pub const DEFAULT_PLOT: [&str; 6] = [
 pub const MAX_FPS: f64 = 60.0;
 
 /// Pixels per metre of the body views.
-const SCALE: f64 = 300.0;
+const SCALE: f64 = 250.0;
 /// The world height \[m\] drawn at the top pixel row [`TOP_PX`].
 const Z_TOP: f64 = 1.95;
 /// The pixel row of [`Z_TOP`].
