@@ -14,6 +14,8 @@ use synmove::sim::trace::Trace;
 pub fn ending_text(end: &str, reason: &str, simulated_s: f64) -> String {
     if reason.is_empty() {
         format!("{end}, {simulated_s:.2} s simulated")
+    } else if reason.starts_with(end) {
+        reason.to_string()
     } else {
         format!("{end} — {reason}")
     }
