@@ -104,7 +104,8 @@ pub fn view(dir: &Path, output: Option<&Path>, plot: &[String]) -> Result<()> {
         ending: &ending,
         plot: &plot,
     };
-    write_motion(&out, &model, &trace, &spec)?;
+    write_motion(&out, &model, &trace, &spec)
+        .with_context(|| format!("from {}", dir.join("trace.csv").display()))?;
     eprintln!(
         "wrote {} ({} samples of {})",
         out.display(),
