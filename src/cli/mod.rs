@@ -6,3 +6,4 @@ pub mod scaling;
 pub mod stability;
 pub mod strength;
 pub mod sweep;
+pub mod view;
