@@ -914,7 +914,11 @@ fn model_show(path: Option<&Path>, as_json: bool) -> Result<()> {
                         "name": plant.muscles.mtus[m].name,
                         "l_mtu_neutral_m": pd.routing.l_mtu[m],
                         "path_points": plant.routing.point_range(m).len(),
-                        "path": "via points",
+                        "path": if plant.routing.has_rings(m) {
+                            "via points and via-ellipses"
+                        } else {
+                            "via points"
+                        },
                     })
                 })
                 .collect()

@@ -281,7 +281,11 @@ fn moment_arms_json_has_every_mtu_with_its_range() {
         // The identified leg MTUs' paths keep their sign over the data's ranges
         // (verification/strength.rs), not necessarily over ±30° of every DoF (the hip
         // extensors turn over at 30° of hyperextension, 10° beyond the joint's limit).
-        if file.mtu.iter().any(|m| &m.name == name && m.identified.is_some()) {
+        if file
+            .mtu
+            .iter()
+            .any(|m| &m.name == name && m.identified.is_some())
+        {
             continue;
         }
         let (n, lo, hi) = (

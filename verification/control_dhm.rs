@@ -279,5 +279,8 @@ fn dhm_co_contraction_disturbs_less_than_one_sided_stimulation() {
         "DHM co-contraction torque ratios:\n  {}",
         report.join("\n  ")
     );
-    assert!(unexpected.is_empty(), "against expectation: {unexpected:?}\n{report:?}");
+    assert!(
+        unexpected.is_empty(),
+        "against expectation: {unexpected:?}\n{report:?}"
+    );
 }

@@ -53,7 +53,10 @@ fn default_fragment_has_the_36_mtus_of_model_md() {
         if spec.identified.is_some() {
             // A leg FE MTU identified from strength data: its values are the fit's
             // (verification/strength.rs checks them bit for bit), not the placeholder table's.
-            assert!(spec.identified.as_ref().is_some_and(|i| !i.rows.is_empty()), "{name}");
+            assert!(
+                spec.identified.as_ref().is_some_and(|i| !i.rows.is_empty()),
+                "{name}"
+            );
             continue;
         }
         assert_eq!(m.params.f_max(), f_max, "{name}");

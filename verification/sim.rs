@@ -412,7 +412,8 @@ fn with_ideal_torques_both_squats_stand_and_track_their_ramps() {
     // ideal torques on the knees alone no longer carry the slow squat (it stands 24.1 s; README,
     // "What stands and what does not").
     let lim = Limits::paper().expect("paper.toml [claims]");
-    for (dofs, tracks) in [(None::<&str>, true)] {
+    {
+        let (dofs, tracks) = (None::<&str>, true);
         let mut sets = vec!["controller.actuation=ideal-torques".to_string()];
         sets.extend(dofs.map(|d| format!("controller.ideal_torque_dofs={d}")));
         let go = |n: &str| run_scenario(n, &sets, None, &mut |_| {}).expect(n);
@@ -480,7 +481,7 @@ fn event_counts_add_up_to_the_integrators() {
     // A run whose last step is a tenth one ends before that redraw.
     let redraws = |steps: u64| (steps.saturating_sub(1) / 10)..=(steps / 10);
     assert!(
-        redraws(r.stats.steps as u64).contains(&(e.noise as u64)),
+        redraws(r.stats.steps).contains(&e.noise),
         "{} steps, {} redraws",
         r.stats.steps,
         e.noise
@@ -492,7 +493,7 @@ fn event_counts_add_up_to_the_integrators() {
     let e = r.events;
     assert_eq!(e.noise, r.stats.step_events);
     assert!(
-        redraws(r.stats.steps as u64).contains(&(e.noise as u64)),
+        redraws(r.stats.steps).contains(&e.noise),
         "{} steps, {} redraws",
         r.stats.steps,
         e.noise
@@ -593,7 +594,12 @@ fn the_papers_stance_claims_hold() {
     let unexpected: Vec<String> = all
         .iter()
         .filter(|c| c.holds == expected.contains(&c.key.as_str()))
-        .map(|c| format!("{} (holds: {}): {} — {}", c.key, c.holds, c.text, c.measured))
+        .map(|c| {
+            format!(
+                "{} (holds: {}): {} — {}",
+                c.key, c.holds, c.text, c.measured
+            )
+        })
         .collect();
     assert!(
         unexpected.is_empty(),

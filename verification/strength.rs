@@ -12,7 +12,10 @@ use synmove::plant::kinematics::forward_kinematics;
 fn dhm() -> (ModelFile, Plant, StrengthSpec) {
     let file = ModelFile::default_dhm().expect("default model");
     let plant = Plant::from_model(&file).expect("assembles");
-    let spec = file.strength.clone().expect("the DHM has a [strength] section");
+    let spec = file
+        .strength
+        .clone()
+        .expect("the DHM has a [strength] section");
     (file, plant, spec)
 }
 
@@ -62,7 +65,11 @@ fn knee_convention_flexion_carries_the_ankle_backward_and_the_extensor_extends()
     let (_, plant, spec) = dhm();
     let j = joint(&spec, "knee");
     let ankle = body_origin(&plant, "Kn_FE_l", j.angle_sign * 30.0, "foot_l");
-    assert!(ankle.x < -0.15, "ankle x {} at 30° of knee flexion", ankle.x);
+    assert!(
+        ankle.x < -0.15,
+        "ankle x {} at 30° of knee flexion",
+        ankle.x
+    );
     assert!(active_extension_torque(&plant, j, "Kn_Ex_l", 30.0) > 0.0);
     assert!(active_extension_torque(&plant, j, "Kn_Fx_l", 30.0) < 0.0);
     // The paper's initial posture, 5° of knee flexion, is Anderson's +5°.
@@ -79,7 +86,12 @@ fn ankle_convention_dorsiflexion_lifts_the_toes_and_the_plantarflexor_extends() 
     let neutral = body_origin(&plant, "An_FE_l", 0.0, "foot_l");
     let dorsi = body_origin(&plant, "An_FE_l", j.angle_sign * 10.0, "foot_l");
     // The foot frame's origin (its COM) lies 6.5 cm ahead of the ankle: it rises.
-    assert!(dorsi.z > neutral.z + 0.005, "foot COM z {} vs {}", dorsi.z, neutral.z);
+    assert!(
+        dorsi.z > neutral.z + 0.005,
+        "foot COM z {} vs {}",
+        dorsi.z,
+        neutral.z
+    );
     assert!(active_extension_torque(&plant, j, "An_Ex_l", 10.0) > 0.0);
     assert!(active_extension_torque(&plant, j, "An_Fx_l", 10.0) < 0.0);
 }
@@ -93,15 +105,22 @@ fn knee_extensor_moment_arm_rises_to_a_maximum_and_every_leg_path_keeps_its_sign
     let _ = joint(&spec, "knee");
     let deg: Vec<f64> = (0..=90).map(f64::from).collect();
     let rad: Vec<f64> = deg.iter().map(|d| d.to_radians()).collect();
-    let r = path_samples(&plant, "Kn_Ex_l", "Kn_FE_l", &rad).expect("paths").r;
+    let r = path_samples(&plant, "Kn_Ex_l", "Kn_FE_l", &rad)
+        .expect("paths")
+        .r;
     let (imax, rmax) = r
         .iter()
         .enumerate()
-        .fold((0, 0.0_f64), |(i0, v0), (i, &v)| if v.abs() > v0 { (i, v.abs()) } else { (i0, v0) });
+        .fold((0, 0.0_f64), |(i0, v0), (i, &v)| {
+            if v.abs() > v0 { (i, v.abs()) } else { (i0, v0) }
+        });
     assert!((20.0..=30.0).contains(&deg[imax]), "peak at {}°", deg[imax]);
     assert!(r[0].abs() < rmax, "R(0) {} not below the peak {rmax}", r[0]);
     assert!((0.04..=0.05).contains(&rmax), "peak {rmax} m");
-    let min_after = r[imax..].iter().map(|v| v.abs()).fold(f64::INFINITY, f64::min);
+    let min_after = r[imax..]
+        .iter()
+        .map(|v| v.abs())
+        .fold(f64::INFINITY, f64::min);
     assert!(min_after >= 0.8 * rmax, "falls to {min_after} of {rmax}");
     for jj in &spec.joint {
         let lo = jj.active_range_deg[0].min(jj.passive_range_deg[0]);
@@ -145,7 +164,11 @@ fn the_built_in_leg_muscles_are_the_fit_bit_for_bit() {
                 let name = base.replacen(&format!("_{}", f.side), &format!("_{side}"), 1);
                 let m = file.mtu.iter().find(|m| m.name == name).expect("mtu");
                 assert_eq!(m.f_max.to_bits(), v.f_max.to_bits(), "{name} f_max");
-                assert_eq!(m.l_ce_opt.to_bits(), v.l_ce_opt.to_bits(), "{name} l_ce_opt");
+                assert_eq!(
+                    m.l_ce_opt.to_bits(),
+                    v.l_ce_opt.to_bits(),
+                    "{name} l_ce_opt"
+                );
                 assert_eq!(m.l_see0.to_bits(), v.l_see0.to_bits(), "{name} l_see0");
                 assert!(m.identified.is_some(), "{name} carries its provenance");
             }
@@ -164,7 +187,11 @@ fn every_leg_direction_but_hip_flexion_is_inside_the_targets() {
     let table = AndersonTable::mean().expect("data");
     let subject = spec.subject(&file).expect("subject");
     assert!((subject.mass_kg - 86.0).abs() < 0.01, "{}", subject.mass_kg);
-    assert!((subject.height_m - 1.786).abs() < 0.001, "{}", subject.height_m);
+    assert!(
+        (subject.height_m - 1.786).abs() < 0.001,
+        "{}",
+        subject.height_m
+    );
     for side in &spec.sides {
         for j in &spec.joint {
             let (_, ext, flex, perr) =
@@ -174,7 +201,11 @@ fn every_leg_direction_but_hip_flexion_is_inside_the_targets() {
                     && s.rms_rel <= 0.10
                     && perr <= 1.0;
                 let expected = !(j.joint == "hip" && dir == "flexion");
-                assert_eq!(ok, expected, "{} {dir} {side}: {s:?}, passive {perr}", j.joint);
+                assert_eq!(
+                    ok, expected,
+                    "{} {dir} {side}: {s:?}, passive {perr}",
+                    j.joint
+                );
             }
         }
     }

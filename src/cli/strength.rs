@@ -23,7 +23,8 @@ fn load(path: Option<&Path>) -> Result<(ModelSource, ModelFile)> {
         Some(p) => ModelSource::read(p)?,
         None => ModelFile::default_source(),
     };
-    let file = ModelFile::load(&source).with_context(|| format!("cannot load {}", source.origin))?;
+    let file =
+        ModelFile::load(&source).with_context(|| format!("cannot load {}", source.origin))?;
     Ok((source, file))
 }
 
@@ -60,8 +61,16 @@ pub fn fit_muscles(path: Option<&Path>, data: Option<&Path>, write: Option<&Path
     let fits = fit_all(&file, &t).map_err(|e| anyhow!("{e}"))?;
     println!(
         "{:<9} {:>9} {:>10} {:>9} {:>8} {:>9} | {:>9} {:>8} {:>7} {:>9}",
-        "MTU", "F_max [N]", "l_CEopt", "l_SEE0", "L_PEE0", "F_PEE", "peak m/d", "rms_rel",
-        "pas err", "objective"
+        "MTU",
+        "F_max [N]",
+        "l_CEopt",
+        "l_SEE0",
+        "L_PEE0",
+        "F_PEE",
+        "peak m/d",
+        "rms_rel",
+        "pas err",
+        "objective"
     );
     for f in &fits {
         for (name, v, s) in [
@@ -143,19 +152,37 @@ pub fn strength(path: Option<&Path>, as_json: bool, svg: Option<&Path>) -> Resul
         .strength
         .as_ref()
         .ok_or_else(|| anyhow!("{}: no [strength] section", source.origin))?;
-    let plant = Plant::from_model(&file).with_context(|| format!("cannot assemble {}", source.origin))?;
+    let plant =
+        Plant::from_model(&file).with_context(|| format!("cannot assemble {}", source.origin))?;
     let subject = spec.subject(&file).map_err(|e| anyhow!("{e}"))?;
-    let (mean, sd) = (table(None)?, AndersonTable::sd().map_err(|e| anyhow!("{e}"))?);
+    let (mean, sd) = (
+        table(None)?,
+        AndersonTable::sd().map_err(|e| anyhow!("{e}"))?,
+    );
     let mut directions = Vec::new();
     let mut panels = Vec::new();
     let mut all_within = true;
     for (si, side) in spec.sides.iter().enumerate() {
         for j in &spec.joint {
-            let (c, ext, flex, perr) = joint_curves(&plant, spec, subject, &mean, j, side)
-                .map_err(|e| anyhow!("{e}"))?;
+            let (c, ext, flex, perr) =
+                joint_curves(&plant, spec, subject, &mean, j, side).map_err(|e| anyhow!("{e}"))?;
             for (dir, mtu, model, data, score, pas_sign) in [
-                ("extension", &j.extensor, &c.model_active_ext, &c.data_active_ext, ext, 1.0),
-                ("flexion", &j.flexor, &c.model_active_flex, &c.data_active_flex, flex, -1.0),
+                (
+                    "extension",
+                    &j.extensor,
+                    &c.model_active_ext,
+                    &c.data_active_ext,
+                    ext,
+                    1.0,
+                ),
+                (
+                    "flexion",
+                    &j.flexor,
+                    &c.model_active_flex,
+                    &c.data_active_flex,
+                    flex,
+                    -1.0,
+                ),
             ] {
                 let ok = within(&score, perr);
                 all_within &= ok;
@@ -186,21 +213,37 @@ pub fn strength(path: Option<&Path>, as_json: bool, svg: Option<&Path>) -> Resul
                         score.peak_angle_deg_data,
                         100.0 * score.rms_rel,
                         perr,
-                        if ok { "within targets" } else { "OUTSIDE targets" }
+                        if ok {
+                            "within targets"
+                        } else {
+                            "OUTSIDE targets"
+                        }
                     );
                 }
             }
             if si == 0 {
-                let er = mean.row(&j.joint, "extension", &spec.sex, &spec.age).map_err(|e| anyhow!("{e}"))?;
-                let fr = mean.row(&j.joint, "flexion", &spec.sex, &spec.age).map_err(|e| anyhow!("{e}"))?;
-                let es = sd.row(&j.joint, "extension", &spec.sex, &spec.age).map_err(|e| anyhow!("{e}"))?;
-                let fs = sd.row(&j.joint, "flexion", &spec.sex, &spec.age).map_err(|e| anyhow!("{e}"))?;
+                let er = mean
+                    .row(&j.joint, "extension", &spec.sex, &spec.age)
+                    .map_err(|e| anyhow!("{e}"))?;
+                let fr = mean
+                    .row(&j.joint, "flexion", &spec.sex, &spec.age)
+                    .map_err(|e| anyhow!("{e}"))?;
+                let es = sd
+                    .row(&j.joint, "extension", &spec.sex, &spec.age)
+                    .map_err(|e| anyhow!("{e}"))?;
+                let fs = sd
+                    .row(&j.joint, "flexion", &spec.sex, &spec.age)
+                    .map_err(|e| anyhow!("{e}"))?;
                 let x = c.angles_deg.clone();
                 let (elo, ehi) = band(er, es, &subject, &x, false);
                 let (flo, fhi) = band(fr, fs, &subject, &x, false);
                 let (plo, phi) = band(er, es, &subject, &x, true);
                 let neg = |v: &[f64]| v.iter().map(|x| -x).collect::<Vec<_>>();
-                let clip = |v: Vec<f64>| v.into_iter().map(|x| x.clamp(-400.0, 400.0)).collect::<Vec<_>>();
+                let clip = |v: Vec<f64>| {
+                    v.into_iter()
+                        .map(|x| x.clamp(-400.0, 400.0))
+                        .collect::<Vec<_>>()
+                };
                 panels.push(Panel::Lines {
                     title: format!(
                         "{} (side {side}): extension > 0, flexion < 0; data mean and ±1 SD (Anderson et al. 2007)",
@@ -249,7 +292,10 @@ pub fn strength(path: Option<&Path>, as_json: bool, svg: Option<&Path>) -> Resul
     }
     if let Some(out) = svg {
         let text = render(
-            &format!("Isometric joint strength: {} against Anderson et al. (2007)", source.origin),
+            &format!(
+                "Isometric joint strength: {} against Anderson et al. (2007)",
+                source.origin
+            ),
             &panels,
             1,
         )

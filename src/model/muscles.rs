@@ -338,7 +338,12 @@ impl MtuSpec {
     }
 
     /// Records the problems of this MTU's own PEE values against the shared set `shared`.
-    pub fn validate_own_set(&self, shared: MuscleParameterSet, base: &FieldPath, v: &mut Validator) {
+    pub fn validate_own_set(
+        &self,
+        shared: MuscleParameterSet,
+        base: &FieldPath,
+        v: &mut Validator,
+    ) {
         for (name, message) in self.own_set(shared).problems() {
             let own = match name {
                 "l_pee0" => self.l_pee0.is_some(),

@@ -1158,8 +1158,8 @@ mod tests {
                 0.8 * (0.17 * f).sin(),
             ];
             let d = eval(&chain, &routing, &q);
-            for m in 0..routing.n_mtu() {
-                deflected[m] += deflecting(&routing, &d, m);
+            for (m, count) in deflected.iter_mut().enumerate() {
+                *count += deflecting(&routing, &d, m);
                 let dofs = routing.spanned_dofs(m).to_vec();
                 let n = dofs.len();
                 for j in 0..5 {

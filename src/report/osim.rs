@@ -18,8 +18,10 @@
 //! - One `Millard2012EquilibriumMuscle` per MTU, named after it, along the same path points
 //!   (in the body frames above), with f_max, l_CEopt and l_SEE0 and no pennation. **Millard's
 //!   muscle is a stand-in** so that OpenSim draws the paths and can compute their lengths: the
-//!   Haeufle et al. (2014) MTU dynamics are synmove's own and are not exported. Wrap surfaces
-//!   are not exported either (the default model has none).
+//!   Haeufle et al. (2014) MTU dynamics are synmove's own and are not exported. A via-ellipse
+//!   (a ring the path runs through, `plant::routing::ring`) is not exported as a wrap surface:
+//!   it becomes a fixed path point at the place the path passes it in the neutral posture, so
+//!   the path's length agrees at neutral and only there (the DHM's knee and hip extensors).
 //! - Gravity as in the model (z up). The contacts and the controller are not exported.
 //!
 //! **The motion** (`.mot`, OpenSim's storage header, `inDegrees=yes`): time and every
@@ -135,6 +137,10 @@ fn xml_escape(s: &str) -> String {
 pub fn to_osim(file: &ModelFile, name: &str) -> Result<String, OsimError> {
     let plant = Plant::from_model(file).map_err(|e| OsimError::Model(e.to_string()))?;
     let skel = &plant.skeleton;
+    let mut neutral = plant.data();
+    plant
+        .place_path_points(&mut neutral, &vec![0.0; skel.nv()])
+        .map_err(|e| OsimError::Model(e.to_string()))?;
     let mut s = String::new();
     let _ = writeln!(s, "<?xml version=\"1.0\" encoding=\"UTF-8\" ?>");
     let _ = writeln!(s, "<OpenSimDocument Version=\"40000\">");
@@ -197,7 +203,14 @@ pub fn to_osim(file: &ModelFile, name: &str) -> Result<String, OsimError> {
         for (i, k) in plant.routing.point_range(m).enumerate() {
             let p = plant.routing.points()[k];
             let body = skel.body(p.body);
-            let at = body.placement.act_point(&p.local);
+            // A via-ellipse: where the path passes it at neutral, in its body's frame.
+            let local = if p.ring.is_some() {
+                let pose = crate::plant::kinematics::body_pose_at(skel, &neutral.skel, p.body);
+                pose.rot.transpose() * (neutral.routing.points_world[k] - pose.pos)
+            } else {
+                p.local
+            };
+            let at = body.placement.act_point(&local);
             let _ = writeln!(
                 s,
                 "                <PathPoint name=\"{}-P{}\">\n                  <socket_parent_frame>/bodyset/{}</socket_parent_frame>\n                  <location>{}</location>\n                </PathPoint>",

@@ -25,8 +25,8 @@ use serde::Serialize;
 
 use super::lm::{LmOptions, minimise};
 use super::{
-    AndersonRow, AndersonTable, PathSamples, StrengthJointSpec, StrengthSpec, Subject,
-    mtu_torques, path_samples, peak,
+    AndersonRow, AndersonTable, PathSamples, StrengthJointSpec, StrengthSpec, Subject, mtu_torques,
+    path_samples, peak,
 };
 use crate::model::ModelFile;
 use crate::plant::activation::ActivationParams;
@@ -196,7 +196,10 @@ impl<'a> JointProblem<'a> {
         let (f1, f0) = (t(fx, &self.flex_active, 1.0), t(fx, &self.flex_active, 0.0));
         let act_ext = e1.iter().zip(&e0).map(|(a, b)| st * (a - b)).collect();
         let act_flex = f1.iter().zip(&f0).map(|(a, b)| -st * (a - b)).collect();
-        let (pe, pf) = (t(ex, &self.ext_passive, 0.0), t(fx, &self.flex_passive, 0.0));
+        let (pe, pf) = (
+            t(ex, &self.ext_passive, 0.0),
+            t(fx, &self.flex_passive, 0.0),
+        );
         let passive = pe.iter().zip(&pf).map(|(a, b)| st * (a + b)).collect();
         (act_ext, act_flex, passive)
     }
@@ -242,7 +245,10 @@ impl<'a> JointProblem<'a> {
         };
         let (me, mf, mp) = self.model(&ex, &fx);
         let (de, df, dp) = self.data();
-        let (pe, pf) = (self.ext_row.peak(&self.subject), self.flex_row.peak(&self.subject));
+        let (pe, pf) = (
+            self.ext_row.peak(&self.subject),
+            self.flex_row.peak(&self.subject),
+        );
         let mut k = 0;
         for (m, d) in me.iter().zip(&de) {
             out[k] = (m - d) / pe;
@@ -289,7 +295,9 @@ impl<'a> JointProblem<'a> {
             f_max.ln(),
             l_ce_opt.ln(),
             l_see0.ln(),
-            self.set.l_pee0_rel.clamp(self.spec.l_pee0_bounds[0], self.spec.l_pee0_bounds[1]),
+            self.set
+                .l_pee0_rel
+                .clamp(self.spec.l_pee0_bounds[0], self.spec.l_pee0_bounds[1]),
             self.set.f_pee_rel.max(1e-3).ln(),
         ]
     }
@@ -518,8 +526,16 @@ pub fn apply_fits(
     };
     for fit in fits {
         for (base, values, score) in [
-            (strip(&fit.extensor, &fit.side), fit.extensor_values, fit.extension),
-            (strip(&fit.flexor, &fit.side), fit.flexor_values, fit.flexion),
+            (
+                strip(&fit.extensor, &fit.side),
+                fit.extensor_values,
+                fit.extension,
+            ),
+            (
+                strip(&fit.flexor, &fit.side),
+                fit.flexor_values,
+                fit.flexion,
+            ),
         ] {
             for side in &spec.sides {
                 let name = format!("{base}_{side}");

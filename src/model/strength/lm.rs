@@ -165,7 +165,10 @@ mod tests {
             LmOptions::default(),
         );
         assert!(res.converged);
-        assert!((res.x[0] - 2.5).abs() < 1e-7 && (res.x[1] - 1.3).abs() < 1e-7, "{res:?}");
+        assert!(
+            (res.x[0] - 2.5).abs() < 1e-7 && (res.x[1] - 1.3).abs() < 1e-7,
+            "{res:?}"
+        );
     }
 
     #[test]
@@ -182,7 +185,10 @@ mod tests {
             2,
             LmOptions::default(),
         );
-        assert!((res.x[0] - 1.0).abs() < 1e-6 && (res.x[1] - 1.0).abs() < 1e-6, "{res:?}");
+        assert!(
+            (res.x[0] - 1.0).abs() < 1e-6 && (res.x[1] - 1.0).abs() < 1e-6,
+            "{res:?}"
+        );
     }
 
     #[test]

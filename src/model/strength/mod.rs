@@ -91,7 +91,10 @@ impl AndersonRow {
     /// `joint,direction,sex,age`: how the row is named in provenance.
     #[must_use]
     pub fn key(&self) -> String {
-        format!("{},{},{},{}", self.joint, self.direction, self.sex, self.age)
+        format!(
+            "{},{},{},{}",
+            self.joint, self.direction, self.sex, self.age
+        )
     }
 
     /// The peak active torque c1 m g h \[N m\].
@@ -150,11 +153,9 @@ impl AndersonTable {
         for rec in reader.deserialize::<AndersonRow>() {
             match rec {
                 Ok(r) => {
-                    let finite = [
-                        r.c1, r.c2, r.c3, r.c4, r.c5, r.c6, r.b1, r.k1, r.b2, r.k2,
-                    ]
-                    .iter()
-                    .all(|x| x.is_finite());
+                    let finite = [r.c1, r.c2, r.c3, r.c4, r.c5, r.c6, r.b1, r.k1, r.b2, r.k2]
+                        .iter()
+                        .all(|x| x.is_finite());
                     if !finite {
                         return Err(DataError {
                             origin: origin.into(),
@@ -295,7 +296,11 @@ impl StrengthSpec {
             || "must be in (0, 1)".into(),
         );
         v.positive(self.step_deg, base.key("step_deg"), "step_deg");
-        v.non_negative(self.passive_weight, base.key("passive_weight"), "passive_weight");
+        v.non_negative(
+            self.passive_weight,
+            base.key("passive_weight"),
+            "passive_weight",
+        );
         v.non_negative(self.prior_weight, base.key("prior_weight"), "prior_weight");
         for (i, s) in self.prior_sd.iter().enumerate() {
             v.positive(*s, base.key("prior_sd").index(i), "prior_sd");
@@ -311,7 +316,9 @@ impl StrengthSpec {
                 ("angle_sign", j.angle_sign),
                 ("extension_torque_sign", j.extension_torque_sign),
             ] {
-                v.check(s == 1.0 || s == -1.0, p.key(key), || "must be 1 or -1".into());
+                v.check(s == 1.0 || s == -1.0, p.key(key), || {
+                    "must be 1 or -1".into()
+                });
             }
             for (key, r) in [
                 ("active_range_deg", j.active_range_deg),
@@ -404,7 +411,8 @@ pub fn path_samples(
             .update_paths(&mut data, &q, false)
             .map_err(|e| e.to_string())?;
         out.l_mtu.push(data.routing.l_mtu[m]);
-        out.r.push(data.routing.r_vals[plant.routing.r_range(m).start + k]);
+        out.r
+            .push(data.routing.r_vals[plant.routing.r_range(m).start + k]);
     }
     Ok(out)
 }

@@ -73,7 +73,8 @@ impl WorldRing {
         let d = q - p;
         let den = n.dot(&d);
         let scale = n.norm() * d.norm();
-        if !(den.abs() > 1e-12 * scale) {
+        // Also true for a NaN direction.
+        if den.abs().partial_cmp(&(1e-12 * scale)) != Some(std::cmp::Ordering::Greater) {
             return None;
         }
         let x = p + d * (n.dot(&(self.c - p)) / den) - self.c;
@@ -230,8 +231,12 @@ fn phi_derivatives(nodes: &[Node], idx: &[usize]) -> (Vector4<f64>, Matrix4<f64>
         }
         h[(r, r)] = hrr;
         // Coupling with the next active ring through their common segment.
-        if r + 1 < idx.len() && idx[r + 1] == q && lout > 0.0 {
-            if let Some(next) = nodes[q].ring {
+        if r + 1 < idx.len()
+            && idx[r + 1] == q
+            && lout > 0.0
+            && let Some(next) = nodes[q].ring
+        {
+            {
                 let tn = next.tangent(nodes[q].phi);
                 let hc = (-t.dot(&tn) + eout.dot(&t) * eout.dot(&tn)) / lout;
                 h[(r, r + 1)] = hc;
