@@ -278,7 +278,7 @@ pub struct StrengthSpec {
     pub prior_weight: f64,
     /// The prior's scales: [L_PEE0 (in l_CEopt), ln F_PEE].
     pub prior_sd: [f64; 2],
-    /// Bounds of L_PEE0 in the fit [l_CEopt] (below 1 + ΔW_des, where F_PEE is defined).
+    /// Bounds of L_PEE0 in the fit \[l_CEopt\] (below 1 + ΔW_des, where F_PEE is defined).
     pub l_pee0_bounds: [f64; 2],
     /// The joints.
     pub joint: Vec<StrengthJointSpec>,
