@@ -398,11 +398,58 @@ fn restore_sigpipe() {
     }
 }
 
+/// The error a command returns after SIGINT or SIGTERM stopped it with its outputs written:
+/// the process exits with 128 + the signal's number (130, 143), as a shell reports a process
+/// the signal ended.
+#[derive(Debug)]
+struct Stopped {
+    signal: i32,
+    what: String,
+}
+
+impl std::fmt::Display for Stopped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: {}",
+            synmove::sim::interrupt::name(self.signal),
+            self.what
+        )
+    }
+}
+
+impl std::error::Error for Stopped {}
+
+/// Installs the SIGINT / SIGTERM handler of a command that stops at its next consistent point
+/// (`run`, `sweep`).
+fn install_interrupt() -> Result<()> {
+    synmove::sim::interrupt::install().context("cannot install the SIGINT/SIGTERM handler")
+}
+
+/// `Err(Stopped)` when a stop was asked for during the command.
+fn check_stopped(what: impl FnOnce() -> String) -> Result<()> {
+    match synmove::sim::interrupt::pending() {
+        Some(signal) => Err(Stopped {
+            signal,
+            what: what(),
+        }
+        .into()),
+        None => Ok(()),
+    }
+}
+
 fn main() -> ExitCode {
     restore_sigpipe();
     let cli = Cli::parse();
     match run(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<Stopped>().is_some() => {
+            let code = e
+                .downcast_ref::<Stopped>()
+                .map_or(1, |s| synmove::sim::interrupt::exit_code(s.signal));
+            eprintln!("stopped by {e}");
+            ExitCode::from(code)
+        }
         Err(e) => {
             // The whole chain, outermost first; no backtrace (these are user errors).
             eprintln!("error: {e}");
@@ -509,6 +556,7 @@ fn cmd_run(args: &RunArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("target/run").join(&sc.name));
     ensure_writable_dir(&out).context("cannot write the outputs")?;
+    install_interrupt()?;
     let bar = indicatif::ProgressBar::new((sc.run.duration * 1000.0).round() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{spinner} {bar:40} {msg} (elapsed {elapsed})")
@@ -559,6 +607,12 @@ fn cmd_run(args: &RunArgs) -> Result<()> {
         "provenance": provenance,
         "model_file": "model.toml",
         "fall": result.fall.as_ref().map(|f| json!({"t_s": f.t, "what": f.what})),
+        "interrupted": match &result.error {
+            Some(synmove::sim::SimError::Interrupted { t, signal }) => {
+                json!({"t_s": t, "signal": synmove::sim::interrupt::name(*signal)})
+            }
+            _ => serde_json::Value::Null,
+        },
         "error": result.error.as_ref().map(ToString::to_string),
         "time_events": result.stats.time_events,
         "step_events": result.stats.step_events,
@@ -626,6 +680,12 @@ fn cmd_run(args: &RunArgs) -> Result<()> {
         result.stats.f_evals,
         out.display()
     );
+    check_stopped(|| {
+        format!(
+            "{} stopped at t = {} s; the files hold the run so far",
+            sc.name, result.t_end
+        )
+    })?;
     if let Some(e) = result.ending_error() {
         bail!("{}: {e}", sc.name);
     }

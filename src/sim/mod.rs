@@ -10,8 +10,10 @@
 //! - [`summary`]: one run in numbers ([`RunSummary`]: ending, counters, cost);
 //! - [`perf`]: direct timing of the right-hand side (`synmove bench`);
 //! - [`sweep`]: parameter grids run in parallel, sharded, one CSV row per run;
-//! - [`stability`]: the closed loop linearised at a state.
+//! - [`stability`]: the closed loop linearised at a state;
+//! - [`interrupt`]: SIGINT / SIGTERM as a request to stop at the next output sample.
 
+pub mod interrupt;
 pub mod layout;
 pub mod metrics;
 pub mod perf;
@@ -71,6 +73,14 @@ pub enum SimError {
         error: crate::ode::OdeError,
         /// The body's state then: pelvis height and COM error.
         state: String,
+    },
+    /// A stop was asked for ([`interrupt`]): the run ended at the output sample at `t`.
+    #[error("interrupted by {} at t = {t} s", interrupt::name(*signal))]
+    Interrupted {
+        /// The output time of the last sample recorded \[s\].
+        t: f64,
+        /// The signal that asked for the stop ([`interrupt::SIGINT`], [`interrupt::SIGTERM`]).
+        signal: i32,
     },
     /// The body fell.
     #[error("the body fell at t = {t:.2} s: {what}")]

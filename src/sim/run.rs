@@ -8,10 +8,15 @@
 //! its lowest point — the lowest of its joint centre, its COM and its child joints' centres — at
 //! or below z = 0. It is checked at every output sample, so the reported time is at most one
 //! sample period after the event.
+//!
+//! A stop asked for by SIGINT or SIGTERM ([`super::interrupt`]) ends the run at the next
+//! output sample, after recording it: the result holds the trace so far and
+//! [`SimError::Interrupted`] with that sample's time.
 
 use std::time::Instant;
 
 use super::SimError;
+use super::interrupt;
 use super::system::{ClosedLoop, EventCounts, MtuValues, PhaseTimes};
 use super::trace::{Column, Trace, glob};
 use crate::control::SIGNALS;
@@ -648,6 +653,10 @@ fn run_with<I: Integrator>(
     sample(0.0, &y, sys, &mut trace);
     take_snapshot(0.0, sys, &mut snapshots);
     progress(0.0);
+    if let Some(signal) = interrupt::pending() {
+        let stop = SimError::Interrupted { t: 0.0, signal };
+        return Ok(result(trace, snapshots, None, Some(stop), 0.0, integ, sys));
+    }
 
     let n_out = (opts.duration * opts.rate_hz).round() as u64;
     let mut t_end = 0.0;
@@ -678,6 +687,18 @@ fn run_with<I: Integrator>(
                 snapshots,
                 Some(fall),
                 None,
+                t_end,
+                integ,
+                sys,
+            ));
+        }
+        if let Some(signal) = interrupt::pending() {
+            let stop = SimError::Interrupted { t: tout, signal };
+            return Ok(result(
+                trace,
+                snapshots,
+                None,
+                Some(stop),
                 t_end,
                 integ,
                 sys,

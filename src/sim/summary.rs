@@ -47,18 +47,22 @@ pub enum Ending {
     Fell,
     /// The integration or an evaluation failed.
     Failed,
+    /// SIGINT or SIGTERM stopped it at an output sample ([`super::interrupt`]).
+    Interrupted,
     /// The scenario or the closed loop could not be set up (no time was simulated).
     NotStarted,
 }
 
 impl Ending {
-    /// The name used in JSON and CSV (`completed`, `fell`, `failed`, `not-started`).
+    /// The name used in JSON and CSV (`completed`, `fell`, `failed`, `interrupted`,
+    /// `not-started`).
     #[must_use]
     pub fn as_str(self) -> &'static str {
         match self {
             Self::Completed => "completed",
             Self::Fell => "fell",
             Self::Failed => "failed",
+            Self::Interrupted => "interrupted",
             Self::NotStarted => "not-started",
         }
     }
@@ -125,6 +129,7 @@ impl RunSummary {
     #[must_use]
     pub fn new(scenario: &Scenario, r: &RunResult) -> Self {
         let (end, reason) = match (&r.error, &r.fall) {
+            (Some(e @ SimError::Interrupted { .. }), _) => (Ending::Interrupted, e.to_string()),
             (Some(e), _) => (Ending::Failed, e.to_string()),
             (None, Some(f)) => (
                 Ending::Fell,
