@@ -148,7 +148,12 @@ has the header; join the shards in order 1 … n keeping the header once:
 
   { cat part-1.csv; for i in 2 3 4; do tail -n +2 part-$i.csv; done; } > all.csv
 
-which equals the unsharded CSV row for row, except the wall-clock columns.";
+which equals the unsharded CSV row for row, except the wall-clock columns.
+
+The CSV is rewritten (atomically) after every finished row. SIGINT or SIGTERM stops the sweep: \
+runs not started are skipped, runs in flight end at their next output sample and are not \
+written; the CSV then holds the finished rows in run order and the exit code is 130 (SIGINT) or \
+143 (SIGTERM). `--resume` keeps the rows the CSV holds (byte for byte) and runs the rest.";
 
 #[derive(Args)]
 struct BenchArgs {
@@ -194,6 +199,10 @@ struct SweepArgs {
     /// Worker threads (default: the available cores).
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
+    /// Keep the rows the CSV (`--out`, or the default) already holds — those a sweep stopped by
+    /// SIGINT or SIGTERM finished — and run only the others.
+    #[arg(long)]
+    resume: bool,
 }
 
 #[derive(Args)]
@@ -534,7 +543,14 @@ fn run(command: Command) -> Result<()> {
             phases: args.phases,
         }),
         Command::Sweep(args) => {
-            cli::sweep::sweep(&args.grid, args.shard, args.out.as_deref(), args.threads)
+            install_interrupt()?;
+            cli::sweep::sweep(&cli::sweep::SweepRequest {
+                grid: &args.grid,
+                shard: args.shard,
+                out: args.out.as_deref(),
+                threads: args.threads,
+                resume: args.resume,
+            })
         }
     }
 }

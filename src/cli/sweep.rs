@@ -1,24 +1,42 @@
 //! `synmove sweep`: a parameter grid run in parallel, one CSV row per run, written atomically.
+//!
+//! The CSV is rewritten (atomically) after every finished row, so that a sweep stopped by
+//! SIGINT or SIGTERM leaves the rows it finished, in run order, and `--resume` can carry on
+//! from them without redoing one.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{Context, Result, bail};
 use synmove::report::write_atomic;
-use synmove::sim::sweep::{Grid, Shard, SweepRow};
+use synmove::sim::sweep::{Grid, Shard, SweepRow, csv_record};
+
+/// What `synmove sweep` is asked to do.
+pub struct SweepRequest<'a> {
+    /// The grid file.
+    pub grid: &'a Path,
+    /// The shard to run (default the whole grid).
+    pub shard: Option<Shard>,
+    /// The CSV to write (default `target/sweep/<grid name>.csv`).
+    pub out: Option<&'a Path>,
+    /// Worker threads (default the available cores).
+    pub threads: Option<usize>,
+    /// Keep the rows the CSV at `out` already holds and run only the others.
+    pub resume: bool,
+}
 
 /// Runs the grid file's shard on `threads` threads (default: the available cores) and writes
-/// the CSV to `out` (default `target/sweep/<grid name>.csv`, or `…-<i>of<n>.csv` for a shard).
+/// the CSV to `out` (default `target/sweep/<grid name>.csv`, or `…-<i>of<n>.csv` for a shard),
+/// rewriting it after every finished row; with `resume`, the rows the CSV already holds are
+/// kept and not run again.
 ///
 /// # Errors
-/// A grid file that does not load, a thread count of 0, an output that cannot be written. A
-/// run that fails is a row, not an error.
-pub fn sweep(
-    grid_path: &Path,
-    shard: Option<Shard>,
-    out: Option<&Path>,
-    threads: Option<usize>,
-) -> Result<()> {
+/// A grid file that does not load, a thread count of 0, an output that cannot be written, a
+/// CSV to resume that is not this grid's. A run that fails is a row, not an error.
+pub fn sweep(req: &SweepRequest<'_>) -> Result<()> {
+    let (grid_path, shard, out, threads) = (req.grid, req.shard, req.out, req.threads);
     let grid = Grid::load(grid_path)
         .with_context(|| format!("cannot load the grid {}", grid_path.display()))?;
     let threads = match threads {
@@ -36,9 +54,19 @@ pub fn sweep(
     synmove::report::ensure_writable_dir(parent)
         .with_context(|| format!("cannot write {}", out.display()))?;
     let runs = shard.runs(grid.len());
-    let n = runs.len();
+    let kept: BTreeMap<usize, String> = if req.resume && out.exists() {
+        let text = std::fs::read_to_string(&out)
+            .with_context(|| format!("cannot read {} to resume", out.display()))?;
+        grid.finished_rows(&out.display().to_string(), &text, &runs)
+            .map_err(anyhow::Error::msg)
+            .context("cannot resume")?
+    } else {
+        BTreeMap::new()
+    };
+    let todo: Vec<usize> = runs.clone().filter(|r| !kept.contains_key(r)).collect();
+    let n = todo.len();
     eprintln!(
-        "{}: {} run(s) of {} ({} … {} of {}, shard {}/{}) on {threads} thread(s)",
+        "{}: {} run(s) of {} ({} … {} of {}, shard {}/{}{}) on {threads} thread(s)",
         grid.origin,
         n,
         grid.scenario,
@@ -47,22 +75,63 @@ pub fn sweep(
         grid.len(),
         shard.index,
         shard.count,
+        if kept.is_empty() {
+            String::new()
+        } else {
+            format!("; {} finished already", kept.len())
+        },
     );
+    let header = csv_record(&grid.csv_header()).context("writing the CSV")?;
+    let written = Mutex::new((kept, None::<anyhow::Error>));
+    // The CSV of every row finished so far, in run order (under the lock: one writer at a time).
+    let write = |rows: &BTreeMap<usize, String>| -> Result<()> {
+        let mut csv = header.clone();
+        for line in rows.values() {
+            csv.push_str(line);
+        }
+        write_atomic(&out, csv.as_bytes())
+            .with_context(|| format!("cannot write {}", out.display()))
+    };
     let finished = AtomicUsize::new(0);
     let start = std::time::Instant::now();
     let done = |row: &SweepRow| {
         let k = finished.fetch_add(1, Ordering::Relaxed) + 1;
         eprintln!("  [{k}/{n}] run {}: {}", row.run, row.status());
+        let line = csv_record(&grid.csv_fields(row)).map_err(anyhow::Error::from);
+        let mut guard = written
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let (rows, error) = &mut *guard;
+        let r = line.and_then(|line| {
+            rows.insert(row.run, line);
+            write(rows)
+        });
+        if let (Err(e), None) = (r, &error) {
+            *error = Some(e);
+        }
     };
-    let rows = grid.run_all(runs, threads, &done)?;
+    let rows = grid.run_all(&todo, threads, &done)?;
     let wall = start.elapsed().as_secs_f64();
-    let csv = grid.to_csv(&rows).context("writing the CSV")?;
-    write_atomic(&out, csv.as_bytes())
-        .with_context(|| format!("cannot write {}", out.display()))?;
+    let (all, error) = written
+        .into_inner()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some(e) = error {
+        return Err(e);
+    }
+    write(&all)?;
+    crate::check_stopped(|| {
+        format!(
+            "{} of {} run(s) finished, in {}; `--resume` runs the rest",
+            all.len(),
+            runs.len(),
+            out.display()
+        )
+    })?;
     let completed = rows.iter().filter(|r| r.completed()).count();
     eprintln!(
-        "wrote {} ({} row(s), {completed} completed) in {wall:.1} s",
+        "wrote {} ({} row(s); {completed} of the {} run(s) done now completed) in {wall:.1} s",
         out.display(),
+        all.len(),
         rows.len()
     );
     let best = rows

@@ -41,6 +41,13 @@
 //! ([`Grid::claim_keys`], `true`/`false`), `runs`, `error` and `wall_s`. A figure sweep takes no
 //! `model`: the figures run the built-in scenarios.
 //!
+//! **Interrupts and resuming.** SIGINT or SIGTERM stops a sweep between rows
+//! ([`Grid::run_all`], [`super::interrupt`]): the runs in flight end at their next output
+//! sample and are dropped, the others are not started. `synmove sweep` rewrites its CSV
+//! (atomically) after every finished row, so the file always holds the finished rows in run
+//! order; `--resume` reads them back ([`Grid::finished_rows`]), keeps them byte for byte and
+//! runs only the rest.
+//!
 //! Each run loads the scenario afresh with the grid's overrides and the point's values
 //! ([`Scenario::load`]) and simulates it ([`Scenario::simulate`]) recording only the channels
 //! of [`SUMMARY_RECORD`]. A run that cannot be set up, falls or fails is a row with
@@ -55,6 +62,7 @@ use serde::Deserialize;
 use toml::{Table, Value};
 
 use super::SimError;
+use super::interrupt;
 use super::metrics::Metrics;
 use super::scenario::{BUILT_IN, Scenario, check_key};
 use super::summary::{Ending, RunSummary, SUMMARY_RECORD};
@@ -505,15 +513,21 @@ impl Grid {
         Ok(sc)
     }
 
-    /// Runs `runs` (a range of run numbers, e.g. [`Shard::runs`]) on `threads` threads and
-    /// returns the rows in run order. `done(run)` is called as each run finishes (from the
-    /// worker threads, in any order).
+    /// Runs `runs` (run numbers, e.g. those of [`Shard::runs`] not finished yet) on `threads`
+    /// threads and returns the finished rows in run order. `done(row)` is called as each run
+    /// finishes (from the worker threads, in any order).
+    ///
+    /// A stop asked for by SIGINT or SIGTERM ([`super::interrupt`]) skips the runs not started
+    /// yet and ends the ones in flight at their next output sample; neither becomes a row (nor
+    /// is passed to `done`), so the rows returned are exactly the finished runs and a resumed
+    /// sweep redoes the rest. A figure point that finishes while a stop is pending is dropped
+    /// too (its runs may have been cut short).
     ///
     /// # Errors
     /// A [`SimError::Setup`] when the thread pool cannot be built.
     pub fn run_all(
         &self,
-        runs: Range<usize>,
+        runs: &[usize],
         threads: usize,
         done: &(dyn Fn(&SweepRow) + Sync),
     ) -> Result<Vec<SweepRow>, SimError> {
@@ -521,15 +535,26 @@ impl Grid {
             .num_threads(threads.max(1))
             .build()
             .map_err(|e| SimError::Setup(format!("cannot start {threads} threads: {e}")))?;
-        Ok(pool.install(|| {
-            runs.into_par_iter()
-                .map(|run| {
+        let rows: Vec<Option<SweepRow>> = pool.install(|| {
+            runs.par_iter()
+                .map(|&run| {
+                    if interrupt::pending().is_some() {
+                        return None;
+                    }
                     let row = self.guarded_run(run);
+                    let cut = match &row.outcome {
+                        Outcome::Run(s) => s.end == Ending::Interrupted,
+                        Outcome::Figure(_) => interrupt::pending().is_some(),
+                    };
+                    if cut {
+                        return None;
+                    }
                     done(&row);
-                    row
+                    Some(row)
                 })
                 .collect()
-        }))
+        });
+        Ok(rows.into_iter().flatten().collect())
     }
 
     /// [`run_one`](Self::run_one), with a panic inside the run turned into a failed row, so that
@@ -578,41 +603,139 @@ impl Grid {
         }
     }
 
-    /// The CSV of `rows` (module docs): header `run`, the parameter keys, then the summary's
-    /// columns ([`CSV_COLUMNS`]); a NaN is an empty field, a string value is written bare, any
-    /// other value in TOML notation.
-    ///
-    /// # Errors
-    /// A CSV writer error (not expected for in-memory output).
-    pub fn to_csv(&self, rows: &[SweepRow]) -> Result<String, csv::Error> {
-        let mut w = csv::Writer::from_writer(Vec::new());
+    /// The CSV header's fields: `run`, the parameter names, then the summary's columns
+    /// ([`CSV_COLUMNS`]) or a figure sweep's claim columns.
+    #[must_use]
+    pub fn csv_header(&self) -> Vec<String> {
         let mut header = vec!["run".to_string()];
         header.extend(self.params.iter().map(Param::name));
-        let keys = self.claim_keys();
         match &self.figure {
             None => header.extend(CSV_COLUMNS.iter().map(|c| (*c).to_string())),
             Some(_) => {
                 header.extend(["claims_held".to_string(), "claims_total".to_string()]);
-                header.extend(keys.iter().cloned());
+                header.extend(self.claim_keys());
                 header.extend(["runs", "error", "wall_s"].map(String::from));
             }
         }
-        w.write_record(&header)?;
-        for r in rows {
-            let mut rec = vec![r.run.to_string()];
-            rec.extend(r.values.iter().map(|v| match v {
+        header
+    }
+
+    /// The fields of `row`'s CSV record, in [`csv_header`](Self::csv_header)'s order.
+    #[must_use]
+    pub fn csv_fields(&self, row: &SweepRow) -> Vec<String> {
+        let mut rec = vec![row.run.to_string()];
+        rec.extend(self.point_fields(&row.values));
+        match &row.outcome {
+            Outcome::Run(s) => rec.extend(summary_fields(s)),
+            Outcome::Figure(f) => rec.extend(figure_fields(f, &self.claim_keys())),
+        }
+        rec
+    }
+
+    /// The parameter values as the CSV writes them: a string bare, any other value in TOML
+    /// notation.
+    fn point_fields(&self, values: &[Value]) -> Vec<String> {
+        values
+            .iter()
+            .map(|v| match v {
                 Value::String(s) => s.clone(),
                 other => other.to_string(),
-            }));
-            match &r.outcome {
-                Outcome::Run(s) => rec.extend(summary_fields(s)),
-                Outcome::Figure(f) => rec.extend(figure_fields(f, &keys)),
-            }
-            w.write_record(&rec)?;
-        }
-        let bytes = w.into_inner().map_err(|e| e.into_error())?;
-        Ok(String::from_utf8_lossy(&bytes).into_owned())
+            })
+            .collect()
     }
+
+    /// The CSV of `rows` (module docs): header `run`, the parameter keys, then the summary's
+    /// columns ([`CSV_COLUMNS`]); a NaN is an empty field, a string value is written bare, any
+    /// other value in TOML notation. Equal, byte for byte, to [`csv_record`] of the header
+    /// followed by that of each row.
+    ///
+    /// # Errors
+    /// A CSV writer error (not expected for in-memory output).
+    pub fn to_csv(&self, rows: &[SweepRow]) -> Result<String, csv::Error> {
+        let mut out = csv_record(&self.csv_header())?;
+        for r in rows {
+            out.push_str(&csv_record(&self.csv_fields(r))?);
+        }
+        Ok(out)
+    }
+
+    /// The rows a sweep wrote before it was stopped, for `--resume`: the CSV `text` (of this
+    /// grid, its header equal to [`csv_header`](Self::csv_header)) read back as (run number,
+    /// record as written), keeping the runs in `runs` whose parameter values are this grid's
+    /// point. A run kept is not run again; its record is written back byte for byte.
+    ///
+    /// # Errors
+    /// A message naming `origin` and the line: a header that is not this grid's, a record that
+    /// does not parse, a run number that is not a number or appears twice, or parameter values
+    /// that are not the grid's for that run.
+    pub fn finished_rows(
+        &self,
+        origin: &str,
+        text: &str,
+        runs: &Range<usize>,
+    ) -> Result<std::collections::BTreeMap<usize, String>, String> {
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .from_reader(text.as_bytes());
+        let mut out = std::collections::BTreeMap::new();
+        let mut records = reader.records();
+        let header = self.csv_header();
+        match records.next() {
+            None => return Ok(out),
+            Some(Err(e)) => return Err(format!("{origin}: the header does not parse: {e}")),
+            Some(Ok(h)) if h.iter().ne(header.iter().map(String::as_str)) => {
+                return Err(format!(
+                    "{origin}:1: the header is not this grid's (expected `{}`): resume only the \
+                     CSV the same grid wrote",
+                    header.join(",")
+                ));
+            }
+            Some(Ok(_)) => {}
+        }
+        for rec in records {
+            let rec = rec.map_err(|e| format!("{origin}: a record does not parse: {e}"))?;
+            let line = rec.position().map_or(0, csv::Position::line);
+            let fields: Vec<String> = rec.iter().map(str::to_string).collect();
+            if fields.len() != header.len() {
+                return Err(format!(
+                    "{origin}:{line}: {} fields, the header has {}",
+                    fields.len(),
+                    header.len()
+                ));
+            }
+            let run: usize = fields[0]
+                .parse()
+                .map_err(|_| format!("{origin}:{line}: `{}` is not a run number", fields[0]))?;
+            if !runs.contains(&run) {
+                continue;
+            }
+            let want = self.point_fields(&self.point(run));
+            if fields[1..=want.len()] != want[..] {
+                return Err(format!(
+                    "{origin}:{line}: run {run} has the parameter values {:?}, the grid's are \
+                     {want:?}",
+                    &fields[1..=want.len()]
+                ));
+            }
+            let record = csv_record(&fields).map_err(|e| format!("{origin}:{line}: {e}"))?;
+            if out.insert(run, record).is_some() {
+                return Err(format!("{origin}:{line}: run {run} appears twice"));
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// One CSV record (with its line terminator) as the sweep's CSV writes it.
+///
+/// # Errors
+/// A CSV writer error (not expected for in-memory output).
+pub fn csv_record(fields: &[String]) -> Result<String, csv::Error> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(fields)?;
+    let bytes = w.into_inner().map_err(|e| e.into_error())?;
+    Ok(String::from_utf8_lossy(&bytes).into_owned())
 }
 
 /// The summary columns of a sweep CSV, after `run` and the parameters; the wall-clock ones
