@@ -559,6 +559,8 @@ fn cmd_run(args: &RunArgs) -> Result<()> {
     use synmove::report::figures::{Panel, Series, render};
     use synmove::sim::{RunSummary, Scenario};
 
+    // First: a signal from here on stops the run at a sample instead of killing the process.
+    install_interrupt()?;
     let mut sc = Scenario::load(&args.scenario, &args.sets, args.model.as_deref())
         .with_context(|| format!("cannot load scenario {}", args.scenario))?;
     if let Some(d) = args.duration {
@@ -572,7 +574,6 @@ fn cmd_run(args: &RunArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("target/run").join(&sc.name));
     ensure_writable_dir(&out).context("cannot write the outputs")?;
-    install_interrupt()?;
     let bar = indicatif::ProgressBar::new((sc.run.duration * 1000.0).round() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{spinner} {bar:40} {msg} (elapsed {elapsed})")
