@@ -55,14 +55,45 @@ impl ModelSource {
     /// A [`ModelError`] naming the file when it cannot be read or is not UTF-8.
     pub fn read(path: &Path) -> Result<Self, ModelError> {
         let origin = path.display().to_string();
-        match std::fs::read_to_string(path) {
-            Ok(text) => Ok(Self { origin, text }),
+        match std::fs::read(path) {
+            Ok(bytes) => Self::from_bytes(origin, &bytes),
             Err(e) => Err(ModelError::single(
                 origin,
                 None,
                 String::new(),
                 format!("cannot read the file: {e}"),
             )),
+        }
+    }
+
+    /// Wraps the bytes of a file under a given name.
+    ///
+    /// # Errors
+    /// A [`ModelError`] naming the file, the line and the column of the first byte that is not
+    /// UTF-8.
+    pub fn from_bytes(origin: impl Into<String>, bytes: &[u8]) -> Result<Self, ModelError> {
+        let origin = origin.into();
+        match std::str::from_utf8(bytes) {
+            Ok(text) => Ok(Self {
+                origin,
+                text: text.to_string(),
+            }),
+            Err(e) => {
+                let good = e.valid_up_to();
+                // The valid prefix is UTF-8 by definition of `valid_up_to`.
+                let before = std::str::from_utf8(&bytes[..good]).unwrap_or_default();
+                let pos = line_col(before, good);
+                Err(ModelError::single(
+                    origin,
+                    Some(pos),
+                    String::new(),
+                    format!(
+                        "the file is not UTF-8 text: byte 0x{:02x} at offset {good} does not \
+                         belong to a UTF-8 character",
+                        bytes.get(good).copied().unwrap_or(0)
+                    ),
+                ))
+            }
         }
     }
 
@@ -449,7 +480,8 @@ fn find_in_value(v: &toml::Spanned<DeValue<'_>>, offset: usize, path: &mut Field
                 }
                 path.0.pop();
             }
-            false
+            // Between the items (the brackets, a wrong type reported at the array): the array.
+            v.span().contains(&offset)
         }
         _ => {
             let s = v.span();
@@ -537,6 +569,15 @@ mod tests {
         let p = &err.problems[0];
         assert_eq!(p.line, Some(6));
         assert_eq!(p.field, "body[0].mass", "{err}");
+    }
+
+    #[test]
+    fn an_array_of_the_wrong_type_names_its_field() {
+        let text = TEXT.replace("mass = 1.0", "mass = [1, 2]");
+        let err = ModelSource::new("t.toml", text)
+            .parse::<Doc>()
+            .expect_err("type");
+        assert_eq!(err.problems[0].field, "body[0].mass", "{err}");
     }
 
     #[test]

@@ -188,6 +188,10 @@ pub fn validate_bodies(bodies: &[BodySection], v: &mut Validator) {
     check_parents(bodies, &names, v);
 }
 
+/// The largest radius of gyration sqrt(I_max / m) a body may have \[m\]: several times any human
+/// segment's length, so only a mass absurdly small for its inertia is refused.
+pub const MAX_RADIUS_OF_GYRATION: f64 = 5.0;
+
 fn check_inertia(b: &BodySection, p: &FieldPath, v: &mut Validator) {
     let all = b
         .inertia
@@ -211,6 +215,21 @@ fn check_inertia(b: &BodySection, p: &FieldPath, v: &mut Validator) {
             ),
         );
         return;
+    }
+    // A body's largest moment is m k² with k its radius of gyration, no larger than the body:
+    // a k of metres is a mass far too small for its inertia (1e-9 kg with a limb's inertia),
+    // which would make the body's accelerations, and the integrator's steps, absurd.
+    let gyration = (max / b.mass).sqrt();
+    if b.mass > 0.0 && !(gyration <= MAX_RADIUS_OF_GYRATION) {
+        v.error(
+            p.key("mass"),
+            format!(
+                "mass {} kg with principal moments up to {max:.6} kg m² gives a radius of \
+                 gyration sqrt(I/m) of {gyration:.3e} m, more than {MAX_RADIUS_OF_GYRATION} m: \
+                 the mass is too small for the inertia (or the inertia too large)",
+                b.mass
+            ),
+        );
     }
     // A rigid body's principal moments obey the triangle inequality I_a ≤ I_b + I_c.
     let sum = eig.sum();

@@ -277,13 +277,8 @@ impl Scenario {
                         built_in_names().join(", ")
                     )));
                 }
-                let text = std::fs::read_to_string(p)
-                    .map_err(|e| SimError::Scenario(format!("cannot read {}: {e}", p.display())))?;
-                (
-                    p.display().to_string(),
-                    text,
-                    p.parent().map(Path::to_path_buf),
-                )
+                let src = ModelSource::read(p).map_err(|e| SimError::Scenario(e.to_string()))?;
+                (src.origin, src.text, p.parent().map(Path::to_path_buf))
             }
         };
         Self::from_text(&origin, &text, dir.as_deref(), sets, model_path)
