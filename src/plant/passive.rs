@@ -101,6 +101,19 @@ impl PassiveParams {
         }
     }
 
+    /// The power of τ_lmt + τ_bsh on the multibody system, Σ τ q̇ over the DoFs \[W\] (for
+    /// energy balances); allocates nothing.
+    #[must_use]
+    pub fn power(&self, q: &[f64], qd: &[f64]) -> f64 {
+        self.dofs
+            .iter()
+            .map(|d| {
+                let (x, xd) = (q[d.q_index], qd[d.q_index]);
+                (limit_torque(d, x, xd) + bushing_torque(d, x, xd)) * xd
+            })
+            .sum()
+    }
+
     /// Number of limit event functions: two per DoF (lower and upper).
     #[must_use]
     pub fn n_limit_events(&self) -> usize {

@@ -199,6 +199,11 @@ enum Source {
     HipX,
     ContactNormal(usize),
     ContactSlide(usize),
+    PowerActuation,
+    PowerPassive,
+    PowerContact,
+    EnergyKinetic,
+    EnergyPotential,
 }
 
 fn unit_of_dof(kind: JointKind, rate: u8) -> &'static str {
@@ -314,6 +319,11 @@ fn catalog(sys: &ClosedLoop) -> Vec<(String, &'static str, Source)> {
             Source::ContactSlide(c),
         ));
     }
+    out.push(("power.actuation".into(), "W", Source::PowerActuation));
+    out.push(("power.passive".into(), "W", Source::PowerPassive));
+    out.push(("power.contact".into(), "W", Source::PowerContact));
+    out.push(("energy.kinetic".into(), "J", Source::EnergyKinetic));
+    out.push(("energy.potential".into(), "J", Source::EnergyPotential));
     out
 }
 
@@ -509,6 +519,11 @@ impl<'a> Sample<'a> {
                 let p = sys.plant.contact_kinematics(sys.plant_data(), c).p.xy();
                 (p - probe.contact_start[c]).norm()
             }
+            Source::PowerActuation => sys.element_powers(self.y).actuation,
+            Source::PowerPassive => sys.element_powers(self.y).passive,
+            Source::PowerContact => sys.element_powers(self.y).contact,
+            Source::EnergyKinetic => sys.mechanical_energy().0,
+            Source::EnergyPotential => sys.mechanical_energy().1,
         }
     }
 }

@@ -77,6 +77,18 @@ pub enum NoiseRedraw {
     },
 }
 
+/// The power of each force element on the multibody system \[W\]
+/// ([`ClosedLoop::element_powers`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ElementPowers {
+    /// The muscles' τ_MTU (or the ideal torques that replace it): q̇ᵀ τ_act.
+    pub actuation: f64,
+    /// The joint limits and bushings: q̇ᵀ (τ_lmt + τ_bsh).
+    pub passive: f64,
+    /// The contacts: q̇ᵀ Σ Jᵀ f.
+    pub contact: f64,
+}
+
 /// What the events of a run were, counted by the closed loop as it handles them.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct EventCounts {
@@ -548,6 +560,52 @@ impl ClosedLoop {
     #[must_use]
     pub fn plant_data(&self) -> &PlantData {
         &self.data
+    }
+
+    /// The power of each force element on the multibody system at the last evaluation
+    /// ([`observe`](Self::observe) or the integrator's), at the state `y` it was made at: the
+    /// actuation (τ_MTU, or τ^des on the DoFs ideal torques replace), the joint limits and
+    /// bushings, and the contacts (Σ Jᵀf, the rest of the generalised force T). Gravity is
+    /// left out: its work is the change of the potential energy. With the kinetic and
+    /// potential energy ([`mechanical_energy`](Self::mechanical_energy)) this closes the
+    /// energy balance d(T + V)/dt = q̇ᵀ T of Eq. (1). Allocates nothing.
+    #[must_use]
+    pub fn element_powers(&self, y: &[f64]) -> ElementPowers {
+        let l = &self.layout;
+        let (q, qd) = (&y[l.q.clone()], &y[l.qd.clone()]);
+        let ws = &self.ws;
+        let dot = |a: &[f64]| a.iter().zip(qd).map(|(t, v)| t * v).sum::<f64>();
+        let mut actuation = dot(&ws.tau_mtu_q);
+        if !self.ideal_torques.is_empty() {
+            let tau_des = &self.controller.signals().tau_des;
+            for &d in &self.ideal_torques {
+                let qi = self.actuated[d];
+                actuation += (tau_des[d] - ws.tau_mtu_q[qi]) * qd[qi];
+            }
+        }
+        let passive = self.plant.passive.power(q, qd);
+        ElementPowers {
+            actuation,
+            passive,
+            contact: dot(&ws.tau_q) - actuation - passive,
+        }
+    }
+
+    /// The kinetic and the gravitational potential energy (T, V) \[J\] of the kinematics of
+    /// the last evaluation (V = −Σ m g·c, zero at the ground's height). Allocates nothing.
+    #[must_use]
+    pub fn mechanical_energy(&self) -> (f64, f64) {
+        let data = &self.data.skel;
+        let g = self.plant.skeleton.gravity();
+        let kinetic = data
+            .o_inertia
+            .iter()
+            .zip(&data.v)
+            .filter(|(i, _)| !i.is_massless())
+            .map(|(i, v)| i.kinetic_energy(v))
+            .sum();
+        let potential = data.o_inertia.iter().map(|i| -i.mass * g.dot(&i.com)).sum();
+        (kinetic, potential)
     }
 
     /// The q indices of the controlled DoFs, in the controller's order.
