@@ -422,3 +422,28 @@ fn resume_refuses_another_grids_csv() {
         "{e}"
     );
 }
+
+/// A trace the scenario allows (`max_trace_mib` raised to 1e308) but the machine cannot hold
+/// is refused with a message before the run, not by the allocator aborting the process (the
+/// one panic path found reachable from the command line; it aborted with "memory allocation
+/// failed").
+#[test]
+fn a_trace_beyond_the_machines_memory_is_refused_not_aborted() {
+    let out = tmp("huge");
+    let o = synmove(&[
+        "run",
+        "stance",
+        "--duration",
+        "1e12",
+        "--set",
+        "output.max_trace_mib=1e308",
+        "--out",
+        path_str(&out),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("cannot be allocated") && !e.contains("panicked"),
+        "{e}"
+    );
+}

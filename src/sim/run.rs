@@ -605,8 +605,15 @@ fn run_with<I: Integrator>(
             })
             .collect(),
     );
-    // The size check above bounds this reservation.
-    trace.reserve(rows as usize);
+    // The size check above bounds this reservation by `max_trace_mib`, which a scenario may
+    // raise beyond the machine's memory: then the run is refused, not the process aborted.
+    trace.try_reserve(rows as usize).map_err(|e| {
+        SimError::Scenario(format!(
+            "the trace of {rows:.0} samples × {} channels ({mib:.0} MiB) cannot be allocated: \
+             {e}; lower the duration, the output rate or [output] max_trace_mib",
+            chosen.len() + 1
+        ))
+    })?;
     sys.time_phases(opts.time_phases);
     let start = Instant::now();
     let mut y = x0.to_vec();

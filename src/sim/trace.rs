@@ -42,6 +42,17 @@ impl Trace {
         self.values.reserve(rows.saturating_mul(self.columns.len()));
     }
 
+    /// As [`reserve`](Self::reserve), failing instead of aborting the process when the memory
+    /// cannot be had.
+    ///
+    /// # Errors
+    /// The allocator's refusal.
+    pub fn try_reserve(&mut self, rows: usize) -> Result<(), std::collections::TryReserveError> {
+        self.time.try_reserve(rows)?;
+        self.values
+            .try_reserve(rows.saturating_mul(self.columns.len()))
+    }
+
     /// Appends one row (`row.len()` must equal the number of columns).
     pub fn push(&mut self, t: f64, row: &[f64]) {
         debug_assert_eq!(row.len(), self.columns.len());
