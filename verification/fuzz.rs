@@ -625,6 +625,17 @@ fn fuzzed_inputs_load_or_fail_naming_the_file_and_line_without_a_panic() {
                         .lock()
                         .unwrap_or_else(std::sync::PoisonError::into_inner);
                     t.cases += 1;
+                    if t.cases % 50_000 == 0 {
+                        // Progress of a long run: the counts so far.
+                        eprintln!(
+                            "fuzz: {} cases, {} loaded, {} rejected, {} panics, {} defects",
+                            t.cases,
+                            t.loaded,
+                            t.rejects.values().sum::<u64>(),
+                            t.panics.len(),
+                            t.defects.len()
+                        );
+                    }
                     if secs > t.slowest.0 {
                         t.slowest = (secs, what.clone());
                     }
