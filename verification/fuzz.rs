@@ -454,13 +454,16 @@ fn case(target: Target, muts: &[Mutation], set: &SetCase, run_it: bool) -> Verdi
                 .map_or(s.as_str(), |(k, _)| k)
                 .trim()
                 .to_string();
-            match Scenario::from_text("<built-in stance>", BUILT_IN[0].1, None, &[s.clone()], None)
-            {
+            match Scenario::from_text(
+                "<built-in stance>",
+                BUILT_IN[0].1,
+                None,
+                std::slice::from_ref(&s),
+                None,
+            ) {
                 Ok(sc) => {
-                    if run_it {
-                        if let Some(d) = bounded_run(&sc.run, &sc.model) {
-                            return Verdict::Defect(format!("--set {s}: {d}"));
-                        }
+                    if let Some(d) = run_it.then(|| bounded_run(&sc.run, &sc.model)).flatten() {
+                        return Verdict::Defect(format!("--set {s}: {d}"));
                     }
                     Verdict::Loaded
                 }
@@ -652,7 +655,12 @@ fn fuzzed_inputs_load_or_fail_naming_the_file_and_line_without_a_panic() {
                                 ex.push(m.lines().next().unwrap_or_default().to_string());
                             }
                         }
-                        Ok(Verdict::Defect(d)) => t.defects.push(d),
+                        Ok(Verdict::Defect(d)) => {
+                            if t.defects.len() < 50 {
+                                eprintln!("fuzz: defect: {d}");
+                            }
+                            t.defects.push(d);
+                        }
                         Err(p) => {
                             let msg = p
                                 .downcast_ref::<&str>()

@@ -220,7 +220,7 @@ fn check_inertia(b: &BodySection, p: &FieldPath, v: &mut Validator) {
     // a k of metres is a mass far too small for its inertia (1e-9 kg with a limb's inertia),
     // which would make the body's accelerations, and the integrator's steps, absurd.
     let gyration = (max / b.mass).sqrt();
-    if b.mass > 0.0 && !(gyration <= MAX_RADIUS_OF_GYRATION) {
+    if b.mass > 0.0 && (gyration.is_nan() || gyration > MAX_RADIUS_OF_GYRATION) {
         v.error(
             p.key("mass"),
             format!(

@@ -5,7 +5,7 @@
 //! which signal came (an atomic store, async-signal-safe) and restores the default action, so
 //! that a *second* signal ends the process at once. The computation polls [`pending`]:
 //!
-//! - the integration loop ([`crate::sim::run`]) at every output sample, after recording it: an
+//! - the integration loop ([`crate::sim::run()`]) at every output sample, after recording it: an
 //!   interrupted run ends there with [`crate::sim::SimError::Interrupted`] and the trace so far,
 //!   like a fall (`end = "interrupted"` in its [`crate::sim::RunSummary`]);
 //! - a sweep ([`crate::sim::sweep::Grid::run_all`]) before it starts a run: the runs not started

@@ -604,9 +604,16 @@ pub fn fit_tendons(model: &mut ModelFile) -> Result<(), SimError> {
     let plant = crate::plant::assembly::Plant::from_model(model)
         .map_err(|e| SimError::Setup(e.to_string()))?;
     let u_ref = model.controller.as_ref().map_or(0.1, |c| c.zeta_u);
-    let fit = plant
-        .fit_tendon_slack_lengths(u_ref)
-        .map_err(|e| SimError::Setup(e.to_string()))?;
+    let fit = plant.fit_tendon_slack_lengths(u_ref).map_err(|e| match e {
+        // The rule failed on one MTU: name the field that sets the CE length it asks for.
+        crate::plant::assembly::PlantError::Mtu { mtu, source } => {
+            let i = model.mtu.iter().position(|m| m.name == mtu).unwrap_or(0);
+            SimError::Setup(format!(
+                "field `mtu[{i}].l_ce_opt` (MTU `{mtu}`): l_SEE0 by `fit_tendons = true`: {source}"
+            ))
+        }
+        other => SimError::Setup(other.to_string()),
+    })?;
     for (m, l) in model.mtu.iter_mut().zip(fit) {
         m.l_see0 = l;
     }
