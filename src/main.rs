@@ -154,7 +154,12 @@ has the header; join the shards in order 1 … n keeping the header once:
 
   { cat part-1.csv; for i in 2 3 4; do tail -n +2 part-$i.csv; done; } > all.csv
 
-which equals the unsharded CSV row for row, except the wall-clock columns.";
+which equals the unsharded CSV row for row, except the wall-clock columns.
+
+The CSV is rewritten (atomically) after every finished row. SIGINT or SIGTERM stops the sweep: \
+runs not started are skipped, runs in flight end at their next output sample and are not \
+written; the CSV then holds the finished rows in run order and the exit code is 130 (SIGINT) or \
+143 (SIGTERM). `--resume` keeps the rows the CSV holds (byte for byte) and runs the rest.";
 
 #[derive(Args)]
 struct BenchArgs {
@@ -200,6 +205,10 @@ struct SweepArgs {
     /// Worker threads (default: the available cores).
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
+    /// Keep the rows the CSV (`--out`, or the default) already holds — those a sweep stopped by
+    /// SIGINT or SIGTERM finished — and run only the others.
+    #[arg(long)]
+    resume: bool,
 }
 
 #[derive(Args)]
@@ -468,11 +477,58 @@ fn restore_sigpipe() {
     }
 }
 
+/// The error a command returns after SIGINT or SIGTERM stopped it with its outputs written:
+/// the process exits with 128 + the signal's number (130, 143), as a shell reports a process
+/// the signal ended.
+#[derive(Debug)]
+struct Stopped {
+    signal: i32,
+    what: String,
+}
+
+impl std::fmt::Display for Stopped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: {}",
+            synmove::sim::interrupt::name(self.signal),
+            self.what
+        )
+    }
+}
+
+impl std::error::Error for Stopped {}
+
+/// Installs the SIGINT / SIGTERM handler of a command that stops at its next consistent point
+/// (`run`, `sweep`).
+fn install_interrupt() -> Result<()> {
+    synmove::sim::interrupt::install().context("cannot install the SIGINT/SIGTERM handler")
+}
+
+/// `Err(Stopped)` when a stop was asked for during the command.
+fn check_stopped(what: impl FnOnce() -> String) -> Result<()> {
+    match synmove::sim::interrupt::pending() {
+        Some(signal) => Err(Stopped {
+            signal,
+            what: what(),
+        }
+        .into()),
+        None => Ok(()),
+    }
+}
+
 fn main() -> ExitCode {
     restore_sigpipe();
     let cli = Cli::parse();
     match run(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<Stopped>().is_some() => {
+            let code = e
+                .downcast_ref::<Stopped>()
+                .map_or(1, |s| synmove::sim::interrupt::exit_code(s.signal));
+            eprintln!("stopped by {e}");
+            ExitCode::from(code)
+        }
         Err(e) => {
             // The whole chain, outermost first; no backtrace (these are user errors).
             eprintln!("error: {e}");
@@ -572,7 +628,14 @@ fn run(command: Command) -> Result<()> {
             phases: args.phases,
         }),
         Command::Sweep(args) => {
-            cli::sweep::sweep(&args.grid, args.shard, args.out.as_deref(), args.threads)
+            install_interrupt()?;
+            cli::sweep::sweep(&cli::sweep::SweepRequest {
+                grid: &args.grid,
+                shard: args.shard,
+                out: args.out.as_deref(),
+                threads: args.threads,
+                resume: args.resume,
+            })
         }
     }
 }
@@ -581,6 +644,8 @@ fn cmd_run(args: &RunArgs) -> Result<()> {
     use synmove::report::figures::{Panel, Series, render};
     use synmove::sim::{RunSummary, Scenario};
 
+    // First: a signal from here on stops the run at a sample instead of killing the process.
+    install_interrupt()?;
     let mut sc = Scenario::load(&args.scenario, &args.sets, args.model.as_deref())
         .with_context(|| format!("cannot load scenario {}", args.scenario))?;
     if let Some(d) = args.duration {
@@ -657,6 +722,12 @@ fn cmd_run(args: &RunArgs) -> Result<()> {
         "provenance": provenance,
         "model_file": "model.toml",
         "fall": result.fall.as_ref().map(|f| json!({"t_s": f.t, "what": f.what})),
+        "interrupted": match &result.error {
+            Some(synmove::sim::SimError::Interrupted { t, signal }) => {
+                json!({"t_s": t, "signal": synmove::sim::interrupt::name(*signal)})
+            }
+            _ => serde_json::Value::Null,
+        },
         "error": result.error.as_ref().map(ToString::to_string),
         "time_events": result.stats.time_events,
         "step_events": result.stats.step_events,
@@ -741,6 +812,12 @@ fn cmd_run(args: &RunArgs) -> Result<()> {
         if args.no_view { "" } else { ", motion.html" },
         out.display()
     );
+    check_stopped(|| {
+        format!(
+            "{} stopped at t = {} s; the files hold the run so far",
+            sc.name, result.t_end
+        )
+    })?;
     if let Some(e) = result.ending_error() {
         bail!("{}: {e}", sc.name);
     }

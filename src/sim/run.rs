@@ -8,10 +8,15 @@
 //! its lowest point — the lowest of its joint centre, its COM and its child joints' centres — at
 //! or below z = 0. It is checked at every output sample, so the reported time is at most one
 //! sample period after the event.
+//!
+//! A stop asked for by SIGINT or SIGTERM ([`super::interrupt`]) ends the run at the next
+//! output sample, after recording it: the result holds the trace so far and
+//! [`SimError::Interrupted`] with that sample's time.
 
 use std::time::Instant;
 
 use super::SimError;
+use super::interrupt;
 use super::system::{ClosedLoop, EventCounts, MtuValues, PhaseTimes};
 use super::trace::{Column, Trace, glob};
 use crate::control::SIGNALS;
@@ -199,6 +204,11 @@ enum Source {
     ContactPhase(usize),
     /// A component (x, y, z) of the ground's force on the body at a contact.
     ContactForce(usize, usize),
+    PowerActuation,
+    PowerPassive,
+    PowerContact,
+    EnergyKinetic,
+    EnergyPotential,
 }
 
 fn unit_of_dof(kind: JointKind, rate: u8) -> &'static str {
@@ -328,6 +338,11 @@ fn catalog(sys: &ClosedLoop) -> Vec<(String, &'static str, Source)> {
             ));
         }
     }
+    out.push(("power.actuation".into(), "W", Source::PowerActuation));
+    out.push(("power.passive".into(), "W", Source::PowerPassive));
+    out.push(("power.contact".into(), "W", Source::PowerContact));
+    out.push(("energy.kinetic".into(), "J", Source::EnergyKinetic));
+    out.push(("energy.potential".into(), "J", Source::EnergyPotential));
     out
 }
 
@@ -529,6 +544,11 @@ impl<'a> Sample<'a> {
                 ContactPhase::Slip => 2.0,
             },
             Source::ContactForce(c, a) => sys.contact_outputs()[c].force[a],
+            Source::PowerActuation => sys.element_powers(self.y).actuation,
+            Source::PowerPassive => sys.element_powers(self.y).passive,
+            Source::PowerContact => sys.element_powers(self.y).contact,
+            Source::EnergyKinetic => sys.mechanical_energy().0,
+            Source::EnergyPotential => sys.mechanical_energy().1,
         }
     }
 }
@@ -610,8 +630,15 @@ fn run_with<I: Integrator>(
             })
             .collect(),
     );
-    // The size check above bounds this reservation.
-    trace.reserve(rows as usize);
+    // The size check above bounds this reservation by `max_trace_mib`, which a scenario may
+    // raise beyond the machine's memory: then the run is refused, not the process aborted.
+    trace.try_reserve(rows as usize).map_err(|e| {
+        SimError::Scenario(format!(
+            "the trace of {rows:.0} samples × {} channels ({mib:.0} MiB) cannot be allocated: \
+             {e}; lower the duration, the output rate or [output] max_trace_mib",
+            chosen.len() + 1
+        ))
+    })?;
     sys.time_phases(opts.time_phases);
     let start = Instant::now();
     let mut y = x0.to_vec();
@@ -673,6 +700,10 @@ fn run_with<I: Integrator>(
     sample(0.0, &y, sys, &mut trace);
     take_snapshot(0.0, sys, &mut snapshots);
     progress(0.0);
+    if let Some(signal) = interrupt::pending() {
+        let stop = SimError::Interrupted { t: 0.0, signal };
+        return Ok(result(trace, snapshots, None, Some(stop), 0.0, integ, sys));
+    }
 
     let n_out = (opts.duration * opts.rate_hz).round() as u64;
     let mut t_end = 0.0;
@@ -703,6 +734,18 @@ fn run_with<I: Integrator>(
                 snapshots,
                 Some(fall),
                 None,
+                t_end,
+                integ,
+                sys,
+            ));
+        }
+        if let Some(signal) = interrupt::pending() {
+            let stop = SimError::Interrupted { t: tout, signal };
+            return Ok(result(
+                trace,
+                snapshots,
+                None,
+                Some(stop),
                 t_end,
                 integ,
                 sys,

@@ -277,13 +277,8 @@ impl Scenario {
                         built_in_names().join(", ")
                     )));
                 }
-                let text = std::fs::read_to_string(p)
-                    .map_err(|e| SimError::Scenario(format!("cannot read {}: {e}", p.display())))?;
-                (
-                    p.display().to_string(),
-                    text,
-                    p.parent().map(Path::to_path_buf),
-                )
+                let src = ModelSource::read(p).map_err(|e| SimError::Scenario(e.to_string()))?;
+                (src.origin, src.text, p.parent().map(Path::to_path_buf))
             }
         };
         Self::from_text(&origin, &text, dir.as_deref(), sets, model_path)
@@ -613,7 +608,16 @@ pub fn fit_tendons(model: &mut ModelFile) -> Result<(), SimError> {
     // MTUs identified from strength data keep their own l_SEE0.
     let fit = plant
         .fit_tendon_slack_lengths_of(u_ref, |k| model.mtu[k].identified.is_none())
-        .map_err(|e| SimError::Setup(e.to_string()))?;
+        .map_err(|e| match e {
+            // The rule failed on one MTU: name the field that sets the CE length it asks for.
+            crate::plant::assembly::PlantError::Mtu { mtu, source } => {
+                let i = model.mtu.iter().position(|m| m.name == mtu).unwrap_or(0);
+                SimError::Setup(format!(
+                    "field `mtu[{i}].l_ce_opt` (MTU `{mtu}`): l_SEE0 by `fit_tendons = true`: {source}"
+                ))
+            }
+            other => SimError::Setup(other.to_string()),
+        })?;
     for (m, l) in model.mtu.iter_mut().zip(fit) {
         if let Some(l) = l {
             m.l_see0 = l;
