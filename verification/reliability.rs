@@ -71,10 +71,21 @@ fn check_run_outputs(dir: &Path, status: std::process::ExitStatus, sig: i32) -> 
     }
     assert_eq!(
         names,
-        ["metrics.json", "model.toml", "overview.svg", "trace.csv"],
-        "exactly the four outputs and no temporary file ({status})"
+        [
+            "metrics.json",
+            "model.toml",
+            "motion.html",
+            "overview.svg",
+            "trace.csv"
+        ],
+        "exactly the five outputs and no temporary file ({status})"
     );
     let read = |n: &str| std::fs::read_to_string(dir.join(n)).expect("readable UTF-8");
+    let html = read("motion.html");
+    assert!(
+        html.starts_with("<!DOCTYPE html>") && html.trim_end().ends_with("</html>"),
+        "motion.html is whole"
+    );
     let trace = Trace::from_csv(&read("trace.csv")).expect("trace.csv parses");
     assert!(!trace.is_empty(), "at least the sample at t = 0");
     let t_last = *trace.time.last().expect("a sample");
