@@ -773,8 +773,8 @@ fn absurd_models_are_refused_by_name_or_end_their_run_with_a_named_reason() {
     }
     // Either a named fall or a named failure of the run with its time (with the identified
     // leg muscles the ankle's K_θ turns singular at 0.25 s, the body on one heel point).
-    let ending = absurd(&["contact[heel_lat_l].point=[-0.1085, 0.0391, -0.2]"], 3.0)
-        .unwrap_or_else(|e| e);
+    let ending =
+        absurd(&["contact[heel_lat_l].point=[-0.1085, 0.0391, -0.2]"], 3.0).unwrap_or_else(|e| e);
     assert!(
         (ending.contains("fell") && ending.contains("pelvis"))
             || (ending.starts_with("t = ") && ending.contains(" s: ")),
