@@ -331,7 +331,7 @@ fn fitted_at_initial_posture(file: &ModelFile) -> (Plant, Vec<f64>, Vec<f64>) {
     let plant = Plant::from_model(file).expect("assembles");
     // The rule for the MTUs it applies to; the identified ones keep their own l_SEE0.
     let fitted: Vec<f64> = plant
-        .fit_tendon_slack_lengths_of(0.1, |k| file.mtu[k].identified.is_none())
+        .fit_tendon_slack_lengths_of(0.1, |k| file.mtu[k].follows_tendon_rule())
         .expect("fits")
         .into_iter()
         .zip(&file.mtu)

@@ -83,7 +83,7 @@ pub fn fit_tendons(path: Option<&Path>, u_ref: f64, write: Option<&Path>) -> Res
     }
     let (file, plant) = load_plant(path)?;
     let fitted: Vec<f64> = plant
-        .fit_tendon_slack_lengths_of(u_ref, |k| file.mtu[k].identified.is_none())
+        .fit_tendon_slack_lengths_of(u_ref, |k| file.mtu[k].follows_tendon_rule())
         .context("fitting the tendon slack lengths")?
         .into_iter()
         .zip(&file.mtu)
@@ -99,7 +99,7 @@ pub fn fit_tendons(path: Option<&Path>, u_ref: f64, write: Option<&Path>) -> Res
         "MTU", "l_MTU [m]", "l_CEopt [m]", "file [m]", "fitted [m]"
     );
     for ((spec, l_mtu), l_see0) in file.mtu.iter().zip(&data.routing.l_mtu).zip(&fitted) {
-        if spec.identified.is_some() {
+        if !spec.follows_tendon_rule() {
             println!(
                 "{:<14} {:>11.4} {:>13.4} {:>12.6} {:>12}",
                 spec.name, l_mtu, spec.l_ce_opt, spec.l_see0, "identified"
@@ -127,7 +127,7 @@ pub fn fit_tendons(path: Option<&Path>, u_ref: f64, write: Option<&Path>) -> Res
             bail!("{}: no [[mtu]] tables to update", source.origin);
         };
         for ((table, l_see0), spec) in mtus.iter_mut().zip(&fitted).zip(&file.mtu) {
-            if spec.identified.is_some() {
+            if !spec.follows_tendon_rule() {
                 // Identified from strength data (fit-muscles): the rule does not apply.
                 continue;
             }

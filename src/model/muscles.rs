@@ -307,6 +307,13 @@ pub struct IdentifiedFrom {
 }
 
 impl MtuSpec {
+    /// Whether the l_SEE0 rule (`fit-tendons`, scenarios with `fit_tendons`) sets this MTU's
+    /// tendon: every MTU but those identified from strength data.
+    #[must_use]
+    pub fn follows_tendon_rule(&self) -> bool {
+        self.identified.is_none()
+    }
+
     /// The shared set with this MTU's own PEE values applied.
     #[must_use]
     pub fn own_set(&self, shared: MuscleParameterSet) -> MuscleParameterSet {

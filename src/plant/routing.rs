@@ -1045,11 +1045,11 @@ mod tests {
         }
     }
 
-    #[test]
-    fn rates_equal_moment_arms_times_velocities_and_work_balances() {
+    /// l̇_MTU from the points' velocities against R·q̇, and the virtual work q̇ᵀτ_MTU = −Σ f l̇ (9),
+    /// for `paths` (three MTUs) at the state `q` of the test chain.
+    fn assert_rates_match_moment_arms(paths: &[Vec<PathPoint>], q: [f64; 5]) {
         let chain = Chain::new();
-        let routing = Routing::new(&paths(), &chain.topology()).expect("valid paths");
-        let q = [0.0, 0.2, -0.4, 0.3, 0.5];
+        let routing = Routing::new(paths, &chain.topology()).expect("valid paths");
         let qd = [0.0, 0.7, -1.3, 0.4, 0.9];
         let (rot, org, ax, jo) = chain.fk(&q);
         let frames = TreeFrames {
@@ -1071,7 +1071,7 @@ mod tests {
         let from_points = data.ld_mtu.clone();
         routing.rates_from_moment_arms(&qd, &mut data);
         for (a, b) in from_points.iter().zip(&data.ld_mtu) {
-            assert!((a - b).abs() < 1e-12);
+            assert!((a - b).abs() < 1e-12, "{a} vs {b}");
         }
         // Virtual work: q̇ᵀ τ_MTU = −Σ f l̇ (9).
         let f = [300.0, 150.0, 80.0];
@@ -1080,6 +1080,11 @@ mod tests {
         let power: f64 = tau.iter().zip(&qd).map(|(t, v)| t * v).sum();
         let muscle: f64 = f.iter().zip(&data.ld_mtu).map(|(f, l)| f * l).sum();
         assert!((power + muscle).abs() < 1e-9 * muscle.abs().max(1.0));
+    }
+
+    #[test]
+    fn rates_equal_moment_arms_times_velocities_and_work_balances() {
+        assert_rates_match_moment_arms(&paths(), [0.0, 0.2, -0.4, 0.3, 0.5]);
     }
 
     /// Paths with via-ellipses on the test chain: one ring over joint 2, two consecutive rings
@@ -1234,30 +1239,6 @@ mod tests {
 
     #[test]
     fn ring_path_rates_equal_moment_arms_times_velocities() {
-        let chain = Chain::new();
-        let routing = Routing::new(&ring_paths(), &chain.topology()).expect("valid paths");
-        let q = [0.0, 0.2, 0.9, -0.6, 0.5];
-        let qd = [0.0, 0.7, -1.3, 0.4, 0.9];
-        let (rot, org, ax, jo) = chain.fk(&q);
-        let frames = TreeFrames {
-            body_rotation: &rot,
-            body_origin: &org,
-            joint_axis: &ax,
-            joint_origin: &jo,
-        };
-        let mut data = routing.data();
-        routing.evaluate(&frames, &mut data);
-        let topo = chain.topology();
-        routing.rates(&mut data, |body, p| {
-            topo.ancestors[body]
-                .iter()
-                .map(|&j| ax[j].cross(&(p - jo[j])) * qd[j])
-                .sum()
-        });
-        let from_points = data.ld_mtu.clone();
-        routing.rates_from_moment_arms(&qd, &mut data);
-        for (a, b) in from_points.iter().zip(&data.ld_mtu) {
-            assert!((a - b).abs() < 1e-12, "{a} vs {b}");
-        }
+        assert_rates_match_moment_arms(&ring_paths(), [0.0, 0.2, 0.9, -0.6, 0.5]);
     }
 }

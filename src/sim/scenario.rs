@@ -607,7 +607,7 @@ pub fn fit_tendons(model: &mut ModelFile) -> Result<(), SimError> {
     let u_ref = model.controller.as_ref().map_or(0.1, |c| c.zeta_u);
     // MTUs identified from strength data keep their own l_SEE0.
     let fit = plant
-        .fit_tendon_slack_lengths_of(u_ref, |k| model.mtu[k].identified.is_none())
+        .fit_tendon_slack_lengths_of(u_ref, |k| model.mtu[k].follows_tendon_rule())
         .map_err(|e| match e {
             // The rule failed on one MTU: name the field that sets the CE length it asks for.
             crate::plant::assembly::PlantError::Mtu { mtu, source } => {

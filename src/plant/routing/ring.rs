@@ -118,7 +118,7 @@ pub(super) struct Node {
 
 /// The nodes on the current path (plain points and active rings), in order, as indices into
 /// `nodes`; written into `out`, returns how many.
-fn on_path(nodes: &[Node], out: &mut [usize]) -> usize {
+pub(super) fn path_nodes(nodes: &[Node], out: &mut [usize]) -> usize {
     let mut k = 0;
     for (i, n) in nodes.iter().enumerate() {
         if n.active {
@@ -340,11 +340,6 @@ fn newton(nodes: &mut [Node]) {
             return;
         }
     }
-}
-
-/// The nodes on the solved path (plain points and active rings), in order; returns how many.
-pub(super) fn path_nodes(nodes: &[Node], out: &mut [usize]) -> usize {
-    on_path(nodes, out)
 }
 
 #[cfg(test)]
