@@ -135,6 +135,8 @@ struct JointProblem<'a> {
     ext_passive: PathSamples,
     flex_passive: PathSamples,
     sign_tau: f64,
+    /// The data's curves (active ext, active flex, passive), computed once.
+    data: (Vec<f64>, Vec<f64>, Vec<f64>),
 }
 
 fn sample(
@@ -171,7 +173,7 @@ impl<'a> JointProblem<'a> {
         let active_deg = spec.grid(joint.active_range_deg);
         let passive_deg = spec.grid(joint.passive_range_deg);
         let s = joint.angle_sign;
-        Ok(Self {
+        let mut prob = Self {
             subject,
             spec,
             ext_row: row("extension")?,
@@ -185,7 +187,10 @@ impl<'a> JointProblem<'a> {
             active_deg,
             passive_deg,
             sign_tau: joint.extension_torque_sign,
-        })
+            data: (Vec::new(), Vec::new(), Vec::new()),
+        };
+        prob.data = prob.data_curves();
+        Ok(prob)
     }
 
     /// Model curves (active ext, active flex on the active grid; passive on the passive grid).
@@ -204,7 +209,7 @@ impl<'a> JointProblem<'a> {
         (act_ext, act_flex, passive)
     }
 
-    fn data(&self) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    fn data_curves(&self) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         let rad = |d: &f64| d.to_radians();
         (
             self.active_deg
@@ -244,21 +249,21 @@ impl<'a> JointProblem<'a> {
             return;
         };
         let (me, mf, mp) = self.model(&ex, &fx);
-        let (de, df, dp) = self.data();
+        let (de, df, dp) = (&self.data.0[..], &self.data.1[..], &self.data.2[..]);
         let (pe, pf) = (
             self.ext_row.peak(&self.subject),
             self.flex_row.peak(&self.subject),
         );
         let mut k = 0;
-        for (m, d) in me.iter().zip(&de) {
+        for (m, d) in me.iter().zip(de) {
             out[k] = (m - d) / pe;
             k += 1;
         }
-        for (m, d) in mf.iter().zip(&df) {
+        for (m, d) in mf.iter().zip(df) {
             out[k] = (m - d) / pf;
             k += 1;
         }
-        for (m, d) in mp.iter().zip(&dp) {
+        for (m, d) in mp.iter().zip(dp) {
             out[k] = self.spec.passive_weight * (m - d) / passive_tolerance(*d);
             k += 1;
         }
@@ -394,7 +399,7 @@ pub fn fit_joint(
     let (ve, vf) = JointProblem::values(&res.x);
     let (ex, fx) = (ve.params(prob.set)?, vf.params(prob.set)?);
     let (me, mf, mp) = prob.model(&ex, &fx);
-    let (de, df, dp) = prob.data();
+    let (de, df, dp) = prob.data.clone();
     Ok(JointFit {
         joint: joint.joint.clone(),
         side: side.to_string(),
@@ -439,7 +444,7 @@ pub fn joint_curves(
     };
     let (ex, fx) = (params(&joint.extensor)?, params(&joint.flexor)?);
     let (me, mf, mp) = prob.model(&ex, &fx);
-    let (de, df, dp) = prob.data();
+    let (de, df, dp) = prob.data.clone();
     // Scores within the fitted ranges.
     let within = |r: [f64; 2]| -> Vec<usize> {
         prob.active_deg
