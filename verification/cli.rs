@@ -321,7 +321,7 @@ fn stability_lists_the_fastest_growing_modes_with_their_states() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("unstable mode(s) at t = 0"), "{out}");
     // The line of clipped stimulations: with the identified leg muscles, the plantarflexors
-    // and hip flexors start clipped at u = 0 (README, "What stands and what does not").
+    // and hip flexors start clipped at u = 0 (docs/results.md, "What stands and what does not").
     assert!(
         out.lines()
             .nth(1)
@@ -648,8 +648,8 @@ fn a_figure_sweep_writes_the_papers_claims_per_point() {
     assert_eq!(&header[11..], ["runs", "error"]);
     assert_eq!(rows[0][2..5], ["0", "7", "false"]);
     assert!(rows[0][11].contains("stood 1.0 s"), "{:?}", rows[0]);
-    // The 30 s run holds five: all but the pelvis bound and the sway frequency (README, "What
-    // stands and what does not"), the columns in paper.toml's order.
+    // The 30 s run holds five: all but the pelvis bound and the sway frequency
+    // (docs/results.md, "What stands and what does not"), the columns in paper.toml's order.
     assert_eq!(rows[1][2..4], ["5", "7"]);
     let held: Vec<&str> = rows[1][4..11].iter().map(String::as_str).collect();
     assert_eq!(

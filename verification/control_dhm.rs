@@ -266,7 +266,8 @@ fn dhm_co_contraction_disturbs_less_than_one_sided_stimulation() {
             // With the leg FE muscles identified from strength data the null-space direction
             // is no longer torque-neutral at the leg FE DoFs: measured 1.15 / 2.56 / 1.27 (Hp /
             // Kn / An FE) at ζ^θ = 0.05 and 0.86 / 2.28 / 1.36 at 0.2, against below 1 with the
-            // placeholder muscles (README, "What stands and what does not"; not yet explained).
+            // placeholder muscles (docs/results.md, "What stands and what does not"; not yet
+            // explained).
             // Hip AA, still on the placeholders, stays below 1. Listed both ways.
             let expected_below =
                 dof.starts_with("Hp_AA") || (dof.starts_with("Hp_FE") && zeta > 0.1);

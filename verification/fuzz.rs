@@ -31,7 +31,7 @@ use synmove::sim::scenario::BUILT_IN;
 use synmove::sim::sweep::Grid;
 use synmove::sim::{ClosedLoop, RunOptions, Scenario, run};
 
-/// The grid mutated: the example grid of the README.
+/// The grid mutated: the example grid of docs/cli.md ("Parameter sweeps").
 const GRID: &str = include_str!("../scenarios/sweeps/stance-gains.toml");
 
 /// What a case mutates.

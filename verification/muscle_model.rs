@@ -18,7 +18,7 @@ fn default_fragment_has_the_36_mtus_of_model_md() {
     let set = MuscleSections::load_default().expect("embedded fragment is valid");
     assert_eq!(set.len(), 36);
     // The standard set with Haeufle et al. (2014)'s force–length widths and PEE rest length
-    // (the default model's `[muscle_model]` overrides; README, "Deviations").
+    // (the default model's `[muscle_model]` overrides; docs/results.md, "Deviations").
     let expected = MuscleParameterSet {
         delta_w_asc: 0.35,
         delta_w_des: 0.35,

@@ -1,9 +1,9 @@
 //! The generated chain family and the growth of the right-hand side's work, checked by
 //! structure and counts, never by timing: every size loads through the normal model-file path
 //! and starts at rest; the sparsity of R, the path points, the contact supports and the
-//! co-contraction components grow as the cost model of the README says (linear except the
-//! null space of chains joined by bi-articular MTUs, whose component is a whole chain); the
-//! right-hand side of a generated body allocates nothing, also on the dense (faer) path of a
+//! co-contraction components grow as the cost model of docs/performance.md ("Scaling") says
+//! (linear except the null space of chains joined by bi-articular MTUs, whose component is a
+//! whole chain); the right-hand side of a generated body allocates nothing, also on the dense (faer) path of a
 //! large co-contraction component; and the two commands work and fail cleanly.
 
 #[path = "alloc_counter.rs"]

@@ -310,8 +310,8 @@ fn the_ankles_torque_demand_in_the_squats_descent_is_beyond_its_muscles() {
     // At rest in stance (l̇_CE = 0, every MTU in steady state) the actual τ_MTU of every
     // torque-controlled DoF lies within the muscles' isometric reach, as it must: each MTU's
     // force a F_max F_isom + F_PEE is then between its u = 0 and u = 1 values. Late in the slow
-    // squat's descent (t = 16.2 s, shortly before it fails at 16.27 s; README, "What stands and
-    // what does not") the law asks the ankle for a dorsiflexing torque beyond what the
+    // squat's descent (t = 16.2 s, shortly before it fails at 16.27 s; docs/results.md, "What
+    // stands and what does not") the law asks the ankle for a dorsiflexing torque beyond what the
     // dorsiflexor, identified from human strength data (F_max 760 N), can give at u = 1; the
     // hip and knee demands stay within reach.
     let reach_at = |name: &str, t: f64| {
@@ -405,12 +405,12 @@ fn recorded_torques_stay_within_the_recorded_reach_while_the_body_stands() {
 #[test]
 fn with_ideal_torques_both_squats_stand_and_track_their_ramps() {
     // The squat concept on the skeleton with ideal actuators on the leg FE DoFs: whether the
-    // plan itself (45–47 with k doubled) is sound, apart from the muscle layer (README, "Is it
+    // plan itself (45–47 with k doubled) is sound, apart from the muscle layer (docs/cli.md, "Is it
     // the concept or the muscles?"). Stands 30 s, tracks within the paper's RMS claims and
     // keeps the hip within paper.toml's 3 cm of its initial x (measured 2.9 / 2.1 cm; with the
     // COM set-point fixed at its stance value, 4.0 / 3.2 cm). With the identified leg muscles,
-    // ideal torques on the knees alone no longer carry the slow squat (it stands 24.1 s; README,
-    // "What stands and what does not").
+    // ideal torques on the knees alone no longer carry the slow squat (it stands 24.1 s;
+    // docs/results.md, "What stands and what does not").
     let lim = Limits::paper().expect("paper.toml [claims]");
     {
         let (dofs, tracks) = (None::<&str>, true);
@@ -582,8 +582,8 @@ fn the_zeta_minus_005_run_keeps_its_cocontraction_claims() {
 fn the_papers_stance_claims_hold() {
     // With the leg muscles identified from human strength data, stance stands its 30 s but its
     // pelvis settles 5.07 cm from its start (bound 5 cm) and its sway is dominated by a slow
-    // 0.12 Hz lean (README, "What stands and what does not"): these two are expected to fail,
-    // and the test fails too when either of them starts to hold.
+    // 0.12 Hz lean (docs/results.md, "What stands and what does not"): these two are expected
+    // to fail, and the test fails too when either of them starts to hold.
     let expected = ["fig5.stance.pelvis", "fig5.stance.frequency"];
     let lim = Limits::paper().expect("paper.toml [claims]");
     let all: Vec<_> = figures()
@@ -614,8 +614,8 @@ fn the_papers_stance_claims_hold() {
 /// torque-error RMS (0.58 N m, the paper's 0.75) is 25× the unperturbed stance's, whose sway
 /// decays here (0.023 N m against the paper's 0.148): beyond the claimed 2–10×; and the pelvis
 /// wanders 5.7 cm from its start against paper.toml's 5 cm (24–29× and 5.2–7.7 cm over nine
-/// seeds, FINDINGS.md, "Noise: eight seeds"). Both stay with the ignored test below. With
-/// docs/model.md's 10 ms redraw the run falls (FINDINGS.md, "Noise: the redraw").
+/// seeds, docs/findings.md, "Noise: eight seeds"). Both stay with the ignored test below. With
+/// docs/model.md's 10 ms redraw the run falls (docs/findings.md, "Noise: the redraw").
 #[test]
 fn the_noise_run_keeps_its_stance_and_angle_claims() {
     assert_claims(&failing(|k| {
@@ -625,11 +625,11 @@ fn the_noise_run_keeps_its_stance_and_angle_claims() {
 
 /// All the noise, co-contraction and squat claims. Ignored: in this model the ζ^θ = 0.2 run
 /// and both squats do not stand 30 s, the pelvis of the noise and ζ^θ = −0.05 runs leaves its
-/// 5 cm, and the noise raises the torque error more than 10× (README, "What stands and what
-/// does not");
+/// 5 cm, and the noise raises the torque error more than 10× (docs/results.md, "What stands and
+/// what does not");
 /// `cargo test --release --test sim -- --ignored` lists every claim that fails.
 #[test]
-#[ignore = "ζ^θ = 0.2 and the squats do not stand 30 s; noise and ζ^θ = −0.05 leave the 5 cm (see README)"]
+#[ignore = "ζ^θ = 0.2 and the squats do not stand 30 s; noise and ζ^θ = −0.05 leave the 5 cm (docs/results.md)"]
 fn the_papers_noise_cocontraction_and_squat_claims_hold() {
     assert_claims(&failing(|_| true));
 }
@@ -685,7 +685,7 @@ fn an_integration_failure_reports_the_bodys_state() {
 /// lay within 5 % of the trace's main frequency (0.36 / 0.37 Hz). With the identified ones the
 /// trace's main frequency is a slow 0.12 Hz lean that no linearised oscillation carries (the
 /// nearest is the 0.36 Hz sway): expected to disagree, and the test fails when they agree again
-/// (README, "What stands and what does not").
+/// (docs/results.md, "What stands and what does not").
 #[test]
 fn the_linearised_stance_sways_at_the_simulated_frequency() {
     use synmove::sim::stability::{BranchHold, linearise_closed_loop, modes};

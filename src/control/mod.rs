@@ -78,7 +78,7 @@ pub enum JointStiffness {
 /// (their P and I parts), and move the muscles *towards* θ^des: the torque they add is
 /// −K_servo (θ − θ^des) with K_servo the positive stiffness of the servo about its target. With
 /// the literal sign a torque excess τ_MTU > τ^des therefore raises τ_MTU further, a positive
-/// feedback of the τ-integral that no gain of Table 1 survives (README, "Deviations").
+/// feedback of the τ-integral that no gain of Table 1 survives (docs/results.md, "Deviations").
 /// [`TorqueToAngle::Servo`] uses the stiffness the servo presents, −K_θ, so that (42)
 /// becomes θ^des_τ = θ + K_θ⁻¹ τ^PID and the τ-loop drives τ_MTU to τ^des.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -474,7 +474,7 @@ mod tests {
         for (a, b) in m.rows.iter().zip(&s.rows) {
             assert_eq!(a.key(), b.key());
         }
-        // The README's example: knee extension, young male, 86 kg, 1.80 m peaks at 248 N m at
+        // data/README.md's example: knee extension, young male, 86 kg, 1.80 m peaks at 248 N m at
         // 65° of flexion and gives 25 % of that at 5°.
         let r = m.row("knee", "extension", "male", "18-25").unwrap();
         let subj = Subject {
