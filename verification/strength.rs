@@ -177,12 +177,9 @@ fn the_built_in_leg_muscles_are_the_fit_bit_for_bit() {
 }
 
 /// The identified curves against the targets (peak angle within 5°, RMS ≤ 10 % of the peak,
-/// passive within max(2 N m, 20 %)). Every direction meets them except hip flexion, whose
-/// mono-articular path's moment arm grows from 37 mm in extension to 60 mm at 45° of flexion
-/// while the data's torque peaks in extension (docs/model.md, "Leg muscles"); the test holds
-/// that list both ways, so a change that fixes or breaks a direction is seen.
+/// passive within max(2 N m, 20 %)): every leg direction on both sides meets them.
 #[test]
-fn every_leg_direction_but_hip_flexion_is_inside_the_targets() {
+fn every_leg_direction_is_inside_the_targets() {
     let (file, plant, spec) = dhm();
     let table = AndersonTable::mean().expect("data");
     let subject = spec.subject(&file).expect("subject");
@@ -200,12 +197,7 @@ fn every_leg_direction_but_hip_flexion_is_inside_the_targets() {
                 let ok = (s.peak_angle_deg_model - s.peak_angle_deg_data).abs() <= 5.0
                     && s.rms_rel <= 0.10
                     && perr <= 1.0;
-                let expected = !(j.joint == "hip" && dir == "flexion");
-                assert_eq!(
-                    ok, expected,
-                    "{} {dir} {side}: {s:?}, passive {perr}",
-                    j.joint
-                );
+                assert!(ok, "{} {dir} {side}: {s:?}, passive {perr}", j.joint);
             }
         }
     }
