@@ -1,76 +1,76 @@
-//! What the four figure binaries share: arguments, running scenarios with a progress line,
+//! What the four figure binaries share: arguments (clap), running scenarios with a progress
+//! spinner on stderr (indicatif),
 //! writing the figure and printing the comparison.
 
+use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
 use synmove::report::paper::{Figure, ScenarioRun, reproduce_recording, write_figure};
 use synmove::report::view::{DEFAULT_PLOT, VIEW_RECORD, ViewSpec, motion_html};
 use synmove::sim::metrics::Metrics;
 
-/// `--out DIR` (default `target/reproduce`), `--duration S` (shorter runs for a quick look),
-/// `--set key=value` (passed to every scenario), `--bless`, `--no-view` (no motion viewers).
+/// Reproduces one of the paper's figures: runs its scenarios, writes the figure, its data, its
+/// metrics and the comparison with the paper and `golden/`, and prints the comparison.
+#[derive(Debug, clap::Parser)]
+#[command(version)]
 pub struct Args {
+    /// Directory the figure's files are written into.
+    #[arg(long, value_name = "DIR", default_value = "target/reproduce")]
     pub out: PathBuf,
+    /// Simulated duration of every run in seconds (shorter runs for a quick look).
+    #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
+    /// An override `key=value` passed to every scenario (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+    /// Rewrite golden/figN.csv, golden/figN-metrics.json and golden/figN.svg (on purpose only;
+    /// not with --duration or --set).
+    #[arg(long)]
     pub bless: bool,
+    /// No motion viewers (no `figN-SCENARIO-motion.html`).
+    #[arg(long)]
     pub no_view: bool,
 }
 
+/// The command line, checked: `--bless` pins the scenarios as they are, and the output
+/// directories must be writable before anything runs.
 pub fn args() -> Result<Args> {
-    let mut out = PathBuf::from("target/reproduce");
-    let mut duration = None;
-    let mut sets = Vec::new();
-    let mut bless = false;
-    let mut no_view = false;
-    let mut it = std::env::args().skip(1);
-    while let Some(a) = it.next() {
-        match a.as_str() {
-            "--out" => out = PathBuf::from(it.next().context("--out needs a directory")?),
-            "--duration" => {
-                let v = it.next().context("--duration needs seconds")?;
-                duration = Some(v.parse().with_context(|| format!("--duration {v}"))?);
-            }
-            "--set" => sets.push(it.next().context("--set needs key=value")?),
-            "--bless" => bless = true,
-            "--no-view" => no_view = true,
-            "-h" | "--help" => {
-                println!(
-                    "options: --out DIR (default target/reproduce), --duration S, --set key=value, \
-                     --bless (rewrite golden/figN.csv, golden/figN-metrics.json and golden/figN.svg), \
-                     --no-view (no figN-<scenario>-motion.html)"
-                );
-                std::process::exit(0);
-            }
-            other => anyhow::bail!("unknown argument `{other}` (try --help)"),
-        }
-    }
-    if bless && (duration.is_some() || !sets.is_empty()) {
+    let a = <Args as clap::Parser>::parse();
+    if a.bless && (a.duration.is_some() || !a.sets.is_empty()) {
         anyhow::bail!("--bless pins the scenarios as they are: no --duration or --set with it");
     }
-    synmove::report::ensure_writable_dir(&out)
-        .with_context(|| format!("cannot write into {}", out.display()))?;
-    if bless {
+    synmove::report::ensure_writable_dir(&a.out)
+        .with_context(|| format!("cannot write into {}", a.out.display()))?;
+    if a.bless {
         synmove::report::ensure_writable_dir(&golden_dir())
             .context("cannot write the golden files")?;
     }
-    Ok(Args {
-        out,
-        duration,
-        sets,
-        bless,
-        no_view,
-    })
+    Ok(a)
 }
 
-/// The binary `reproduce-<fig>`: its scenarios ([`reproduce_recording`], with a progress line
-/// per run), the figure, its files and the comparison; and, unless `--no-view`, each run's
-/// motion viewer `<out>/<fig>-<scenario>-motion.html`.
+/// The progress of one run on stderr: a spinner with the scenario and its simulated time
+/// (drawn only when stderr is a terminal).
+fn spinner(name: &str) -> ProgressBar {
+    let bar = ProgressBar::new_spinner();
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} running {prefix}: t = {msg} s (elapsed {elapsed})")
+            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+    );
+    bar.set_prefix(name.to_string());
+    bar.set_message("0");
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    bar
+}
+
+/// The binary `reproduce-<fig>`: its scenarios ([`reproduce_recording`], with a progress
+/// spinner per run on stderr), the figure, its files and the comparison; and, unless
+/// `--no-view`, each run's motion viewer `<out>/<fig>-<scenario>-motion.html`.
 pub fn main(fig: &str) -> Result<()> {
     let a = args()?;
     let mut current = String::new();
-    let mut last = -1.0;
+    let bar = RefCell::new(None::<ProgressBar>);
     let extra: &[&str] = if a.no_view { &[] } else { &VIEW_RECORD };
     let mut viewers = Vec::new();
     let mut view_error = None;
@@ -80,20 +80,25 @@ pub fn main(fig: &str) -> Result<()> {
         a.duration,
         extra,
         &mut |name, t| {
-            if name != current {
-                eprint!("running {name} …");
+            let mut bar = bar.borrow_mut();
+            if name != current || bar.is_none() {
+                if let Some(b) = bar.take() {
+                    b.finish_and_clear();
+                }
                 current = name.to_string();
-                last = -1.0;
+                *bar = Some(spinner(name));
             }
-            if t - last >= 5.0 {
-                last = t;
-                eprint!(" {t:.0} s");
+            if let Some(b) = bar.as_ref() {
+                b.set_message(format!("{t:.1}"));
             }
         },
         &mut |r| {
+            if let Some(b) = bar.borrow_mut().take() {
+                b.finish_and_clear();
+            }
             eprintln!(
-                " done ({:.1} s simulated in {:.1} s)",
-                r.result.t_end, r.result.wall_s
+                "{}: done ({:.1} s simulated in {:.1} s)",
+                r.scenario.name, r.result.t_end, r.result.wall_s
             );
             if !a.no_view && view_error.is_none() {
                 let file = format!("{fig}-{}-motion.html", r.scenario.name);
@@ -103,8 +108,11 @@ pub fn main(fig: &str) -> Result<()> {
                 }
             }
         },
-    )
-    .with_context(|| format!("reproducing {fig}"))?;
+    );
+    if let Some(b) = bar.borrow_mut().take() {
+        b.finish_and_clear();
+    }
+    let figure = figure.with_context(|| format!("reproducing {fig}"))?;
     if let Some(e) = view_error {
         return Err(e);
     }

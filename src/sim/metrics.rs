@@ -171,44 +171,113 @@ impl Metrics {
         self.0.iter().find(|(n, _)| n == name).map(|(_, v)| *v)
     }
 
-    /// The JSON object (NaN and infinities as `null`), keys in insertion order.
+    /// The JSON object (NaN and infinities as `null`), keys in insertion order, two-space
+    /// indent, numbers in Rust's shortest round-trip decimal form (`30`, `0.0481…`, never an
+    /// exponent), a final newline.
     #[must_use]
     pub fn to_json(&self) -> String {
-        let mut s = String::from("{\n");
-        for (i, (k, v)) in self.0.iter().enumerate() {
-            let val = if v.is_finite() {
-                format!("{v}")
-            } else {
-                "null".into()
-            };
-            s.push_str(&format!(
-                "  {}: {val}{}\n",
-                serde_json::Value::String(k.clone()),
-                if i + 1 < self.0.len() { "," } else { "" }
-            ));
+        if self.0.is_empty() {
+            // serde_json's pretty form of an empty object is `{}`; the files have always held
+            // `{` and `}` on two lines.
+            return "{\n}\n".into();
         }
-        s.push('}');
-        s.push('\n');
-        s
+        let mut out = Vec::new();
+        let mut ser = serde_json::Serializer::with_formatter(&mut out, DecimalFloats::default());
+        serde::Serialize::serialize(self, &mut ser)
+            .expect("a map of string keys and numbers serialises into memory");
+        out.push(b'\n');
+        String::from_utf8(out).expect("serde_json writes UTF-8")
     }
 
-    /// Parses the form written by [`to_json`](Self::to_json) (`null` becomes NaN).
+    /// Parses the form written by [`to_json`](Self::to_json) (`null` becomes NaN), keeping the
+    /// file's key order.
     ///
     /// # Errors
     /// A message when the text is not a flat JSON object of numbers and nulls.
     pub fn from_json(text: &str) -> Result<Self, String> {
-        let v: serde_json::Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
-        let obj = v.as_object().ok_or("not a JSON object")?;
-        let mut m = Self::default();
-        for (k, v) in obj {
-            let x = match v {
-                serde_json::Value::Null => f64::NAN,
-                serde_json::Value::Number(n) => n.as_f64().unwrap_or(f64::NAN),
-                _ => return Err(format!("`{k}` is not a number")),
-            };
-            m.put(k.clone(), x);
+        serde_json::from_str(text).map_err(|e| e.to_string())
+    }
+}
+
+impl serde::Serialize for Metrics {
+    /// A map in insertion order; non-finite values become `null` (serde_json's rule for f64).
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap as _;
+        let mut map = s.serialize_map(Some(self.0.len()))?;
+        for (k, v) in &self.0 {
+            map.serialize_entry(k, v)?;
         }
-        Ok(m)
+        map.end()
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Metrics {
+    /// A flat map of numbers and nulls (NaN), in the document's order.
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = Metrics;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a flat JSON object of numbers and nulls")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut a: A,
+            ) -> Result<Metrics, A::Error> {
+                let mut m = Metrics::default();
+                while let Some((k, v)) = a.next_entry::<String, Option<f64>>()? {
+                    m.put(k, v.unwrap_or(f64::NAN));
+                }
+                Ok(m)
+            }
+        }
+        d.deserialize_map(Visitor)
+    }
+}
+
+/// serde_json's pretty layout with floats in Rust's `Display` form (`30`, not `30.0`; no
+/// exponent), the form the golden metrics and every earlier `figN-metrics.json` are written in.
+#[derive(Default)]
+struct DecimalFloats(serde_json::ser::PrettyFormatter<'static>);
+
+impl serde_json::ser::Formatter for DecimalFloats {
+    fn write_f64<W: ?Sized + std::io::Write>(&mut self, w: &mut W, v: f64) -> std::io::Result<()> {
+        write!(w, "{v}")
+    }
+    fn begin_array<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.0.begin_array(w)
+    }
+    fn end_array<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.0.end_array(w)
+    }
+    fn begin_array_value<W: ?Sized + std::io::Write>(
+        &mut self,
+        w: &mut W,
+        first: bool,
+    ) -> std::io::Result<()> {
+        self.0.begin_array_value(w, first)
+    }
+    fn end_array_value<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.0.end_array_value(w)
+    }
+    fn begin_object<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.0.begin_object(w)
+    }
+    fn end_object<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.0.end_object(w)
+    }
+    fn begin_object_key<W: ?Sized + std::io::Write>(
+        &mut self,
+        w: &mut W,
+        first: bool,
+    ) -> std::io::Result<()> {
+        self.0.begin_object_key(w, first)
+    }
+    fn begin_object_value<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.0.begin_object_value(w)
+    }
+    fn end_object_value<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.0.end_object_value(w)
     }
 }
 
@@ -250,8 +319,124 @@ mod tests {
         let mut m = Metrics::default();
         m.put("b", 1.5);
         m.put("a", f64::NAN);
-        let back = Metrics::from_json(&m.to_json()).expect("parse");
+        m.put("c \"q\"", 30.0);
+        m.put("d", 1e-20);
+        let text = m.to_json();
+        assert_eq!(
+            text,
+            "{\n  \"b\": 1.5,\n  \"a\": null,\n  \"c \\\"q\\\"\": 30,\n  \"d\": 0.00000000000000000001\n}\n"
+        );
+        let back = Metrics::from_json(&text).expect("parse");
         assert_eq!(back.get("b"), Some(1.5));
         assert!(back.get("a").is_some_and(f64::is_nan));
+        // The file's order, not sorted.
+        let keys: Vec<&str> = back.0.iter().map(|(k, _)| k.as_str()).collect();
+        assert_eq!(keys, ["b", "a", "c \"q\"", "d"]);
+        assert_eq!(back.get("d"), Some(1e-20));
+        assert_eq!(Metrics::default().to_json(), "{\n}\n");
+        assert!(Metrics::from_json("{\"a\": \"x\"}").is_err());
+    }
+
+    /// The hand-written JSON of the metrics before serde_json wrote them, kept to pin the
+    /// bytes: every `figN-metrics.json` and the goldens were written so.
+    fn hand_written(m: &Metrics) -> String {
+        let mut s = String::from("{\n");
+        for (i, (k, v)) in m.0.iter().enumerate() {
+            let val = if v.is_finite() {
+                format!("{v}")
+            } else {
+                "null".into()
+            };
+            s.push_str(&format!(
+                "  {}: {val}{}\n",
+                serde_json::Value::String(k.clone()),
+                if i + 1 < m.0.len() { "," } else { "" }
+            ));
+        }
+        s.push_str("}\n");
+        s
+    }
+
+    #[test]
+    fn json_bytes_are_those_of_the_hand_written_form() {
+        let values = [
+            0.0,
+            -0.0,
+            1.0,
+            30.0,
+            -7.0,
+            0.1,
+            1.0 / 3.0,
+            0.115_000_000_000_000_02,
+            1e-20,
+            -2.5e17,
+            1e300,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        let keys = [
+            "a",
+            "stood_s",
+            "ü λθ",
+            "tab\t",
+            "q\"",
+            "back\\slash",
+            "\u{1}",
+            "",
+            "/",
+        ];
+        let mut m = Metrics::default();
+        for (i, v) in values.iter().enumerate() {
+            m.put(format!("{}{i}", keys[i % keys.len()]), *v);
+        }
+        assert_eq!(m.to_json(), hand_written(&m));
+        let mut one = Metrics::default();
+        one.put("x", 2.0);
+        assert_eq!(one.to_json(), hand_written(&one));
+        assert_eq!(
+            Metrics::default().to_json(),
+            hand_written(&Metrics::default())
+        );
+    }
+
+    /// The golden metrics (written by the hand-written form) come back byte for byte. The
+    /// values are read with Rust's exact parser, not serde_json's, so that the test is about
+    /// the writing.
+    #[test]
+    fn golden_metrics_files_are_rewritten_byte_for_byte() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("golden");
+        for fig in ["fig5", "fig6", "fig7", "fig8"] {
+            let path = dir.join(format!("{fig}-metrics.json"));
+            let text = std::fs::read_to_string(&path)
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let mut m = Metrics::default();
+            let lines: Vec<&str> = text.lines().collect();
+            for line in &lines[1..lines.len() - 1] {
+                let (k, v) = line
+                    .trim()
+                    .trim_end_matches(',')
+                    .rsplit_once(": ")
+                    .unwrap_or_else(|| panic!("{fig}: `{line}`"));
+                let k: String = serde_json::from_str(k).expect("a JSON string key");
+                let v = if v == "null" {
+                    f64::NAN
+                } else {
+                    v.parse().expect("a number")
+                };
+                m.put(k, v);
+            }
+            assert!(m.0.len() > 3, "{fig}: {} metrics", m.0.len());
+            assert!(
+                m.to_json() == text,
+                "{fig}-metrics.json is not rewritten as it is"
+            );
+            let back = Metrics::from_json(&text).expect("parse");
+            let keys = |m: &Metrics| m.0.iter().map(|(k, _)| k.clone()).collect::<Vec<_>>();
+            assert_eq!(keys(&back), keys(&m), "{fig}: the file's order");
+        }
     }
 }

@@ -95,38 +95,62 @@ impl Trace {
             .map(|c| c.unit.as_str())
     }
 
-    /// The CSV text: a header `t [s],name [unit],…` and one line per sample.
+    /// The CSV text: a header `t [s],name [unit],…` and one line per sample, written by
+    /// [`csv::Writer`] (fields with a comma, a quote or a line break are quoted; the names and
+    /// units of the built-in channels have none, so their traces are plain comma-separated
+    /// lines).
     #[must_use]
     pub fn to_csv(&self) -> String {
-        let mut s = String::from("t [s]");
+        let mut w = csv::Writer::from_writer(Vec::new());
+        let mut field = String::from("t [s]");
+        // Writing into memory cannot fail: csv's only errors here would be the sink's.
+        let in_memory = "a CSV record written into memory";
+        w.write_field(&field).expect(in_memory);
         for c in &self.columns {
-            let _ = write!(s, ",{} [{}]", c.name, c.unit);
+            field.clear();
+            let _ = write!(field, "{} [{}]", c.name, c.unit);
+            w.write_field(&field).expect(in_memory);
         }
-        s.push('\n');
+        w.write_record(None::<&[u8]>).expect(in_memory);
         let n = self.columns.len();
         for (r, t) in self.time.iter().enumerate() {
-            let _ = write!(s, "{t}");
+            field.clear();
+            let _ = write!(field, "{t}");
+            w.write_field(&field).expect(in_memory);
             for v in &self.values[r * n..(r + 1) * n] {
-                let _ = write!(s, ",{v}");
+                field.clear();
+                let _ = write!(field, "{v}");
+                w.write_field(&field).expect(in_memory);
             }
-            s.push('\n');
+            w.write_record(None::<&[u8]>).expect(in_memory);
         }
-        s
+        let bytes = w.into_inner().expect(in_memory);
+        String::from_utf8(bytes).expect("the fields are UTF-8 strings")
     }
 
-    /// Parses the CSV form written by [`to_csv`](Self::to_csv).
+    /// Parses the CSV form written by [`to_csv`](Self::to_csv) (read by [`csv::Reader`], so
+    /// quoted fields are understood; blank lines are skipped, values may carry spaces).
     ///
     /// # Errors
     /// A message naming the line of the first malformed entry.
     pub fn from_csv(text: &str) -> Result<Self, String> {
-        let mut lines = text.lines();
-        let header = lines.next().ok_or("empty CSV")?;
-        let mut cols = header.split(',');
-        match cols.next() {
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .from_reader(text.as_bytes());
+        let mut records = reader.records();
+        let line_of = |e: &csv::Error| e.position().map_or(0, csv::Position::line);
+        let header = match records.next() {
+            None => return Err("empty CSV".into()),
+            Some(r) => r.map_err(|e| format!("line {}: {e}", line_of(&e)))?,
+        };
+        match header.get(0) {
             Some(h) if h.starts_with('t') => {}
             _ => return Err("the first column must be the time `t [s]`".into()),
         }
-        let columns: Vec<Column> = cols
+        let columns: Vec<Column> = header
+            .iter()
+            .skip(1)
             .map(|c| {
                 let (name, unit) = match c.rfind(" [") {
                     Some(i) if c.ends_with(']') => (&c[..i], &c[i + 2..c.len() - 1]),
@@ -141,29 +165,27 @@ impl Trace {
         let mut trace = Self::new(columns);
         let n = trace.columns.len();
         let mut row = Vec::with_capacity(n);
-        for (i, line) in lines.enumerate() {
-            if line.trim().is_empty() {
+        for record in records {
+            let record = record.map_err(|e| format!("line {}: {e}", line_of(&e)))?;
+            let line = record.position().map_or(0, csv::Position::line);
+            if record.len() == 1 && record[0].trim().is_empty() {
                 continue;
             }
             row.clear();
-            let mut it = line.split(',');
+            let mut it = record.iter();
             let t: f64 = it
                 .next()
                 .and_then(|x| x.trim().parse().ok())
-                .ok_or_else(|| format!("line {}: bad time", i + 2))?;
+                .ok_or_else(|| format!("line {line}: bad time"))?;
             for x in it {
                 row.push(
                     x.trim()
                         .parse()
-                        .map_err(|_| format!("line {}: bad number `{x}`", i + 2))?,
+                        .map_err(|_| format!("line {line}: bad number `{x}`"))?,
                 );
             }
             if row.len() != n {
-                return Err(format!(
-                    "line {}: {} values for {n} columns",
-                    i + 2,
-                    row.len()
-                ));
+                return Err(format!("line {line}: {} values for {n} columns", row.len()));
             }
             trace.push(t, &row);
         }
@@ -257,7 +279,96 @@ mod tests {
         ]);
         t.push(0.0, &[0.1, -3.5e-17]);
         t.push(0.01, &[1.0 / 3.0, 2.0]);
-        let back = Trace::from_csv(&t.to_csv()).expect("parse");
+        let text = t.to_csv();
+        assert_eq!(
+            text,
+            "t [s],a [m],b.c [N m]\n0,0.1,-0.000000000000000035\n0.01,0.3333333333333333,2\n"
+        );
+        let back = Trace::from_csv(&text).expect("parse");
         assert_eq!(back, t);
+    }
+
+    #[test]
+    fn csv_quotes_names_that_need_it() {
+        let mut t = Trace::new(vec![Column {
+            name: "f(a, \"b\")".into(),
+            unit: "N".into(),
+        }]);
+        t.push(0.5, &[1.25]);
+        let text = t.to_csv();
+        assert_eq!(text, "t [s],\"f(a, \"\"b\"\") [N]\"\n0.5,1.25\n");
+        assert_eq!(Trace::from_csv(&text).expect("parse"), t);
+        // Blank lines and spaces around values are tolerated; a short row is an error by line.
+        let back = Trace::from_csv("t [s],x [m]\n\n 0 , 1 \n").expect("parse");
+        assert_eq!(back.column("x"), Some(vec![1.0]));
+        let e = Trace::from_csv("t [s],x [m]\n0,1\n1\n").expect_err("short row");
+        assert!(e.starts_with("line 3:"), "{e}");
+    }
+
+    /// The hand-written CSV of a trace before csv::Writer wrote it, kept to pin the bytes of
+    /// traces whose names need no quoting (every built-in channel's).
+    fn hand_written(t: &Trace) -> String {
+        let mut s = String::from("t [s]");
+        for c in &t.columns {
+            let _ = write!(s, ",{} [{}]", c.name, c.unit);
+        }
+        s.push('\n');
+        let n = t.columns.len();
+        for (r, time) in t.time.iter().enumerate() {
+            let _ = write!(s, "{time}");
+            for v in &t.values[r * n..(r + 1) * n] {
+                let _ = write!(s, ",{v}");
+            }
+            s.push('\n');
+        }
+        s
+    }
+
+    #[test]
+    fn csv_bytes_are_those_of_the_hand_written_form() {
+        let names = [
+            "q.Hp_FE_l",
+            "λθ.Kn_FE_r",
+            "tau_err.An_FE_l",
+            "u.An_Ex_l",
+            "x y",
+        ];
+        let units = ["rad", "deg", "N m", "-", "m/s²"];
+        let mut t = Trace::new(
+            names
+                .iter()
+                .zip(units)
+                .map(|(n, u)| Column {
+                    name: (*n).into(),
+                    unit: u.into(),
+                })
+                .collect(),
+        );
+        t.push(0.0, &[0.0, -0.0, 1.0 / 3.0, 1e-300, f64::MAX]);
+        t.push(
+            0.01,
+            &[f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 5e-324, -2.5e17],
+        );
+        t.push(1e6, &[30.0, -7.0, 0.1, 1e21, f64::MIN_POSITIVE]);
+        assert_eq!(t.to_csv(), hand_written(&t));
+        let empty = Trace::new(Vec::new());
+        assert_eq!(empty.to_csv(), hand_written(&empty));
+        let mut time_only = Trace::new(Vec::new());
+        time_only.push(0.5, &[]);
+        assert_eq!(time_only.to_csv(), hand_written(&time_only));
+    }
+
+    /// The golden traces (written by the hand-written form) come back byte for byte.
+    #[test]
+    fn golden_traces_are_rewritten_byte_for_byte() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("golden");
+        for fig in ["fig5", "fig6", "fig7", "fig8"] {
+            let path = dir.join(format!("{fig}.csv"));
+            let text = std::fs::read_to_string(&path)
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let t = Trace::from_csv(&text).unwrap_or_else(|e| panic!("{fig}.csv: {e}"));
+            assert!(t.time.len() > 10, "{fig}: {} rows", t.time.len());
+            assert!(t.to_csv() == text, "{fig}.csv is not rewritten as it is");
+        }
     }
 }
