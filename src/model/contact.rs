@@ -24,16 +24,8 @@ pub struct ContactSection {
     pub point: [f64; 3],
 }
 
-/// A contact point resolved against a skeleton.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ContactPoint {
-    /// Its name.
-    pub name: String,
-    /// Index of the body carrying it.
-    pub body: usize,
-    /// The point in the body's frame \[m\].
-    pub point: Vector3<f64>,
-}
+/// A contact point resolved against a skeleton (the plant's type).
+pub use crate::plant::contact::ContactPoint;
 
 /// Checks names (unique), bodies (known) and coordinates (finite).
 pub fn validate_contacts(contacts: &[ContactSection], bodies: &[BodySection], v: &mut Validator) {

@@ -12,7 +12,13 @@
 //! Each section (skeleton, muscles, paths, contacts, controller, …) defines its own serde types
 //! and a `validate(&self, &mut Validator)` method; the line numbers are looked up here from the
 //! field paths, so validation code never deals with byte offsets.
+//!
+//! The plant owns its parameter types (muscle, passive and contact parameters, contact points);
+//! the sections that are such a type read into it as it is and are validated here. Building a
+//! plant from a file is the model's: [`Plant::from_model`](crate::plant::assembly::Plant::from_model)
+//! lives in `build.rs`.
 
+mod build;
 pub mod contact;
 pub mod contacts;
 pub mod controller;

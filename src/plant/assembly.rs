@@ -1,26 +1,23 @@
-//! The assembled plant: skeleton, muscles, their paths, passive joint torques and contacts, built
-//! from one validated model file, with a workspace for evaluating them.
+//! The assembled plant: skeleton, muscles, their paths, passive joint torques and contacts, with
+//! a workspace for evaluating them.
 //!
-//! This module owns the glue between the subsystems: it resolves names to indices, turns the
-//! model file's neutral-posture path coordinates into body-frame coordinates, derives the tree
-//! topology the routing needs, and feeds the routing from forward kinematics. The physics of
-//! each part stays in its own module.
+//! This module owns the glue between the subsystems: it derives the tree topology the routing
+//! needs and feeds the routing and the contacts from forward kinematics. The physics of each
+//! part stays in its own module. A [`Plant`] is built from a model file by the `model` layer
+//! (`Plant::from_model`, which resolves names to indices and turns the file's neutral-posture
+//! path coordinates into body-frame coordinates); the plant knows no file format.
 
 use nalgebra::{Matrix3, Vector3};
 
 use super::contact::{
-    ContactKinematics, ContactOutput, ContactParams, ContactState, EVENTS_PER_CONTACT,
+    ContactKinematics, ContactOutput, ContactParams, ContactPoint, ContactState, EVENTS_PER_CONTACT,
 };
 use super::kinematics::{body_pose_at, forward_kinematics, point_position_at};
 use super::muscle::{InvalidParameter, MtuError, MuscleSet, l_see0_for_length};
-use super::passive::{DofLimits, PassiveParams};
-use super::routing::{
-    PathPoint, RingAxes, Routing, RoutingData, RoutingError, RoutingTopology, TreeFrames,
-};
+use super::passive::PassiveParams;
+use super::routing::{Routing, RoutingData, RoutingError, RoutingTopology, TreeFrames};
 use super::skeleton::{Data, DofRole, JointKind, Skeleton, SkeletonError};
 use super::spatial::{Force, Pose};
-use crate::model::ModelFile;
-use crate::model::contact::ContactPoint;
 
 /// What can go wrong assembling a plant from a (validated) model file.
 #[derive(Debug, thiserror::Error)]
@@ -80,77 +77,6 @@ pub struct PlantData {
 }
 
 impl Plant {
-    /// Builds the plant of a model file (which [`ModelFile::load`] has validated).
-    ///
-    /// # Errors
-    /// A [`PlantError`] if the file is inconsistent in a way validation does not catch.
-    pub fn from_model(file: &ModelFile) -> Result<Self, PlantError> {
-        let skeleton = file.skeleton()?;
-        let muscles = MuscleSet::from_specs(&file.muscle_model, &file.mtu)?;
-        let mut data = Data::new(&skeleton);
-
-        // Neutral posture: body frames and path points in world coordinates.
-        let q0 = vec![0.0; skeleton.nv()];
-        forward_kinematics(&skeleton, &mut data, &q0)?;
-        let mut paths = Vec::with_capacity(file.mtu.len());
-        for m in &file.mtu {
-            let mut path = Vec::with_capacity(m.path.len());
-            for p in &m.path {
-                let body = skeleton.body_by_name(&p.body)?;
-                let pose = body_pose_at(&skeleton, &data, body);
-                let at = Vector3::from(p.at);
-                path.push(PathPoint {
-                    body,
-                    local: pose.rot.transpose() * (at - pose.pos),
-                    ring: p.ellipse.map(|e| RingAxes {
-                        a: pose.rot.transpose() * Vector3::from(e.a),
-                        b: pose.rot.transpose() * Vector3::from(e.b),
-                    }),
-                });
-            }
-            paths.push(path);
-        }
-        let routing = Routing::new(&paths, &topology(&skeleton))?;
-
-        let passive = match &file.passive {
-            Some(spec) => {
-                let dofs: Vec<DofLimits<'_>> = skeleton
-                    .joints()
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, j)| j.role != DofRole::Base)
-                    .map(|(i, j)| DofLimits {
-                        name: &j.name,
-                        q_index: i,
-                        lower: j.limits[0].is_finite().then_some(j.limits[0]),
-                        upper: j.limits[1].is_finite().then_some(j.limits[1]),
-                        bushing: j.kind == JointKind::Revolute,
-                    })
-                    .collect();
-                PassiveParams::new(spec, &dofs)
-            }
-            None => PassiveParams::default(),
-        };
-
-        let mut q_initial = q0;
-        for (name, deg) in &file.initial_posture {
-            let i = skeleton.dof(name)?;
-            q_initial[i] = match skeleton.joints()[i].kind {
-                JointKind::Revolute => deg.to_radians(),
-                JointKind::Prismatic => *deg,
-            };
-        }
-        Ok(Self {
-            contacts: file.contacts(&skeleton),
-            contact_params: file.contact_model,
-            skeleton,
-            muscles,
-            routing,
-            passive,
-            q_initial,
-        })
-    }
-
     /// A workspace for this plant.
     #[must_use]
     pub fn data(&self) -> PlantData {

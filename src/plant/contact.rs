@@ -60,13 +60,68 @@
 //! would make it touch down again at once.
 
 use nalgebra::{Matrix3, Vector2, Vector3};
+use serde::{Deserialize, Serialize};
 
 /// Event functions per contact (see the module table).
 pub const EVENTS_PER_CONTACT: usize = 3;
 
-/// The contact force parameters of Table 2, shared by all contacts of a model: the model
-/// file's `[contact_model]` section, used as it is.
-pub use crate::model::contacts::ContactModelSpec as ContactParams;
+/// Parameters of the point-to-plane stick–slip contact law (Appendix A.4, Table 2), in SI units,
+/// shared by all contacts of a model (a model file's `[contact_model]` section reads into it).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactParams {
+    /// Normal stiffness κ⊥ [N/m].
+    pub kappa_n: f64,
+    /// Linear normal damping ρ⊥⁰¹ [N s/m].
+    pub rho_n01: f64,
+    /// Nonlinear normal damping ρ⊥¹¹ [N s/m²].
+    pub rho_n11: f64,
+    /// Viscous slip friction σ [N s/m].
+    pub sigma: f64,
+    /// Dynamic friction coefficient μ [-].
+    pub mu: f64,
+    /// Dynamic torsional friction coefficient μ_φ \[m\].
+    pub mu_phi: f64,
+    /// Slip → stick velocity threshold v_c [m/s].
+    pub v_c: f64,
+    /// Slip → stick angular velocity threshold ω_c [rad/s].
+    pub omega_c: f64,
+    /// Tangential stick stiffness κ∥ [N/m].
+    pub kappa_t: f64,
+    /// Tangential stick damping ρ∥ [N s/m].
+    pub rho_t: f64,
+    /// Static friction coefficient μ_c [-].
+    pub mu_c: f64,
+    /// Torsional stick stiffness κ_φ [N m/rad].
+    pub kappa_phi: f64,
+    /// Torsional stick damping ρ_φ [N m s/rad].
+    pub rho_phi: f64,
+    /// Static torsional friction coefficient μ_cφ \[m\].
+    pub mu_c_phi: f64,
+    /// Stick margin η [-], 0 ≤ η < 1: a contact sticks with a fresh anchor (at touch-down, on
+    /// re-seating after a slow stick → slip, or slip → stick) only while the fresh stick force,
+    /// its damping terms ρ∥·‖v∥‖ and ρ_φ·|ω⊥|, stays within (1 − η) of the static limits μ_c·N
+    /// and μ_cφ·N. Not in the paper (Fig. 10 has no margin, i.e. η = 0); η > 0 keeps a contact
+    /// that is unloading towards lift-off from re-seating without end (ARCHITECTURE.md,
+    /// "Foot–ground contacts").
+    pub stick_margin: f64,
+    /// Touch-down depth ε \[m\] ≥ 0: a free point touches down when it is ε below the plane
+    /// (lift-off stays at the plane). Not in the paper (ε = 0); a band of ε keeps a point that
+    /// just lifted off from touching down again on the integrator's round-off, and vice versa
+    /// (ARCHITECTURE.md, "Foot–ground contacts").
+    pub touchdown_depth: f64,
+}
+
+/// A contact point fixed on a body of the skeleton.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactPoint {
+    /// Its name.
+    pub name: String,
+    /// Index of the body carrying it.
+    pub body: usize,
+    /// The point in the body's frame \[m\].
+    pub point: Vector3<f64>,
+}
 
 /// The phase of one contact.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -15,7 +15,44 @@
 //! limit crossings are therefore events ([`PassiveParams::limit_event_values`]), so the
 //! integrator never steps across one.
 
-use crate::model::passive::PassiveSpec;
+use serde::{Deserialize, Serialize};
+
+/// Spring and damper constants of the joint limits and bushings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PassiveSpec {
+    /// Joint-limit stiffness k_lmt [N m/rad], both sides.
+    pub limit_stiffness: f64,
+    /// Joint-limit damping d_lmt [N m s/rad], both sides.
+    pub limit_damping: f64,
+    /// Bushing stiffness k_bsh [N m/rad] at every muscle-actuated DoF.
+    pub bushing_stiffness: f64,
+    /// Bushing damping d_bsh [N m s/rad] at every muscle-actuated DoF.
+    pub bushing_damping: f64,
+    /// Per-DoF overrides (e.g. the passive wrists' stiffer bushings).
+    #[serde(default, rename = "dof", skip_serializing_if = "Vec::is_empty")]
+    pub overrides: Vec<PassiveOverride>,
+}
+
+/// Overrides of the passive constants at one DoF; absent fields keep the model-wide value.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PassiveOverride {
+    /// The DoF's name (`Wr_FE_l`).
+    pub name: String,
+    /// Joint-limit stiffness [N m/rad].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limit_stiffness: Option<f64>,
+    /// Joint-limit damping [N m s/rad].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limit_damping: Option<f64>,
+    /// Bushing stiffness [N m/rad].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bushing_stiffness: Option<f64>,
+    /// Bushing damping [N m s/rad].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bushing_damping: Option<f64>,
+}
 
 /// One DoF's passive constants, in radians and SI units.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -68,8 +105,9 @@ impl PassiveParams {
             .filter(|d| d.bushing || d.lower.is_some() || d.upper.is_some())
             .map(|d| {
                 let o = spec.overrides.iter().find(|o| o.name == d.name);
-                let pick = |f: fn(&crate::model::passive::PassiveOverride) -> Option<f64>,
-                            base: f64| o.and_then(f).unwrap_or(base);
+                let pick = |f: fn(&PassiveOverride) -> Option<f64>, base: f64| {
+                    o.and_then(f).unwrap_or(base)
+                };
                 let (k_bsh, d_bsh) = if d.bushing {
                     (
                         pick(|o| o.bushing_stiffness, spec.bushing_stiffness),
@@ -180,7 +218,6 @@ pub fn elastic_energy(params: &PassiveParams, q: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::passive::PassiveOverride;
 
     fn spec() -> PassiveSpec {
         PassiveSpec {
