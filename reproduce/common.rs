@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use synmove::report::paper::{Figure, ScenarioRun, reproduce_recording, write_figure};
 use synmove::report::view::{DEFAULT_PLOT, VIEW_RECORD, ViewSpec, motion_html};
 use synmove::sim::metrics::Metrics;
+use synmove::study::paper::{Figure, ScenarioRun, reproduce_recording, write_figure};
 
 /// Reproduces one of the paper's figures: runs its scenarios, writes the figure, its data, its
 /// metrics and the comparison with the paper and `golden/`, and prints the comparison.
@@ -148,7 +148,7 @@ fn finish(fig: &Figure, a: &Args) -> Result<()> {
         .ok()
         .and_then(|t| Metrics::from_json(&t).ok());
     if a.bless {
-        synmove::report::paper::bless(&golden_dir(), fig)
+        synmove::study::paper::bless(&golden_dir(), fig)
             .with_context(|| format!("blessing {}", fig.name))?;
         println!(
             "blessed golden/{0}.csv and golden/{0}-metrics.json",

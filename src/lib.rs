@@ -13,7 +13,9 @@
 //! - [`ode`]: the integrators (Shampine–Gordon variable-order Adams, Dormand–Prince 5(4)) with
 //!   dense output and event location.
 //! - [`model`]: model files (TOML), their validation, and the embedded default model.
+//! - [`sim`]: the closed loop of plant, controller and integrator: scenarios, runs, traces.
 //! - [`report`]: figures, traces and metrics, written atomically.
+//! - [`study`]: the paper's figures and claims, and sweeps over scenarios and figures.
 //!
 //! SI units and radians are used throughout; degrees appear only at file and plot edges.
 
@@ -25,3 +27,4 @@ pub mod ode;
 pub mod plant;
 pub mod report;
 pub mod sim;
+pub mod study;

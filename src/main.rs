@@ -198,7 +198,7 @@ struct SweepArgs {
     grid: PathBuf,
     /// Run only shard i of n (1 ≤ i ≤ n): the i-th of n contiguous slices of the runs.
     #[arg(long, value_name = "I/N")]
-    shard: Option<synmove::sim::sweep::Shard>,
+    shard: Option<synmove::study::sweep::Shard>,
     /// The CSV to write (default `target/sweep/<grid>.csv`, `<grid>-<i>of<n>.csv` for a shard).
     #[arg(long, value_name = "FILE.csv")]
     out: Option<PathBuf>,

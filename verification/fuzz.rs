@@ -28,8 +28,8 @@ use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use synmove::model::file::DEFAULT_DHM;
 use synmove::model::{ModelFile, ModelSource};
 use synmove::sim::scenario::BUILT_IN;
-use synmove::sim::sweep::Grid;
 use synmove::sim::{ClosedLoop, RunOptions, Scenario, run};
+use synmove::study::sweep::Grid;
 
 /// The grid mutated: the example grid of the README.
 const GRID: &str = include_str!("../scenarios/sweeps/stance-gains.toml");

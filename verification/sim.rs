@@ -27,14 +27,14 @@ use synmove::control::{ControlError, ControlLayout};
 use synmove::model::ModelFile;
 use synmove::ode::{Adams, Integrator, OdeOptions};
 use synmove::plant::contact::ContactPhase;
-use synmove::report::claims::{Limits, claims};
-use synmove::report::paper::{
-    FIGURE_SCENARIOS, Figure, ScenarioRun, bless, build_figure, compare_traces, controller_names,
-    fig8, run_scenario,
-};
 use synmove::sim::metrics::Metrics;
 use synmove::sim::trace::Trace;
 use synmove::sim::{ClosedLoop, Scenario};
+use synmove::study::claims::{Limits, claims};
+use synmove::study::paper::{
+    FIGURE_SCENARIOS, Figure, ScenarioRun, bless, build_figure, compare_traces, controller_names,
+    fig8, run_scenario,
+};
 
 #[global_allocator]
 static ALLOC: alloc_counter::Counting = alloc_counter::Counting;
@@ -250,7 +250,7 @@ fn the_squats_com_set_point_is_the_com_of_its_nominal_posture() {
     // bends little (|∂²x/∂s²| < 1 mm here), so 1e-6 m bounds it with a margin, and at the
     // samples (stance, the hold) the two agree to round-off.
     let sc = Scenario::load("squat-slow", &[], None).expect("scenario");
-    let plan = synmove::report::paper::squat_plan(&sc).expect("plan");
+    let plan = synmove::study::paper::squat_plan(&sc).expect("plan");
     let (sys, y0) = ClosedLoop::new(&sc.model, None).expect("closed loop");
     let skel = &sys.plant.skeleton;
     let q0 = y0[sys.layout().q.clone()].to_vec();
@@ -542,7 +542,7 @@ fn figures_match_the_golden_traces_and_metrics() {
 }
 
 /// The claims of `golden/paper.toml` (`[claims]`) on every figure's runs, evaluated by the
-/// library as the figure binaries print them ([`synmove::report::claims`]): the keys of those
+/// library as the figure binaries print them ([`synmove::study::claims`]): the keys of those
 /// that fail, among the claims `select` picks by key.
 fn failing(select: impl Fn(&str) -> bool) -> Vec<String> {
     let lim = Limits::paper().expect("paper.toml [claims]");
@@ -644,7 +644,7 @@ fn an_integration_failure_reports_the_bodys_state() {
     let mut sc = Scenario::load("stance", &[], None).expect("scenario");
     sc.run.duration = 0.2;
     sc.run.ode.max_steps = 12;
-    sc.run.record = synmove::report::paper::FIGURE_RECORD
+    sc.run.record = synmove::study::paper::FIGURE_RECORD
         .iter()
         .map(|s| (*s).to_string())
         .collect();

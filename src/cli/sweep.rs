@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{Context, Result, bail};
 use synmove::report::write_atomic;
-use synmove::sim::sweep::{Grid, Shard, SweepRow, csv_record};
+use synmove::study::sweep::{Grid, Shard, SweepRow, csv_record};
 
 /// What `synmove sweep` is asked to do.
 pub struct SweepRequest<'a> {

@@ -4,12 +4,10 @@
 //! beside the target, which is then renamed over it, so a crash or an error never leaves a
 //! half-written figure or trace behind.
 
-pub mod claims;
 pub mod curves;
 pub mod draw;
 pub mod figures;
 pub mod osim;
-pub mod paper;
 pub mod scaling;
 pub mod urdf;
 pub mod view;

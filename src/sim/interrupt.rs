@@ -8,7 +8,7 @@
 //! - the integration loop ([`crate::sim::run()`]) at every output sample, after recording it: an
 //!   interrupted run ends there with [`crate::sim::SimError::Interrupted`] and the trace so far,
 //!   like a fall (`end = "interrupted"` in its [`crate::sim::RunSummary`]);
-//! - a sweep ([`crate::sim::sweep::Grid::run_all`]) before it starts a run: the runs not started
+//! - a sweep ([`crate::study::sweep::Grid::run_all`]) before it starts a run: the runs not started
 //!   are skipped, the runs in flight end at their next sample and are not kept as finished rows.
 //!
 //! Any other long loop (a parameter identification, say) uses the same three calls: [`install`]

@@ -9,7 +9,6 @@
 //! - [`metrics`]: the numbers the figures report;
 //! - [`summary`]: one run in numbers ([`RunSummary`]: ending, counters, cost);
 //! - [`perf`]: direct timing of the right-hand side (`synmove bench`);
-//! - [`sweep`]: parameter grids run in parallel, sharded, one CSV row per run;
 //! - [`stability`]: the closed loop linearised at a state;
 //! - [`interrupt`]: SIGINT / SIGTERM as a request to stop at the next output sample.
 
@@ -22,7 +21,6 @@ pub mod scaling;
 pub mod scenario;
 pub mod stability;
 pub mod summary;
-pub mod sweep;
 pub mod system;
 pub mod trace;
 

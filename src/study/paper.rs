@@ -864,7 +864,7 @@ pub fn paper_value(fig: &str, key: &str) -> Option<f64> {
 
 /// The comparison (Markdown): a table of metric, synmove, paper, golden, then the paper's
 /// qualitative claims on this figure's runs, each with what the runs show and whether it holds
-/// ([`crate::report::claims`]).
+/// ([`super::claims`]).
 #[must_use]
 pub fn compare(fig: &Figure, golden: Option<&Metrics>) -> String {
     let fmt = |v: Option<f64>| match v {
@@ -893,10 +893,8 @@ pub fn compare(fig: &Figure, golden: Option<&Metrics>) -> String {
         );
     }
     s.push('\n');
-    match crate::report::claims::Limits::paper() {
-        Ok(lim) => s.push_str(&crate::report::claims::markdown(
-            &crate::report::claims::claims(fig, &lim),
-        )),
+    match super::claims::Limits::paper() {
+        Ok(lim) => s.push_str(&super::claims::markdown(&super::claims::claims(fig, &lim))),
         Err(e) => {
             let _ = writeln!(s, "The paper's claims cannot be evaluated: {e}");
         }

@@ -42,7 +42,7 @@
 //! `model`: the figures run the built-in scenarios.
 //!
 //! **Interrupts and resuming.** SIGINT or SIGTERM stops a sweep between rows
-//! ([`Grid::run_all`], [`super::interrupt`]): the runs in flight end at their next output
+//! ([`Grid::run_all`], [`interrupt`]): the runs in flight end at their next output
 //! sample and are dropped, the others are not started. `synmove sweep` rewrites its CSV
 //! (atomically) after every finished row, so the file always holds the finished rows in run
 //! order; `--resume` reads them back ([`Grid::finished_rows`]), keeps them byte for byte and
@@ -61,14 +61,14 @@ use rayon::prelude::*;
 use serde::Deserialize;
 use toml::{Table, Value};
 
-use super::SimError;
-use super::interrupt;
-use super::metrics::Metrics;
-use super::scenario::{BUILT_IN, Scenario, check_key};
-use super::summary::{Ending, RunSummary, SUMMARY_RECORD};
+use super::claims::{Claim, Limits, claims, claims_of};
+use super::paper::{FIGURE_SCENARIOS, figure_scenarios, reproduce};
 use crate::model::{FieldPath, ModelError, ModelSource, Validator};
-use crate::report::claims::{Claim, Limits, claims, claims_of};
-use crate::report::paper::{FIGURE_SCENARIOS, figure_scenarios, reproduce};
+use crate::sim::SimError;
+use crate::sim::interrupt;
+use crate::sim::metrics::Metrics;
+use crate::sim::scenario::{BUILT_IN, Scenario, check_key};
+use crate::sim::summary::{Ending, RunSummary, SUMMARY_RECORD};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -140,7 +140,7 @@ pub struct Grid {
     /// a figure sweep the figure's name.
     pub scenario: String,
     /// The figure (`fig5` … `fig8`) of a figure sweep: every run reproduces it and its row
-    /// holds the paper's claims on it ([`crate::report::claims`]); `None` for a scenario sweep.
+    /// holds the paper's claims on it ([`super::claims`]); `None` for a scenario sweep.
     pub figure: Option<String>,
     /// The duration replacing the scenario's \[s\], if given.
     pub duration: Option<f64>,
@@ -176,7 +176,7 @@ pub enum Outcome {
 /// One point of a figure sweep.
 #[derive(Debug, Clone)]
 pub struct FigureOutcome {
-    /// The paper's claims on the figure's runs, in [`crate::report::claims::claims`]' order
+    /// The paper's claims on the figure's runs, in [`super::claims::claims`]' order
     /// (empty when the figure could not be built).
     pub claims: Vec<Claim>,
     /// How each of the figure's runs ended, one line each.
@@ -517,7 +517,7 @@ impl Grid {
     /// threads and returns the finished rows in run order. `done(row)` is called as each run
     /// finishes (from the worker threads, in any order).
     ///
-    /// A stop asked for by SIGINT or SIGTERM ([`super::interrupt`]) skips the runs not started
+    /// A stop asked for by SIGINT or SIGTERM ([`interrupt`]) skips the runs not started
     /// yet and ends the ones in flight at their next output sample; neither becomes a row (nor
     /// is passed to `done`), so the rows returned are exactly the finished runs and a resumed
     /// sweep redoes the rest. A figure point that finishes while a stop is pending is dropped

@@ -18,7 +18,7 @@
 
 use std::fmt::Write as _;
 
-use crate::report::paper::{Figure, PAPER_TOML};
+use super::paper::{Figure, PAPER_TOML};
 use crate::sim::metrics::Metrics;
 
 /// The bounds of the claims, `golden/paper.toml`'s `[claims]`.
