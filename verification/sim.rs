@@ -30,7 +30,7 @@ use synmove::plant::contact::ContactPhase;
 use synmove::sim::metrics::Metrics;
 use synmove::sim::trace::Trace;
 use synmove::sim::{ClosedLoop, Scenario};
-use synmove::study::claims::{Limits, claims};
+use synmove::study::claims::{Limits, against_expectation, claims, expected_failures};
 use synmove::study::paper::{
     FIGURE_SCENARIOS, Figure, ScenarioRun, bless, build_figure, compare_traces, controller_names,
     fig8, run_scenario,
@@ -541,97 +541,23 @@ fn figures_match_the_golden_traces_and_metrics() {
     assert!(problems.is_empty(), "{}", problems.join("\n"));
 }
 
-/// The claims of `golden/paper.toml` (`[claims]`) on every figure's runs, evaluated by the
-/// library as the figure binaries print them ([`synmove::study::claims`]): the keys of those
-/// that fail, among the claims `select` picks by key.
-fn failing(select: impl Fn(&str) -> bool) -> Vec<String> {
+/// The paper's claims (`golden/paper.toml`, `[claims]`) on every figure's runs, evaluated by
+/// the library as the figure binaries print them ([`synmove::study::claims`]), against the list
+/// of those expected to fail (`[expected_failures]`, each with its reason): the test fails on a
+/// listed claim that starts to hold as on an unlisted one that fails, and on a listed key that
+/// names no claim (docs/results.md, "What stands and what does not", has the mechanisms).
+#[test]
+fn every_claim_holds_or_is_listed_as_expected_to_fail() {
     let lim = Limits::paper().expect("paper.toml [claims]");
-    figures()
-        .iter()
-        .flat_map(|f| claims(f, &lim))
-        .filter(|c| select(&c.key) && !c.holds)
-        .map(|c| format!("{}: {} — {}", c.key, c.text, c.measured))
-        .collect()
-}
-
-/// Fails listing every claim in `failed`.
-fn assert_claims(failed: &[String]) {
+    let expected = expected_failures().expect("paper.toml [expected_failures]");
+    let all: Vec<_> = figures().iter().flat_map(|f| claims(f, &lim)).collect();
+    assert_eq!(all.len(), 37, "the paper's 37 claims");
+    let off = against_expectation(&all, &expected);
     assert!(
-        failed.is_empty(),
-        "claims that fail:\n{}",
-        failed.join("\n")
+        off.is_empty(),
+        "claims against their expectation (golden/paper.toml, [expected_failures]):\n{}",
+        off.join("\n")
     );
-}
-
-/// Of Sect. 4.3's claims, those the ζ^θ = −0.05 run meets in this model: it runs 30 s without
-/// a fall and without any contact sliding more than 1 cm, lowers the mean Hp Fx and Ex
-/// stimulation against ζ^θ = 0 and moves the mean An angle by less than 1°. Its pelvis bound is
-/// not met (its sway takes the pelvis 7.6 cm from its start against paper.toml's 5 cm) and stays
-/// with the ignored test below, as do the ζ^θ = 0.2 claims.
-#[test]
-fn the_zeta_minus_005_run_keeps_its_cocontraction_claims() {
-    assert_claims(&failing(|k| {
-        k.starts_with("fig7.zeta_m005.") && k != "fig7.zeta_m005.pelvis"
-    }));
-}
-
-/// Sect. 4.1's claims on quiet stance (`golden/paper.toml`): it stands 30 s with the pelvis
-/// within 5 cm and no contact sliding more than 1 cm, sways at 0.2–0.6 Hz, Hp more than Kn and
-/// An, Kn and An in phase, Hp in anti-phase.
-#[test]
-fn the_papers_stance_claims_hold() {
-    // With the leg muscles identified from human strength data, stance stands its 30 s but its
-    // pelvis settles 5.07 cm from its start (bound 5 cm) and its sway is dominated by a slow
-    // 0.12 Hz lean (docs/results.md, "What stands and what does not"): these two are expected
-    // to fail, and the test fails too when either of them starts to hold.
-    let expected = ["fig5.stance.pelvis", "fig5.stance.frequency"];
-    let lim = Limits::paper().expect("paper.toml [claims]");
-    let all: Vec<_> = figures()
-        .iter()
-        .flat_map(|f| claims(f, &lim))
-        .filter(|c| c.key.starts_with("fig5."))
-        .collect();
-    let unexpected: Vec<String> = all
-        .iter()
-        .filter(|c| c.holds == expected.contains(&c.key.as_str()))
-        .map(|c| {
-            format!(
-                "{} (holds: {}): {} — {}",
-                c.key, c.holds, c.text, c.measured
-            )
-        })
-        .collect();
-    assert!(
-        unexpected.is_empty(),
-        "claims against their expectation:\n{}",
-        unexpected.join("\n")
-    );
-}
-
-/// Of Sect. 4.2's claims, those the noise run meets with the paper's redraw rule (after every
-/// tenth integration step): it stands 30 s without a fall or any contact sliding more than
-/// 1 cm, and the Hp angle RMS difference to the unperturbed run stays below 3°. Its Hp
-/// torque-error RMS (0.58 N m, the paper's 0.75) is 25× the unperturbed stance's, whose sway
-/// decays here (0.023 N m against the paper's 0.148): beyond the claimed 2–10×; and the pelvis
-/// wanders 5.7 cm from its start against paper.toml's 5 cm (24–29× and 5.2–7.7 cm over nine
-/// seeds, docs/findings.md, "Noise: eight seeds"). Both stay with the ignored test below. With
-/// docs/model.md's 10 ms redraw the run falls (docs/findings.md, "Noise: the redraw").
-#[test]
-fn the_noise_run_keeps_its_stance_and_angle_claims() {
-    assert_claims(&failing(|k| {
-        k.starts_with("fig6.") && k != "fig6.noise.pelvis" && k != "fig6.noise.tau_err_ratio"
-    }));
-}
-
-/// All the noise, co-contraction and squat claims. Ignored: in this model the ζ^θ = 0.2 run
-/// and both squats do not stand 30 s, the pelvis of the noise and ζ^θ = −0.05 runs leaves its
-/// 5 cm, and the noise raises the torque error more than 10× (docs/results.md, "What stands and
-/// what does not");
-/// `cargo test --release --test sim -- --ignored` lists every claim that fails.
-#[test]
-#[ignore = "ζ^θ = 0.2 and the squats do not stand 30 s; noise and ζ^θ = −0.05 leave the 5 cm (docs/results.md)"]
-fn the_papers_noise_cocontraction_and_squat_claims_hold() {
-    assert_claims(&failing(|_| true));
 }
 
 /// A run the integrator cannot finish says where the body was at the last accepted step. The

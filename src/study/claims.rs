@@ -15,7 +15,13 @@
 //! stands: the paper's claims are about runs that last. The figure binaries print the claims with the comparison table
 //! (`figN-compare.md`), and the tests of `verification/sim.rs` assert them through
 //! [`claims`], so what is printed is what is tested.
+//!
+//! The claims this model is known to miss are listed with their reasons in `golden/paper.toml`'s
+//! `[expected_failures]` ([`expected_failures`]); [`against_expectation`] names every claim that
+//! departs from that list either way (a listed claim that starts to hold, an unlisted one that
+//! fails), so the list is checked, not trusted.
 
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use super::paper::{Figure, PAPER_TOML};
@@ -406,6 +412,65 @@ pub fn claims(fig: &Figure, lim: &Limits) -> Vec<Claim> {
     claims_of(&fig.name, &fig.metrics, lim)
 }
 
+/// The claims expected to fail, from a `paper.toml` text's `[expected_failures]` table: each
+/// claim key with the reason it fails in this model. No table means none is expected to fail.
+///
+/// # Errors
+/// A message naming the entry whose value is not a string, or the TOML error.
+pub fn expected_failures_from_toml(text: &str) -> Result<BTreeMap<String, String>, String> {
+    let t: toml::Table = toml::from_str(text).map_err(|e| format!("paper.toml: {e}"))?;
+    let Some(v) = t.get("expected_failures") else {
+        return Ok(BTreeMap::new());
+    };
+    let table = v
+        .as_table()
+        .ok_or("paper.toml: `expected_failures` is not a table")?;
+    table
+        .iter()
+        .map(|(k, v)| {
+            v.as_str()
+                .map(|why| (k.clone(), why.to_string()))
+                .ok_or_else(|| {
+                    format!("paper.toml [expected_failures]: `{k}` needs its reason as a string")
+                })
+        })
+        .collect()
+}
+
+/// The claims expected to fail, from the `golden/paper.toml` compiled into the program.
+///
+/// # Errors
+/// As [`expected_failures_from_toml`].
+pub fn expected_failures() -> Result<BTreeMap<String, String>, String> {
+    expected_failures_from_toml(PAPER_TOML)
+}
+
+/// Every departure of `claims` from the `expected` failures: a listed claim that holds, an
+/// unlisted claim that fails, and a listed key that is none of `claims`' keys. Empty when the
+/// runs fail exactly the listed claims.
+#[must_use]
+pub fn against_expectation(claims: &[Claim], expected: &BTreeMap<String, String>) -> Vec<String> {
+    let mut out: Vec<String> = claims
+        .iter()
+        .filter(|c| c.holds == expected.contains_key(&c.key))
+        .map(|c| {
+            let why = if c.holds {
+                "holds but is listed as expected to fail"
+            } else {
+                "fails but is not listed"
+            };
+            format!("{}: {why}: {} — {}", c.key, c.text, c.measured)
+        })
+        .collect();
+    out.extend(
+        expected
+            .keys()
+            .filter(|k| !claims.iter().any(|c| &c.key == *k))
+            .map(|k| format!("{k}: listed as expected to fail, but no such claim")),
+    );
+    out
+}
+
 /// The claims as a Markdown section: a count and a table of claim, synmove, holds.
 #[must_use]
 pub fn markdown(claims: &[Claim]) -> String {
@@ -437,6 +502,47 @@ mod tests {
             m.put(*k, *v);
         }
         m
+    }
+
+    #[test]
+    fn expected_failures_are_checked_both_ways() {
+        let claim = |key: &str, holds: bool| Claim {
+            key: key.to_string(),
+            text: String::new(),
+            measured: String::new(),
+            holds,
+        };
+        let expected = expected_failures_from_toml(
+            "[expected_failures]\n\"fig5.stance.pelvis\" = \"settles 5.07 cm forward\"\n",
+        )
+        .expect("parses");
+        assert_eq!(expected.len(), 1);
+        let ok = [
+            claim("fig5.stance.pelvis", false),
+            claim("fig5.stance.stands", true),
+        ];
+        assert!(against_expectation(&ok, &expected).is_empty());
+        // A listed claim that starts to hold, an unlisted one that fails, a key that is none.
+        let both = [
+            claim("fig5.stance.pelvis", true),
+            claim("fig5.stance.stands", false),
+        ];
+        let d = against_expectation(&both, &expected);
+        assert_eq!(d.len(), 2, "{d:?}");
+        assert!(d[0].contains("holds but is listed") && d[1].contains("fails but is not listed"));
+        let none = against_expectation(&[claim("fig6.noise.stands", true)], &expected);
+        assert!(
+            none.len() == 1 && none[0].contains("no such claim"),
+            "{none:?}"
+        );
+        assert!(
+            expected_failures_from_toml("[claims]\n")
+                .expect("no table")
+                .is_empty()
+        );
+        let bad = expected_failures_from_toml("[expected_failures]\n\"a.b\" = 1\n");
+        assert!(bad.is_err_and(|e| e.contains("`a.b`")));
+        assert!(expected_failures().is_ok());
     }
 
     #[test]
