@@ -261,7 +261,10 @@ pub fn center_of_mass_velocity(
     Ok((data.com, data.vcom))
 }
 
-fn com_from(data: &Data) -> Vector3<f64> {
+/// The whole-body centre of mass from the world inertias of the last kinematics pass:
+/// `data.o_inertia => c` \[m\] (zero for a massless body). The one COM sum every caller uses.
+#[must_use]
+pub fn com_from(data: &Data) -> Vector3<f64> {
     let mut m = 0.0;
     let mut mc = Vector3::zeros();
     for inertia in &data.o_inertia {

@@ -95,7 +95,7 @@ pub fn stick_figure_svg(
     subtitle: &str,
     q: &[f64],
 ) -> String {
-    let com = whole_com(data);
+    let com = crate::plant::kinematics::com_from(data);
     let ankles: Vec<Vector3<f64>> = ["An_FE_l", "An_FE_r"]
         .iter()
         .filter_map(|n| skel.dof_index(n))
@@ -192,18 +192,6 @@ fn draw_muscles(s: &mut String, muscles: &[MusclePolyline], panel: &Panel) {
         panel.x0 + 12.0,
         TOP_PX - 4.0
     );
-}
-
-fn whole_com(data: &Data) -> Vector3<f64> {
-    let m: f64 = data.o_inertia.iter().map(|i| i.mass).sum();
-    if m <= 0.0 {
-        return Vector3::zeros();
-    }
-    data.o_inertia
-        .iter()
-        .map(|i| i.com * i.mass)
-        .sum::<Vector3<f64>>()
-        / m
 }
 
 #[allow(clippy::too_many_arguments)]

@@ -1299,12 +1299,7 @@ fn control_inputs<'a>(
 
 /// The whole-body centre of mass from the world inertias of the last kinematics pass.
 fn com_of(data: &Data) -> [f64; 3] {
-    let (mut m, mut mc) = (0.0, nalgebra::Vector3::zeros());
-    for i in &data.o_inertia {
-        m += i.mass;
-        mc += i.com * i.mass;
-    }
-    let c = if m > 0.0 { mc / m } else { mc };
+    let c = crate::plant::kinematics::com_from(data);
     [c.x, c.y, c.z]
 }
 
