@@ -1,7 +1,10 @@
 //! Subcommand implementations of the `synmove` binary.
 
 pub mod bench;
+pub mod draw;
+pub mod model;
 pub mod muscles;
+pub mod run;
 pub mod scaling;
 pub mod stability;
 pub mod strength;
