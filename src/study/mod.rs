@@ -4,6 +4,8 @@
 //! - [`paper`]: the figures' scenarios, columns and metrics, the comparison with the paper and
 //!   the golden files;
 //! - [`claims`]: the paper's qualitative claims evaluated on a figure's metrics;
+//! - [`identify`]: CMA-ES over declared parameters on the training scenarios, validated on
+//!   held-out ones;
 //! - [`sweep`]: parameter grids (of scenarios or of figures) run in parallel, sharded, one CSV
 //!   row per run.
 //!
@@ -11,5 +13,6 @@
 //! `sim` and writes through `report`; neither of them knows it.
 
 pub mod claims;
+pub mod identify;
 pub mod paper;
 pub mod sweep;
