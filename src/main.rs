@@ -81,6 +81,10 @@ enum Command {
     /// run with its parameters and its metrics.
     #[command(long_about = SWEEP_ABOUT)]
     Sweep(SweepArgs),
+    /// Identify model parameters by CMA-ES within declared bounds on training scenarios, then
+    /// validate on held-out ones (docs/identify.md): convergence.svg, identified.toml,
+    /// identify-report.md and one checkpoint per generation.
+    Identify(IdentifyArgs),
     /// Time one right-hand side over the generated chain bodies (plant only, closed loop, with
     /// co-contraction): a CSV, a log–log SVG and the fitted growth.
     BenchScaling(BenchScalingArgs),
@@ -209,6 +213,22 @@ struct SweepArgs {
     /// SIGINT or SIGTERM finished — and run only the others.
     #[arg(long)]
     resume: bool,
+}
+
+#[derive(Args)]
+struct IdentifyArgs {
+    /// The config file (TOML; docs/identify.md).
+    config: PathBuf,
+    /// Continue from the newest checkpoint in the output directory, bit for bit.
+    #[arg(long)]
+    resume: bool,
+    /// Worker threads for the candidates (default: the available cores); the result does not
+    /// depend on it.
+    #[arg(long, value_name = "N")]
+    threads: Option<usize>,
+    /// The output directory (default `target/identify/<config name>`).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -637,6 +657,12 @@ fn run(command: Command) -> Result<()> {
                 resume: args.resume,
             })
         }
+        Command::Identify(args) => cli::identify::identify(&cli::identify::IdentifyRequest {
+            config: &args.config,
+            resume: args.resume,
+            threads: args.threads,
+            out: args.out.as_deref(),
+        }),
     }
 }
 

@@ -1,6 +1,7 @@
 //! Subcommand implementations of the `synmove` binary.
 
 pub mod bench;
+pub mod identify;
 pub mod muscles;
 pub mod scaling;
 pub mod stability;

@@ -87,6 +87,15 @@ pub const BUILT_IN: [(&str, &str); 7] = [
 /// The sections of a scenario file (everything else is a model key on the command line).
 const SECTIONS: [&str; 6] = ["scenario", "noise", "output", "solver", "fall", "set"];
 
+/// Whether an override key (`noise.seed`, `solver.rtol`) sets a scenario value rather than a
+/// model value (`controller.tip.g_hp`), by its first segment, as [`Scenario::load`] tells them
+/// apart.
+#[must_use]
+pub fn is_scenario_key(key: &str) -> bool {
+    let first = key.split(['.', '[']).next().unwrap_or("");
+    SECTIONS.contains(&first) && first != "set"
+}
+
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct File {
@@ -322,8 +331,7 @@ impl Scenario {
         let mut scenario_overrides = Vec::new();
         for s in sets {
             let (k, v) = split_set(s)?;
-            let first = k.split(['.', '[']).next().unwrap_or("");
-            if SECTIONS.contains(&first) && first != "set" {
+            if is_scenario_key(&k) {
                 // A scenario key the file does not write (an optional one, or a whole section
                 // such as [solver]) is added; the section's own field list then rejects a
                 // misspelt one, named by the override that brought it.

@@ -1,0 +1,329 @@
+//! `synmove identify` (`synmove::study::identify`): the config's honesty rules, the objective's
+//! scenario list, determinism across thread counts and across a resume, and a CI-sized run of
+//! the committed smoke config. The CMA-ES itself is tested on sphere, Rosenbrock and Rastrigin
+//! in `src/study/identify/cmaes.rs`.
+//!
+//! Tolerances: none. Every comparison here is bit for bit (file bytes, f64 equality): the runs
+//! are deterministic and the thread count only schedules independent evaluations.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use synmove::model::{ModelFile, ModelSource};
+use synmove::study::identify::config::{FIG5_METRICS, FIG8_SLOW_METRICS};
+use synmove::study::identify::{Config, Evaluator, Options, run};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("synmove-identify-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn config(text: &str) -> Result<Config, String> {
+    Config::from_source(&ModelSource::new("test.toml", text), "test").map_err(|e| e.to_string())
+}
+
+/// A tiny config: 0.5 s of stance, population 4, 2 generations, no validation.
+const TINY: &str = r#"
+[identify]
+seed = 3
+population = 4
+max_generations = 2
+duration = 0.5
+
+[[param]]
+key = "controller.tip.g_hp"
+lower = -440.0
+upper = -360.0
+mean = -400.0
+sd = 20.0
+why = "a test's bounds around the printed value"
+
+[training]
+scenarios = ["stance"]
+held_out = ["noise"]
+
+[objective]
+[[objective.term]]
+metric = "fig5.com_err_max_m"
+scale = 0.01
+
+[validation]
+run = false
+"#;
+
+fn opts(threads: usize, resume: bool, now: Option<u64>) -> Options {
+    Options {
+        threads,
+        resume,
+        generations_now: now,
+    }
+}
+
+fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .map(|e| {
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_training_scenario_that_is_held_out_is_refused() {
+    let bad = TINY.replace(
+        r#"scenarios = ["stance"]"#,
+        r#"scenarios = ["stance", "noise"]"#,
+    );
+    let e = config(&bad).unwrap_err();
+    assert!(e.contains("held out") && e.contains("test.toml:"), "{e}");
+    assert!(e.contains("training.scenarios[1]"), "{e}");
+}
+
+#[test]
+fn the_objective_runs_the_training_scenarios_and_nothing_else() {
+    let mut cfg = config(TINY).unwrap();
+    // Even a Config value edited past the file's checks does not run a held-out scenario.
+    cfg.training.push("noise".into());
+    let e = Evaluator::new(&cfg).evaluate(&[-400.0]);
+    assert_eq!(e.ran, vec!["stance".to_string()]);
+    assert!(e.objective.is_finite());
+    for k in FIG5_METRICS {
+        assert!(
+            e.metrics.iter().any(|(m, _)| *m == format!("fig5.{k}")),
+            "fig5.{k} missing from {:?}",
+            e.metrics
+        );
+    }
+}
+
+#[test]
+fn the_slow_squat_gives_every_metric_the_config_may_name() {
+    let text = TINY.replace(r#"scenarios = ["stance"]"#, r#"scenarios = ["squat-slow"]"#);
+    let text = text.replace("fig5.com_err_max_m", "fig8.hip_x_drift_max_m_slow");
+    let text = text.replace("scale = 0.01", "target = 0.0\nscale = 0.03");
+    let cfg = config(&text).unwrap();
+    let e = Evaluator::new(&cfg).evaluate(&[-400.0]);
+    assert_eq!(e.ran, vec!["squat-slow".to_string()]);
+    for k in FIG8_SLOW_METRICS {
+        assert!(
+            e.metrics.iter().any(|(m, _)| *m == format!("fig8.{k}")),
+            "fig8.{k} missing from {:?}",
+            e.metrics
+        );
+    }
+    assert!(e.metrics.iter().all(|(m, _)| !m.ends_with("_fast")));
+}
+
+#[test]
+fn configs_that_break_the_rules_are_refused_with_their_line() {
+    let cases = [
+        // A metric of a scenario that is not trained on.
+        (
+            TINY.replace("fig5.com_err_max_m", "fig8.angle_rms_err_kn_deg_slow"),
+            "not a training scenario",
+        ),
+        // A held-out figure's metric is no metric of a training run.
+        (
+            TINY.replace("fig5.com_err_max_m", "fig6.tau_err_rms_hp_nm"),
+            "not a metric of a training run",
+        ),
+        (
+            TINY.replace("lower = -440.0", "lower = -300.0"),
+            "must exceed",
+        ),
+        (TINY.replace("mean = -400.0", "mean = -500.0"), "outside"),
+        (TINY.replace("sd = 20.0", "sd = 0.0"), "sd"),
+        (
+            TINY.replace(r#"why = "a test's bounds around the printed value""#, ""),
+            "justify",
+        ),
+        (
+            TINY.replace("controller.tip.g_hp", "noise.amplitude"),
+            "scenario key",
+        ),
+        (
+            TINY.replace(r#"held_out = ["noise"]"#, r#"held_out = ["nosie"]"#),
+            "not a built-in scenario",
+        ),
+        (
+            TINY.replace(
+                r#"key = "controller.tip.g_hp""#,
+                "kind = \"anderson\"\ndirection = \"Kn_FE\"\ncoefficient = \"c1\"",
+            ),
+            "not implemented yet",
+        ),
+        (
+            TINY.replace("population = 4", "population = 1"),
+            "at least 2",
+        ),
+    ];
+    for (text, want) in cases {
+        let e = config(&text).unwrap_err();
+        assert!(e.contains(want), "want `{want}` in: {e}");
+        assert!(e.contains("test.toml:"), "no line in: {e}");
+    }
+}
+
+#[test]
+fn the_result_is_the_same_on_any_number_of_threads_and_across_a_resume() {
+    let cfg = config(TINY).unwrap();
+    let (a, b, c) = (tmp("t1"), tmp("t2"), tmp("resumed"));
+    let ra = run(&cfg, &a, opts(1, false, None), &mut |_, _| {}, &mut |_| {}).unwrap();
+    let rb = run(&cfg, &b, opts(2, false, None), &mut |_, _| {}, &mut |_| {}).unwrap();
+    assert_eq!(ra.checkpoint, rb.checkpoint);
+    assert_eq!(
+        files(&a),
+        files(&b),
+        "1 and 2 threads wrote different files"
+    );
+
+    let first = run(
+        &cfg,
+        &c,
+        opts(2, false, Some(1)),
+        &mut |_, _| {},
+        &mut |_| {},
+    )
+    .unwrap();
+    assert_eq!(first.checkpoint.es.generation, 1);
+    assert!(first.written.is_empty());
+    // Without --resume the checkpoints are not overwritten.
+    assert!(run(&cfg, &c, opts(2, false, None), &mut |_, _| {}, &mut |_| {}).is_err());
+    // Another config does not resume them.
+    let other = config(&TINY.replace("seed = 3", "seed = 4")).unwrap();
+    assert!(run(&other, &c, opts(2, true, None), &mut |_, _| {}, &mut |_| {}).is_err());
+    let rc = run(&cfg, &c, opts(1, true, None), &mut |_, _| {}, &mut |_| {}).unwrap();
+    assert_eq!(ra.checkpoint, rc.checkpoint);
+    assert_eq!(
+        files(&a),
+        files(&c),
+        "the resumed run wrote different files"
+    );
+    for d in [a, b, c] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// The committed smoke config, as CI runs it: 2 generations of 4 candidates on 1 s of stance
+/// and the held-out noise run cut to 0.5 s, well under a minute in release.
+#[test]
+fn the_smoke_config_runs_two_generations_and_writes_its_files() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/identify/smoke.toml");
+    let cfg = Config::load(&path).unwrap();
+    let out = tmp("smoke");
+    let start = Instant::now();
+    let mut gens = Vec::new();
+    let r = run(
+        &cfg,
+        &out,
+        opts(2, false, None),
+        &mut |rec, _| gens.push(rec.generation),
+        &mut |_| {},
+    )
+    .unwrap();
+    let wall = start.elapsed().as_secs_f64();
+    assert_eq!(gens, vec![1, 2]);
+    assert!(wall < 60.0, "the smoke run took {wall:.1} s");
+    for f in [
+        "checkpoint-0001.json",
+        "checkpoint-0002.json",
+        "convergence.svg",
+        "identified.toml",
+        "identify-report.md",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let model = std::fs::read_to_string(out.join("identified.toml")).unwrap();
+    assert!(model.starts_with("# IDENTIFIED model"), "{}", &model[..200]);
+    for s in [
+        "# config: ",
+        "# seed: 7",
+        "# generations: 2",
+        "# objective: ",
+    ] {
+        assert!(model.contains(s), "`{s}` missing from the provenance");
+    }
+    let parsed = ModelFile::load(&ModelSource::new("identified.toml", model)).unwrap();
+    let best = r.checkpoint.best.as_ref().unwrap();
+    let g_hp = parsed
+        .controller
+        .as_ref()
+        .unwrap()
+        .tip
+        .as_ref()
+        .unwrap()
+        .g_hp;
+    assert_eq!(
+        g_hp, best.params[0],
+        "the best candidate's value is in the model"
+    );
+    let report = std::fs::read_to_string(out.join("identify-report.md")).unwrap();
+    assert!(report.contains("## Held-out validation"));
+    assert!(report.contains("### fig6 — held out"), "{report}");
+    assert!(report.contains("`fig6.noise."), "{report}");
+    let svg = std::fs::read_to_string(out.join("convergence.svg")).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("training: stance"));
+    let _ = std::fs::remove_dir_all(out);
+}
+
+#[test]
+fn the_paper_config_parses_with_the_issue_split() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/identify/paper.toml");
+    let cfg = Config::load(&path).unwrap();
+    assert_eq!(cfg.training, ["stance", "squat-slow"]);
+    assert_eq!(
+        cfg.held_out,
+        [
+            "noise",
+            "cocontraction-m005",
+            "cocontraction-p02",
+            "squat-fast"
+        ]
+    );
+    assert!(
+        cfg.params
+            .iter()
+            .any(|p| p.keys == ["controller.squat.k_factor"])
+    );
+    // No parameter touches Table 1's printed gains.
+    for p in &cfg.params {
+        for k in &p.keys {
+            assert!(
+                !k.starts_with("controller.dof") && !k.starts_with("controller.tip"),
+                "{k} is one of Table 1's gains"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_command_line_refuses_a_bad_config_with_its_line_and_no_panic() {
+    let dir = tmp("cli");
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    std::fs::write(
+        &bad,
+        TINY.replace(r#"scenarios = ["stance"]"#, r#"scenarios = ["noise"]"#),
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_synmove"))
+        .args(["identify", bad.to_str().unwrap(), "--out"])
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("bad.toml:") && err.contains("held out"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    let _ = std::fs::remove_dir_all(dir);
+}
