@@ -14,7 +14,9 @@
 //! - `synmove sweep GRID.toml [--shard i/n] [--out FILE.csv] [--threads N]`: a parameter grid.
 //! - `synmove model generate --chain N --out FILE`: a body of the generated chain family;
 //! - `synmove bench-scaling [--out benches/scaling.svg]`: µs per right-hand side over that
-//!   family (CSV, SVG, fitted growth).
+//!   family (CSV, SVG, fitted growth);
+//! - `synmove identify CONFIG.toml [--resume] [--threads N] [--out DIR]`: CMA-ES over declared
+//!   parameters on training scenarios, validated on held-out ones (docs/identify.md).
 //!
 //! Every failure ends in a message naming what went wrong (file, line, field, DoF), never in
 //! a panic; output files are written atomically.
