@@ -659,12 +659,15 @@ fn run(command: Command) -> Result<()> {
                 resume: args.resume,
             })
         }
-        Command::Identify(args) => cli::identify::identify(&cli::identify::IdentifyRequest {
-            config: &args.config,
-            resume: args.resume,
-            threads: args.threads,
-            out: args.out.as_deref(),
-        }),
+        Command::Identify(args) => {
+            install_interrupt()?;
+            cli::identify::identify(&cli::identify::IdentifyRequest {
+                config: &args.config,
+                resume: args.resume,
+                threads: args.threads,
+                out: args.out.as_deref(),
+            })
+        }
     }
 }
 

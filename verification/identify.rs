@@ -60,6 +60,10 @@ fn opts(threads: usize, resume: bool, now: Option<u64>) -> Options {
     }
 }
 
+fn json(cp: &synmove::study::identify::Checkpoint) -> String {
+    serde_json::to_string(cp).unwrap()
+}
+
 fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
         .unwrap()
@@ -177,7 +181,7 @@ fn the_result_is_the_same_on_any_number_of_threads_and_across_a_resume() {
     let (a, b, c) = (tmp("t1"), tmp("t2"), tmp("resumed"));
     let ra = run(&cfg, &a, opts(1, false, None), &mut |_, _| {}, &mut |_| {}).unwrap();
     let rb = run(&cfg, &b, opts(2, false, None), &mut |_, _| {}, &mut |_| {}).unwrap();
-    assert_eq!(ra.checkpoint, rb.checkpoint);
+    assert_eq!(json(&ra.checkpoint), json(&rb.checkpoint));
     assert_eq!(
         files(&a),
         files(&b),
@@ -200,7 +204,7 @@ fn the_result_is_the_same_on_any_number_of_threads_and_across_a_resume() {
     let other = config(&TINY.replace("seed = 3", "seed = 4")).unwrap();
     assert!(run(&other, &c, opts(2, true, None), &mut |_, _| {}, &mut |_| {}).is_err());
     let rc = run(&cfg, &c, opts(1, true, None), &mut |_, _| {}, &mut |_| {}).unwrap();
-    assert_eq!(ra.checkpoint, rc.checkpoint);
+    assert_eq!(json(&ra.checkpoint), json(&rc.checkpoint));
     assert_eq!(
         files(&a),
         files(&c),
@@ -325,5 +329,93 @@ fn the_command_line_refuses_a_bad_config_with_its_line_and_no_panic() {
         "{err}"
     );
     assert!(!err.contains("panicked"), "{err}");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn a_key_the_model_does_not_have_stops_the_run_before_its_first_generation() {
+    let cfg = config(&TINY.replace("controller.tip.g_hp", "controller.tip.g_hpp")).unwrap();
+    let out = tmp("badkey");
+    let e = run(
+        &cfg,
+        &out,
+        opts(1, false, None),
+        &mut |_, _| {},
+        &mut |_| {},
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("g_hpp"), "{e}");
+    assert!(!out.join("checkpoint-0001.json").exists());
+    let _ = std::fs::remove_dir_all(out);
+}
+
+/// SIGINT ends `synmove identify` between generations with exit code 130: the generation in
+/// flight is dropped, no report is written, and a resume from the kept checkpoints gives what
+/// an uninterrupted run gives, bit for bit.
+#[test]
+fn an_interrupted_identify_keeps_whole_generations_and_resumes_bit_for_bit() {
+    let dir = tmp("sigint");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = TINY
+        .replace("max_generations = 2", "max_generations = 40")
+        .replace("duration = 0.5", "duration = 0.3");
+    let path = dir.join("long.toml");
+    std::fs::write(&path, &text).unwrap();
+    let out = dir.join("out");
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_synmove"))
+        .args([
+            "identify",
+            path.to_str().unwrap(),
+            "--threads",
+            "2",
+            "--out",
+        ])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while !out.join("checkpoint-0002.json").exists() && start.elapsed().as_secs() < 120 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    // SAFETY: kill(2) on the child's pid, which is alive or a zombie until waited for.
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGINT);
+    }
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(
+        err.contains("stopped by SIGINT") && err.contains("--resume"),
+        "{err}"
+    );
+    assert!(!out.join("identify-report.md").exists());
+
+    let cfg = Config::from_source(&ModelSource::read(&path).unwrap(), "long").unwrap();
+    let kept = synmove::study::identify::latest_checkpoint(&out)
+        .unwrap()
+        .unwrap();
+    let g = kept.es.generation;
+    assert!((2..40).contains(&g), "{g} generations kept");
+    let resumed = run(
+        &cfg,
+        &out,
+        opts(1, true, Some(1)),
+        &mut |_, _| {},
+        &mut |_| {},
+    )
+    .unwrap();
+    let fresh_dir = dir.join("fresh");
+    let fresh = run(
+        &cfg,
+        &fresh_dir,
+        opts(2, false, Some(g + 1)),
+        &mut |_, _| {},
+        &mut |_| {},
+    )
+    .unwrap();
+    // As JSON: a NaN metric (a 0.3 s run has no main frequency) is not equal to itself.
+    assert_eq!(json(&resumed.checkpoint), json(&fresh.checkpoint));
     let _ = std::fs::remove_dir_all(dir);
 }

@@ -64,6 +64,14 @@ pub fn identify(req: &IdentifyRequest<'_>) -> Result<()> {
     .with_context(|| format!("identify {}", req.config.display()))?;
     bar.finish_and_clear();
     let cp = &outcome.checkpoint;
+    crate::check_stopped(|| {
+        format!(
+            "identify {}: {} generations kept in {}; `--resume` continues",
+            cfg.name,
+            cp.es.generation,
+            out.display()
+        )
+    })?;
     let best = cp
         .best
         .as_ref()

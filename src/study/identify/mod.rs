@@ -35,6 +35,7 @@
 
 pub mod cmaes;
 pub mod config;
+pub mod json;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -50,6 +51,7 @@ use crate::model::ModelFile;
 use crate::report::figures::{Panel, Series, render};
 use crate::report::write_atomic;
 use crate::sim::SimError;
+use crate::sim::interrupt;
 use crate::sim::scenario::{apply_model_overrides, is_scenario_key, split_set};
 use crate::study::claims::{Claim, Limits, claims};
 use crate::study::paper::{ScenarioRun, controller_names, fig5, fig8, reproduce, run_scenario};
@@ -121,10 +123,13 @@ pub fn param_sets(params: &[Parameter], p: &[f64]) -> Vec<String> {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Evaluation {
     /// J.
+    #[serde(with = "json::num")]
     pub objective: f64,
     /// The contributions to J by name (`stand.<scenario>`, the term's metric, `prior`).
+    #[serde(with = "json::named")]
     pub terms: Vec<(String, f64)>,
     /// The metrics the training runs gave (`figN.<key>`).
+    #[serde(with = "json::named")]
     pub metrics: Vec<(String, f64)>,
     /// The scenarios that were run, in order (the training list, nothing else).
     pub ran: Vec<String>,
@@ -252,16 +257,22 @@ pub struct GenerationRecord {
     /// 1-based.
     pub generation: u64,
     /// The generation's best objective.
+    #[serde(with = "json::num")]
     pub best: f64,
     /// Its median objective.
+    #[serde(with = "json::num")]
     pub median: f64,
     /// σ after the update.
+    #[serde(with = "json::num")]
     pub sigma: f64,
     /// The widest coordinate spread after the update (normalised).
+    #[serde(with = "json::num")]
     pub spread: f64,
     /// Every candidate's objective, in candidate order.
+    #[serde(with = "json::nums")]
     pub objectives: Vec<f64>,
     /// The generation's best candidate's parameter values.
+    #[serde(with = "json::nums")]
     pub best_params: Vec<f64>,
 }
 
@@ -271,6 +282,7 @@ pub struct Best {
     /// The generation it came from (1-based).
     pub generation: u64,
     /// Its parameter values.
+    #[serde(with = "json::nums")]
     pub params: Vec<f64>,
     /// Its evaluation.
     pub evaluation: Evaluation,
@@ -348,7 +360,11 @@ pub struct Outcome {
     pub written: Vec<PathBuf>,
 }
 
-/// Runs (or resumes) the identification of `cfg` into `out`. `on_generation` is called after
+/// Runs (or resumes) the identification of `cfg` into `out`. A stop asked for by SIGINT or
+/// SIGTERM ([`interrupt`], once the caller installed it) ends the run between generations: the
+/// generation in flight is dropped (its runs were cut short) and the outcome's checkpoint is
+/// the last one written, from which `resume` continues bit for bit; a stop during the
+/// held-out validation leaves no report. `on_generation` is called after
 /// each generation, `on_validation(scenario)` before each held-out figure is run.
 ///
 /// # Errors
@@ -398,6 +414,9 @@ pub fn run(
             }
         }
     };
+    if cp.history.is_empty() {
+        check_setup(cfg)?;
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads.max(1))
         .build()
@@ -405,7 +424,7 @@ pub fn run(
     let ev = Evaluator::new(cfg);
     let mut done_now = 0;
     while cp.stopped.is_none() {
-        if opts.generations_now.is_some_and(|n| done_now >= n) {
+        if opts.generations_now.is_some_and(|n| done_now >= n) || interrupt::pending().is_some() {
             return Ok(Outcome {
                 checkpoint: cp,
                 written: Vec::new(),
@@ -415,6 +434,14 @@ pub fn run(
         let params: Vec<Vec<f64>> = batch.x.iter().map(|g| phenotype(&cfg.params, g)).collect();
         let evals: Vec<Evaluation> =
             pool.install(|| params.par_iter().map(|p| ev.evaluate(p)).collect());
+        if interrupt::pending().is_some() {
+            // The runs in flight ended early at the stop: the generation is dropped, and a
+            // resume redoes it from the last checkpoint.
+            return Ok(Outcome {
+                checkpoint: cp,
+                written: Vec::new(),
+            });
+        }
         let f: Vec<f64> = evals.iter().map(|e| e.objective).collect();
         cp.es.tell(&batch, &f)?;
         let order = ranking(&f);
@@ -457,6 +484,23 @@ pub fn run(
         checkpoint: cp,
         written,
     })
+}
+
+/// Loads every training scenario once at the prior means, so that a key the model does not
+/// have, or a value it refuses, stops the run before its first generation instead of costing
+/// every candidate its `stand_weight · duration`.
+fn check_setup(cfg: &Config) -> Result<(), IdentifyError> {
+    let means: Vec<f64> = cfg.params.iter().map(|p| p.mean).collect();
+    let sets = Evaluator::new(cfg).sets(&means);
+    for name in &cfg.training {
+        crate::sim::Scenario::load(name, &sets, None).map_err(|e| {
+            SimError::Setup(format!(
+                "training scenario `{name}` does not load with the config's overrides at the \
+                 prior means: {e}"
+            ))
+        })?;
+    }
+    Ok(())
 }
 
 /// The stopping rule: max generations, then TolFun (the last 10 generations' bests and the
@@ -632,12 +676,13 @@ pub struct Validation {
 #[must_use]
 pub fn validate(cfg: &Config, p: &[f64], on_figure: &mut dyn FnMut(&str)) -> Vec<Validation> {
     let sets = Evaluator::new(cfg).sets(p);
-    let mut figs: Vec<&str> = cfg
-        .held_out
-        .iter()
-        .filter_map(|s| claim_figure(s))
-        .collect();
-    figs.dedup();
+    // Each figure once, in the order its first held-out scenario is listed.
+    let mut figs: Vec<&str> = Vec::new();
+    for f in cfg.held_out.iter().filter_map(|s| claim_figure(s)) {
+        if !figs.contains(&f) {
+            figs.push(f);
+        }
+    }
     let prefixes: Vec<&str> = cfg
         .held_out
         .iter()
@@ -832,6 +877,10 @@ fn write_outputs(
         }
         _ => None,
     };
+    if interrupt::pending().is_some() {
+        // A stop cut the held-out runs short: no report from them (a resume redoes them).
+        return Ok(written);
+    }
     put(
         "identify-report.md",
         &report_markdown(cfg, cp, validation.as_deref()),
