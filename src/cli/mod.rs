@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod draw;
+pub mod identify;
 pub mod model;
 pub mod muscles;
 pub mod run;
