@@ -261,8 +261,8 @@ pub fn claim_prefix(scenario: &str) -> Option<&'static str> {
         "cocontraction-m005" => "fig7.zeta_m005.",
         "cocontraction-0" => "fig7.zeta_0.",
         "cocontraction-p02" => "fig7.zeta_p02.",
-        "squat-slow" => "fig8.slow.",
-        "squat-fast" => "fig8.fast.",
+        "squat-slow" => "fig8.squat_slow.",
+        "squat-fast" => "fig8.squat_fast.",
         _ => return None,
     })
 }
@@ -564,5 +564,40 @@ impl Config {
             validate,
             validation_duration,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::metrics::Metrics;
+    use crate::study::claims::{Limits, claims_of};
+
+    /// Every built-in scenario's prefix names claims that `study::claims` makes, so that the
+    /// held-out validation finds each held-out scenario's claims (a prefix that matched none
+    /// would file them as "not held out").
+    #[test]
+    fn every_scenario_prefix_names_claims_of_its_figure() {
+        let lim = Limits::paper().expect("paper.toml");
+        for sc in [
+            "stance",
+            "noise",
+            "cocontraction-m005",
+            "cocontraction-0",
+            "cocontraction-p02",
+            "squat-slow",
+            "squat-fast",
+        ] {
+            let (prefix, fig) = (claim_prefix(sc).expect(sc), claim_figure(sc).expect(sc));
+            let keys: Vec<String> = claims_of(fig, &Metrics::default(), &lim)
+                .into_iter()
+                .map(|c| c.key)
+                .collect();
+            assert!(
+                keys.iter().any(|k| k.starts_with(prefix)),
+                "{sc}: no claim of {fig} starts with {prefix}: {keys:?}"
+            );
+        }
+        assert_eq!(claim_prefix("my_scenario.toml"), None);
     }
 }
