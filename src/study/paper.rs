@@ -189,13 +189,17 @@ fn put_common(m: &mut Metrics, r: &ScenarioRun, suffix: &str) {
     m.put(format!("contact_slide_max_m{suffix}"), slide);
 }
 
-fn note_if_short(r: &ScenarioRun, t1: f64) -> Option<String> {
-    (r.result.t_end < t1 - 1e-9).then(|| {
-        format!(
-            "{} ended at {:.2} s: the whole run is shown",
-            r.scenario.name, r.result.t_end
-        )
-    })
+/// Adds a note panel when `r` ended before `t1`: the figure then shows the whole run.
+fn note_if_short(panels: &mut Vec<Panel>, r: &ScenarioRun, t1: f64) {
+    if r.result.t_end < t1 - 1e-9 {
+        panels.push(Panel::Note {
+            title: "note".into(),
+            text: format!(
+                "{} ended at {:.2} s: the whole run is shown",
+                r.scenario.name, r.result.t_end
+            ),
+        });
+    }
 }
 
 fn lines(title: &str, y: &str, series: Vec<Series>) -> Panel {
@@ -331,12 +335,7 @@ pub fn fig5(stance: &ScenarioRun) -> Figure {
             vec![s("An Ex", "f_mtu.An_Ex_l"), s("An Fx", "f_mtu.An_Fx_l")],
         ),
     ];
-    if let Some(n) = note_if_short(r, 30.0) {
-        panels.push(Panel::Note {
-            title: "note".into(),
-            text: n,
-        });
-    }
+    note_if_short(&mut panels, r, 30.0);
     let mut m = Metrics::default();
     put_common(&mut m, r, "");
     let wv = |n: &str| window(&trace, n, w.0, w.1);
@@ -441,12 +440,7 @@ pub fn fig6(noise: &ScenarioRun, stance: &ScenarioRun) -> Figure {
             vec![s("Hp Fx", "u.Hp_Fx_l"), s("Hp Ex", "u.Hp_Ex_l")],
         ),
     ];
-    if let Some(n) = note_if_short(noise, 30.0) {
-        panels.push(Panel::Note {
-            title: "note".into(),
-            text: n,
-        });
-    }
+    note_if_short(&mut panels, noise, 30.0);
     let mut m = Metrics::default();
     put_common(&mut m, noise, "");
     let ws = span(stance, 10.0, 30.0);
