@@ -121,7 +121,9 @@ fn deg(v: Vec<f64>) -> Vec<f64> {
     v.into_iter().map(f64::to_degrees).collect()
 }
 
-fn stood(r: &ScenarioRun) -> f64 {
+/// The time a run stood \[s\]: its end if it completed, else the fall's time (or where it
+/// failed).
+pub(crate) fn stood(r: &ScenarioRun) -> f64 {
     if r.result.completed() {
         r.result.t_end
     } else {

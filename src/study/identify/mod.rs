@@ -54,7 +54,9 @@ use crate::sim::SimError;
 use crate::sim::interrupt;
 use crate::sim::scenario::{apply_model_overrides, is_scenario_key, split_set};
 use crate::study::claims::{Claim, Limits, claims};
-use crate::study::paper::{ScenarioRun, controller_names, fig5, fig8, reproduce, run_scenario};
+use crate::study::paper::{
+    ScenarioRun, controller_names, fig5, fig8, reproduce, run_scenario, stood,
+};
 
 /// A failure of an identification run (a candidate's bad run is not one: it costs objective).
 #[derive(Debug, thiserror::Error)]
@@ -180,7 +182,7 @@ impl<'a> Evaluator<'a> {
                 Ok(r) => r.scenario.run.duration,
                 Err(_) => cfg.duration.unwrap_or(0.0),
             };
-            let stood = run.as_ref().map_or(0.0, stood_s);
+            let stood = run.as_ref().map_or(0.0, stood);
             terms.push((
                 format!("stand.{name}"),
                 cfg.stand_weight * (duration - stood).max(0.0),
@@ -217,17 +219,6 @@ impl<'a> Evaluator<'a> {
             metrics,
             ran,
         }
-    }
-}
-
-/// The time a run stood \[s\]: its end if it completed, else the fall's time (or where it
-/// failed).
-fn stood_s(r: &ScenarioRun) -> f64 {
-    let res = &r.result;
-    if res.completed() {
-        res.t_end
-    } else {
-        res.fall.as_ref().map_or(res.t_end, |f| f.t).min(res.t_end)
     }
 }
 
