@@ -202,3 +202,70 @@ fn every_leg_direction_is_inside_the_targets() {
         }
     }
 }
+
+/// The refit `synmove identify` makes of every candidate's data (`fit_joint_from`, one start at
+/// the fit to the means) against two independent facts: on the mean table it stays at the
+/// three-start fit's minimum, and with the knee extension's peak torque c1 raised by one SD
+/// the knee extensor's F_max rises in proportion (the active curve is scaled, the passive one
+/// and the paths are not, so the minimum moves along F_max).
+#[test]
+fn a_refit_from_the_means_fit_stays_at_its_minimum_and_follows_a_strength_change() {
+    use synmove::model::strength::fit::{fit_joint, fit_joint_from};
+    use synmove::model::strength::lm::LmOptions;
+    let opts = LmOptions {
+        max_iter: 300,
+        ..LmOptions::default()
+    };
+    let (file, plant, spec) = dhm();
+    let subject = spec.subject(&file).expect("subject");
+    let mean = AndersonTable::mean().expect("data");
+    let knee = joint(&spec, "knee");
+    let side = &spec.sides[0];
+    let base = fit_joint(&plant, &spec, subject, &mean, knee, side).expect("fit");
+    let refit = |table: &AndersonTable, what: &str| {
+        let t0 = std::time::Instant::now();
+        let f = fit_joint_from(&plant, &spec, subject, table, knee, &base, opts).expect("refit");
+        eprintln!(
+            "refit {what}: {} iterations, {:.2} s",
+            f.iterations,
+            t0.elapsed().as_secs_f64()
+        );
+        f
+    };
+    let again = refit(&mean, "on the means");
+    assert!(again.objective <= base.objective * (1.0 + 1e-9));
+    for (a, b) in [
+        (again.extensor_values.f_max, base.extensor_values.f_max),
+        (again.flexor_values.f_max, base.flexor_values.f_max),
+        (
+            again.extensor_values.l_ce_opt,
+            base.extensor_values.l_ce_opt,
+        ),
+    ] {
+        // The knee's minimum is a flat valley (fit_joint_from's docs): 1 % along it.
+        assert!((a / b - 1.0).abs() < 1e-2, "refit moved {b} to {a}");
+    }
+    let sd = AndersonTable::sd().expect("sd");
+    let row = |t: &AndersonTable| {
+        t.row("knee", "extension", &spec.sex, &spec.age)
+            .expect("row")
+            .c1
+    };
+    let mut strong = mean.clone();
+    let c1 = row(&mean);
+    let c1_hi = c1 + row(&sd);
+    for r in &mut strong.rows {
+        if r.joint == "knee" && r.direction == "extension" && r.sex == spec.sex && r.age == spec.age
+        {
+            r.c1 = c1_hi;
+        }
+    }
+    let up = refit(&strong, "at c1 + 1 SD");
+    let ratio = up.extensor_values.f_max / base.extensor_values.f_max;
+    assert!(
+        (ratio / (c1_hi / c1) - 1.0).abs() < 0.05,
+        "F_max ratio {ratio} against the c1 ratio {}",
+        c1_hi / c1
+    );
+    assert!(up.extension.rms_rel < 0.10, "{:?}", up.extension);
+}

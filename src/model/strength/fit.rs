@@ -49,6 +49,18 @@ pub struct MtuValues {
 }
 
 impl MtuValues {
+    /// The values by their `[[mtu]]` field names, in the order the model file writes them.
+    #[must_use]
+    pub fn fields(&self) -> [(&'static str, f64); 5] {
+        [
+            ("f_max", self.f_max),
+            ("l_ce_opt", self.l_ce_opt),
+            ("l_see0", self.l_see0),
+            ("l_pee0", self.l_pee0),
+            ("f_pee", self.f_pee),
+        ]
+    }
+
     /// The runtime parameters with these values on the shared set.
     ///
     /// # Errors
@@ -358,6 +370,72 @@ pub fn fit_joint(
     let mut x0 = Vec::with_capacity(10);
     x0.extend(prob.start(&prob.ext_row, &prob.ext_active));
     x0.extend(prob.start(&prob.flex_row, &prob.flex_active));
+    // Starts: the data-derived one, and with both CEs shorter and longer by 1.5 (the width
+    // the curve asks for is the least certain part of the start).
+    let starts: Vec<Vec<f64>> = [1.0, 1.0 / 1.5, 1.5]
+        .iter()
+        .map(|&scale| {
+            let mut xs = x0.clone();
+            for o in [0, 5] {
+                let (lopt, lsee) = (xs[o + 1].exp(), xs[o + 2].exp());
+                let l_mtu = lopt + lsee;
+                let lopt2 = (lopt * scale).min(0.8 * l_mtu);
+                xs[o + 1] = lopt2.ln();
+                xs[o + 2] = (l_mtu - lopt2).max(0.01).ln();
+            }
+            xs
+        })
+        .collect();
+    fit_from_starts(&prob, spec, joint, side, &starts, LmOptions::default())
+}
+
+/// Fits one joint side as [`fit_joint`] does, from one start: the values of an earlier fit
+/// `from` of the same joint on its side (to other data, for example the mean table's), with solver
+/// settings `opts`. This is a continuation: for data close to `from`'s it lands in the minimum
+/// nearest to `from`'s, where [`fit_joint`]'s three data-derived starts search more widely at
+/// three times the cost (`synmove identify` refits every candidate's Anderson coefficients
+/// this way, from the fit to the means, with an iteration limit: the knee's and the hip's
+/// minima lie in valleys so flat that 2000 iterations from the minimum still creep along them,
+/// by 0.3 % in F_max, at no visible change of the objective).
+///
+/// # Errors
+/// A missing data row, DoF or MTU.
+pub fn fit_joint_from(
+    plant: &Plant,
+    spec: &StrengthSpec,
+    subject: Subject,
+    table: &AndersonTable,
+    joint: &StrengthJointSpec,
+    from: &JointFit,
+    opts: LmOptions,
+) -> Result<JointFit, String> {
+    let side = from.side.as_str();
+    let prob = JointProblem::new(plant, spec, subject, table, joint, side)?;
+    let x = |v: &MtuValues| {
+        [
+            v.f_max.ln(),
+            v.l_ce_opt.ln(),
+            v.l_see0.ln(),
+            v.l_pee0,
+            v.f_pee.ln(),
+        ]
+    };
+    let mut start = Vec::with_capacity(10);
+    start.extend(x(&from.extensor_values));
+    start.extend(x(&from.flexor_values));
+    fit_from_starts(&prob, spec, joint, side, &[start], opts)
+}
+
+/// The least-squares fit from each start, the best kept.
+fn fit_from_starts(
+    prob: &JointProblem<'_>,
+    spec: &StrengthSpec,
+    joint: &StrengthJointSpec,
+    side: &str,
+    starts: &[Vec<f64>],
+    opts: LmOptions,
+) -> Result<JointFit, String> {
+    let subject = prob.subject;
     let one = |lpee: [f64; 2]| {
         [
             (10f64.ln(), 2e4f64.ln()),
@@ -371,26 +449,9 @@ pub fn fit_joint(
     let lower: Vec<f64> = b.iter().chain(&b).map(|p| p.0).collect();
     let upper: Vec<f64> = b.iter().chain(&b).map(|p| p.1).collect();
     let m = prob.n_residuals();
-    // Starts: the data-derived one, and with both CEs shorter and longer by 1.5 (the width
-    // the curve asks for is the least certain part of the start).
     let mut best: Option<super::lm::LmResult> = None;
-    for scale in [1.0, 1.0 / 1.5, 1.5] {
-        let mut xs = x0.clone();
-        for o in [0, 5] {
-            let (lopt, lsee) = (xs[o + 1].exp(), xs[o + 2].exp());
-            let l_mtu = lopt + lsee;
-            let lopt2 = (lopt * scale).min(0.8 * l_mtu);
-            xs[o + 1] = lopt2.ln();
-            xs[o + 2] = (l_mtu - lopt2).max(0.01).ln();
-        }
-        let res = minimise(
-            |x, out| prob.residuals(x, out),
-            &xs,
-            &lower,
-            &upper,
-            m,
-            LmOptions::default(),
-        );
+    for xs in starts {
+        let res = minimise(|x, out| prob.residuals(x, out), xs, &lower, &upper, m, opts);
         if best.as_ref().is_none_or(|b| res.cost < b.cost) {
             best = Some(res);
         }
@@ -553,13 +614,7 @@ pub fn apply_fits(
                 } else {
                     format!("  # identified on side {} (symmetry)", fit.side)
                 };
-                for (key, v) in [
-                    ("f_max", values.f_max),
-                    ("l_ce_opt", values.l_ce_opt),
-                    ("l_see0", values.l_see0),
-                    ("l_pee0", values.l_pee0),
-                    ("f_pee", values.f_pee),
-                ] {
+                for (key, v) in values.fields() {
                     let mut value = toml_edit::Value::from(v);
                     value.decor_mut().set_suffix(comment.clone());
                     table[key] = toml_edit::Item::Value(value);

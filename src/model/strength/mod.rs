@@ -88,6 +88,30 @@ pub struct AndersonRow {
 }
 
 impl AndersonRow {
+    /// A coefficient by its column name (`c1` … `k2`).
+    #[must_use]
+    pub fn coefficient(&self, name: &str) -> Option<f64> {
+        let mut r = self.clone();
+        r.coefficient_mut(name).map(|c| *c)
+    }
+
+    /// A coefficient by its column name, to change it.
+    pub fn coefficient_mut(&mut self, name: &str) -> Option<&mut f64> {
+        Some(match name {
+            "c1" => &mut self.c1,
+            "c2" => &mut self.c2,
+            "c3" => &mut self.c3,
+            "c4" => &mut self.c4,
+            "c5" => &mut self.c5,
+            "c6" => &mut self.c6,
+            "b1" => &mut self.b1,
+            "k1" => &mut self.k1,
+            "b2" => &mut self.b2,
+            "k2" => &mut self.k2,
+            _ => return None,
+        })
+    }
+
     /// `joint,direction,sex,age`: how the row is named in provenance.
     #[must_use]
     pub fn key(&self) -> String {
