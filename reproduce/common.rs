@@ -22,11 +22,15 @@ pub struct Args {
     /// Simulated duration of every run in seconds (shorter runs for a quick look).
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
+    /// A model file that replaces every scenario's (for example `models/dhm-identified.toml`;
+    /// an identified model's figure, comparison and metrics say so).
+    #[arg(long, value_name = "FILE")]
+    pub model: Option<PathBuf>,
     /// An override `key=value` passed to every scenario (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
     /// Rewrite golden/figN.csv, golden/figN-metrics.json and golden/figN.svg (on purpose only;
-    /// not with --duration or --set).
+    /// not with --duration, --set or --model).
     #[arg(long)]
     pub bless: bool,
     /// No motion viewers (no `figN-SCENARIO-motion.html`).
@@ -38,8 +42,10 @@ pub struct Args {
 /// directories must be writable before anything runs.
 pub fn args() -> Result<Args> {
     let a = <Args as clap::Parser>::parse();
-    if a.bless && (a.duration.is_some() || !a.sets.is_empty()) {
-        anyhow::bail!("--bless pins the scenarios as they are: no --duration or --set with it");
+    if a.bless && (a.duration.is_some() || !a.sets.is_empty() || a.model.is_some()) {
+        anyhow::bail!(
+            "--bless pins the scenarios as they are: no --duration, --set or --model with it"
+        );
     }
     synmove::report::ensure_writable_dir(&a.out)
         .with_context(|| format!("cannot write into {}", a.out.display()))?;
@@ -79,6 +85,7 @@ pub fn main(fig: &str) -> Result<()> {
         &a.sets,
         a.duration,
         extra,
+        a.model.as_deref(),
         &mut |name, t| {
             let mut bar = bar.borrow_mut();
             if name != current || bar.is_none() {
@@ -128,7 +135,7 @@ fn write_viewer(path: &Path, r: &ScenarioRun) -> Result<()> {
     let plot: Vec<String> = DEFAULT_PLOT.iter().map(|s| (*s).to_string()).collect();
     let ending = match r.result.ending_error() {
         None => format!("completed, {:.2} s simulated", r.result.t_end),
-        Some(e) => e.to_string(),
+        Some(e) => synmove::sim::chain_message(&e),
     };
     let spec = ViewSpec {
         scenario: &r.scenario.name,

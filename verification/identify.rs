@@ -52,6 +52,80 @@ scale = 0.01
 run = false
 "#;
 
+/// The parameter of [`anderson`]: the knee extension's peak strength c1.
+const DATA_PARAM: &str = r#"[[param]]
+kind = "anderson"
+direction = "knee.extension"
+coefficient = "c1"
+why = "a test of the data parameters"
+
+"#;
+
+/// [`TINY`] with its parameter replaced by [`DATA_PARAM`].
+fn anderson() -> String {
+    let (start, end) = (
+        TINY.find("[[param]]").expect("TINY has a parameter"),
+        TINY.find("[training]").expect("TINY has a split"),
+    );
+    format!("{}{DATA_PARAM}{}", &TINY[..start], &TINY[end..])
+}
+
+/// A data parameter's bounds and prior are the data's (mean ± 1 SD; mean, SD), and a
+/// candidate's refit moves exactly the joint it belongs to: its MTUs on both sides, and
+/// nothing else; at the mean, the refit reproduces the built-in model's F_max (the fit to the
+/// means) within the refit's flat-valley creep of 1 %.
+#[test]
+fn a_data_parameter_is_bounded_by_the_data_and_refits_its_joint_on_both_sides() {
+    use synmove::model::strength::AndersonTable;
+    let cfg = config(&anderson()).unwrap();
+    let p = &cfg.params[0];
+    let row = |t: AndersonTable| t.row("knee", "extension", "male", "18-25").unwrap().c1;
+    let (mean, sd) = (
+        row(AndersonTable::mean().unwrap()),
+        row(AndersonTable::sd().unwrap()),
+    );
+    assert_eq!((p.mean, p.sd), (mean, sd));
+    assert_eq!((p.lower, p.upper), (mean - sd, mean + sd));
+    assert_eq!(p.name(), "anderson.knee.extension.c1");
+    assert!(p.keys.is_empty());
+    let ev = Evaluator::new(&cfg);
+    let model = ModelFile::default_dhm().unwrap();
+    let f_max = |name: &str| model.mtu.iter().find(|m| m.name == name).unwrap().f_max;
+    let at_mean = ev.sets(&[mean]).unwrap();
+    let at_high = ev.sets(&[mean + sd]).unwrap();
+    let value = |sets: &[String], key: &str| -> f64 {
+        sets.iter()
+            .find_map(|s| s.strip_prefix(&format!("{key}=")))
+            .unwrap_or_else(|| panic!("no {key} in {sets:?}"))
+            .parse()
+            .unwrap()
+    };
+    let touched: Vec<&str> = at_mean
+        .iter()
+        .filter_map(|s| s.split_once(']').map(|(k, _)| k))
+        .collect();
+    for side in ["l", "r"] {
+        for m in ["Kn_Ex", "Kn_Fx"] {
+            let name = format!("{m}_{side}");
+            let key = format!("mtu[{name}].f_max");
+            let v = value(&at_mean, &key);
+            assert!((v / f_max(&name) - 1.0).abs() < 1e-2, "{key}: {v}");
+            assert!(touched.contains(&format!("mtu[{name}").as_str()));
+        }
+        let key = format!("mtu[Kn_Ex_{side}].f_max");
+        let ratio = value(&at_high, &key) / value(&at_mean, &key);
+        assert!(
+            (ratio / ((mean + sd) / mean) - 1.0).abs() < 0.05,
+            "{key}: F_max ratio {ratio} against the c1 ratio {}",
+            (mean + sd) / mean
+        );
+    }
+    assert!(
+        touched.iter().all(|k| k.starts_with("mtu[Kn_")),
+        "only the knee's MTUs move: {touched:?}"
+    );
+}
+
 fn opts(threads: usize, resume: bool, now: Option<u64>) -> Options {
     Options {
         threads,
@@ -156,12 +230,39 @@ fn configs_that_break_the_rules_are_refused_with_their_line() {
             TINY.replace(r#"held_out = ["noise"]"#, r#"held_out = ["nosie"]"#),
             "not a built-in scenario",
         ),
+        // A data parameter names a leg direction, a coefficient fit-muscles reads, and takes
+        // its bounds and prior from the data, never from the config.
         (
-            TINY.replace(
-                r#"key = "controller.tip.g_hp""#,
-                "kind = \"anderson\"\ndirection = \"Kn_FE\"\ncoefficient = \"c1\"",
+            anderson().replace("knee.extension", "Kn_FE"),
+            "not a leg direction",
+        ),
+        (
+            anderson().replace(r#"coefficient = "c1""#, r#"coefficient = "c5""#),
+            "velocity dependence",
+        ),
+        (
+            anderson().replace(
+                r#"direction = "knee.extension"
+coefficient = "c1""#,
+                r#"direction = "knee.flexion"
+coefficient = "k1""#,
             ),
-            "not implemented yet",
+            "extension row only",
+        ),
+        (
+            anderson().replace(r#"coefficient = "c1""#, "coefficient = \"c1\"\nlower = 0.1"),
+            "from the data tables",
+        ),
+        (
+            anderson().replace(r#"coefficient = "c1""#, "coefficient = \"c1\"\nkey = \"x\""),
+            "sets no key",
+        ),
+        (
+            anderson().replace(
+                "[training]",
+                "[[param]]\nkind = \"anderson\"\ndirection = \"knee.extension\"\ncoefficient = \"c1\"\nwhy = \"twice, which is refused\"\n\n[training]",
+            ),
+            "declared twice",
         ),
         (
             TINY.replace("population = 4", "population = 1"),
@@ -334,8 +435,18 @@ fn the_command_line_refuses_a_bad_config_with_its_line_and_no_panic() {
 
 #[test]
 fn a_key_the_model_does_not_have_stops_the_run_before_its_first_generation() {
-    let cfg = config(&TINY.replace("controller.tip.g_hp", "controller.tip.g_hpp")).unwrap();
-    let out = tmp("badkey");
+    refused_before_the_first_generation(
+        &TINY.replace("controller.tip.g_hp", "controller.tip.g_hpp"),
+        "badkey",
+        "g_hpp",
+    );
+}
+
+/// Runs `text`'s config into a fresh directory `dir` and checks that it stops before its
+/// first generation with an error that names `want`.
+fn refused_before_the_first_generation(text: &str, dir: &str, want: &str) {
+    let cfg = config(text).unwrap();
+    let out = tmp(dir);
     let e = run(
         &cfg,
         &out,
@@ -344,7 +455,7 @@ fn a_key_the_model_does_not_have_stops_the_run_before_its_first_generation() {
         &mut |_| {},
     )
     .unwrap_err();
-    assert!(e.to_string().contains("g_hpp"), "{e}");
+    assert!(e.to_string().contains(want), "{e}");
     assert!(!out.join("checkpoint-0001.json").exists());
     let _ = std::fs::remove_dir_all(out);
 }
@@ -418,4 +529,118 @@ fn an_interrupted_identify_keeps_whole_generations_and_resumes_bit_for_bit() {
     // As JSON: a NaN metric (a 0.3 s run has no main frequency) is not equal to itself.
     assert_eq!(json(&resumed.checkpoint), json(&fresh.checkpoint));
     let _ = std::fs::remove_dir_all(dir);
+}
+
+/// `models/dhm-identified.toml` is the committed config's result: the committed checkpoint of
+/// the search's last generation was written under `scenarios/identify/paper.toml`'s text and
+/// seed, the model written from it is the file byte for byte, and its best candidate
+/// re-evaluates to the same objective bit for bit (a change of the simulation that moves it
+/// means the model must be identified again: `synmove identify scenarios/identify/paper.toml`,
+/// about 20 min, then copy its files into `models/`, docs/identify.md).
+#[test]
+fn the_shipped_identified_model_is_the_committed_configs_result() {
+    use synmove::study::identify::{Checkpoint, identified_model};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let read =
+        |p: &str| std::fs::read_to_string(root.join(p)).unwrap_or_else(|e| panic!("{p}: {e}"));
+    let text = read("scenarios/identify/paper.toml");
+    let cfg = Config::from_source(
+        &ModelSource::new("scenarios/identify/paper.toml", &text),
+        "paper",
+    )
+    .unwrap();
+    let cp: Checkpoint = serde_json::from_str(&read("models/dhm-identified.checkpoint.json"))
+        .expect("the checkpoint parses");
+    assert!(
+        cp.config_text == text,
+        "models/dhm-identified.checkpoint.json was written under another config text"
+    );
+    assert_eq!(cp.es.generation, cfg.max_generations);
+    assert!(cp.stopped.is_some());
+    let written = identified_model(&cfg, &cp).unwrap();
+    assert!(
+        written == read("models/dhm-identified.toml"),
+        "models/dhm-identified.toml is not what its checkpoint writes"
+    );
+    let model = ModelFile::load(&ModelSource::new("models/dhm-identified.toml", &written))
+        .expect("the identified model loads");
+    let id = model.identification.expect("it says it is identified");
+    assert_eq!(id.training, ["stance", "squat-slow"]);
+    assert_eq!(id.seed, cfg.seed);
+    let best = cp.best.expect("a best candidate");
+    let again = Evaluator::new(&cfg).evaluate(&best.params);
+    assert_eq!(
+        again.objective.to_bits(),
+        best.evaluation.objective.to_bits(),
+        "the best candidate's objective moved: {} then, {} now",
+        best.evaluation.objective,
+        again.objective
+    );
+}
+
+/// A figure made with an identified model says so in its SVG, its comparison, its metrics file
+/// and its provenance, naming the training scenarios; one made with the default model does not.
+#[test]
+fn a_figure_of_an_identified_model_says_so_in_every_file() {
+    use synmove::study::paper::{reproduce_recording, write_figure};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let model = root.join("models/dhm-identified.toml");
+    for (with, dir) in [
+        (Some(model.as_path()), tmp("fig-identified")),
+        (None, tmp("fig-default")),
+    ] {
+        let fig = reproduce_recording(
+            "fig5",
+            &[],
+            Some(0.2),
+            &[],
+            with,
+            &mut |_, _| {},
+            &mut |_| {},
+        )
+        .unwrap();
+        std::fs::create_dir_all(&dir).unwrap();
+        write_figure(&dir, &fig, None).unwrap();
+        let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
+        let (svg, md, metrics, prov) = (
+            read("fig5.svg"),
+            read("fig5-compare.md"),
+            read("fig5-metrics.json"),
+            read("fig5-provenance.json"),
+        );
+        let all = [&svg, &md, &metrics, &prov];
+        if with.is_some() {
+            for (name, text) in ["svg", "compare.md", "metrics.json", "provenance.json"]
+                .iter()
+                .zip(all)
+            {
+                assert!(text.contains("IDENTIFIED model"), "{name} does not say so");
+            }
+            assert!(svg.contains("trained on stance: here a fit, not a prediction"));
+            assert!(md.contains("trained on stance, squat-slow"));
+            // The metrics file still reads as metrics, its note skipped.
+            let m = synmove::sim::metrics::Metrics::from_json(&metrics).unwrap();
+            assert!(m.get("stood_s").is_some_and(f64::is_finite));
+            assert!(m.get("identification").is_none());
+        } else {
+            for text in all {
+                assert!(!text.contains("IDENTIFIED"));
+            }
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+/// A parameter that a scenario's own file sets would be overridden there when the scenario
+/// runs the written model: refused before the first generation, naming the scenario.
+#[test]
+fn a_key_a_scenario_file_sets_itself_is_refused() {
+    let text = TINY
+        .replace("controller.tip.g_hp", "controller.squat.t_start")
+        .replace("lower = -440.0", "lower = 9.0")
+        .replace("upper = -360.0", "upper = 11.0")
+        .replace("mean = -400.0", "mean = 10.0")
+        .replace("sd = 20.0", "sd = 0.5")
+        .replace(r#"held_out = ["noise"]"#, r#"held_out = ["squat-fast"]"#);
+    refused_before_the_first_generation(&text, "scenario-key", "squat-fast");
 }

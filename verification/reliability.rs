@@ -458,3 +458,40 @@ fn a_trace_beyond_the_machines_memory_is_refused_not_aborted() {
         "{e}"
     );
 }
+
+/// Failures are typed: a model without a controller is `SetupError::NoController` (no string to
+/// parse), and a failure inside the right-hand side names its time and stage, with the cause
+/// as its `source`, which `chain_message` joins into the one line a run's files keep.
+#[test]
+fn setup_and_runtime_failures_are_typed_with_their_causes() {
+    use std::error::Error as _;
+    use synmove::plant::SkeletonError;
+    use synmove::sim::{ClosedLoop, SetupError, SimError, Stage, chain_message};
+    let mut m = ModelFile::default_dhm().expect("default model");
+    m.controller = None;
+    let Err(e) = ClosedLoop::new(&m, None) else {
+        panic!("no controller, no closed loop");
+    };
+    assert!(
+        matches!(e, SimError::Setup(SetupError::NoController)),
+        "{e}"
+    );
+    assert!(
+        e.to_string().starts_with("setting up the simulation: "),
+        "{e}"
+    );
+    let e = SimError::Runtime {
+        t: 1.5,
+        stage: Stage::Dynamics,
+        source: SkeletonError::DuplicateName {
+            what: "body",
+            name: "x".into(),
+        },
+    };
+    assert_eq!(e.to_string(), "t = 1.5000 s: forward dynamics");
+    assert!(e.source().is_some());
+    assert_eq!(
+        chain_message(&e),
+        "t = 1.5000 s: forward dynamics: duplicate body name `x`"
+    );
+}

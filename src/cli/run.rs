@@ -188,7 +188,7 @@ pub fn cmd_run(args: &RunArgs) -> Result<()> {
         )
     })?;
     if let Some(e) = result.ending_error() {
-        bail!("{}: {e}", sc.name);
+        return Err(anyhow::Error::new(e).context(sc.name.clone()));
     }
     Ok(())
 }

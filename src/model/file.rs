@@ -54,6 +54,11 @@ pub struct ModelInfo {
 pub struct ModelFile {
     /// `[model]`.
     pub model: ModelInfo,
+    /// `[identification]`: in a model written by `synmove identify`, what it was identified
+    /// on. Every figure, comparison and metrics file made with such a model says so
+    /// ([`Identification::label`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub identification: Option<Identification>,
     /// `[world]`.
     pub world: WorldSection,
     /// `[\[body\]]`.
@@ -85,6 +90,62 @@ pub struct ModelFile {
     /// (`synmove model fit-muscles`, `synmove model strength`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub strength: Option<super::strength::StrengthSpec>,
+}
+
+/// The `[identification]` section: the provenance of a model whose values were identified by
+/// `synmove identify` on training scenarios (docs/identify.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Identification {
+    /// The identification config, as it was named on the command line.
+    pub config: String,
+    /// Its seed.
+    pub seed: u64,
+    /// The generations the search ran.
+    pub generations: u64,
+    /// Why it stopped.
+    pub stopped: String,
+    /// The best objective.
+    pub objective: f64,
+    /// The scenarios the objective ran: the model is fitted to these.
+    pub training: Vec<String>,
+    /// The scenarios it never saw.
+    #[serde(default)]
+    pub held_out: Vec<String>,
+}
+
+impl Identification {
+    /// One line for a figure's title or a file's head: `IDENTIFIED model (…; trained on …)`.
+    #[must_use]
+    pub fn label(&self) -> String {
+        format!(
+            "IDENTIFIED model (synmove identify {}, seed {}; trained on {}; held out: {})",
+            self.config,
+            self.seed,
+            self.training.join(", "),
+            if self.held_out.is_empty() {
+                "none".to_string()
+            } else {
+                self.held_out.join(", ")
+            }
+        )
+    }
+
+    /// The label without the scenario lists, for a figure's subtitle:
+    /// `IDENTIFIED model (synmove identify CONFIG, seed N)`.
+    #[must_use]
+    pub fn short_label(&self) -> String {
+        format!(
+            "IDENTIFIED model (synmove identify {}, seed {})",
+            self.config, self.seed
+        )
+    }
+
+    /// Whether a scenario was among the training scenarios (its claims are not a validation).
+    #[must_use]
+    pub fn trained_on(&self, scenario: &str) -> bool {
+        self.training.iter().any(|s| s == scenario)
+    }
 }
 
 impl ModelFile {

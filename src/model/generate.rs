@@ -606,6 +606,7 @@ pub fn generate(params: &ChainBodyParams, base: &ModelFile) -> Result<ModelFile,
                 counts.bi_articular
             ),
         },
+        identification: None,
         world: base.world.clone(),
         body: bodies,
         contact: contacts,

@@ -30,7 +30,7 @@ pub mod paths;
 pub mod skeleton;
 pub mod strength;
 
-pub use file::{DEFAULT_DHM, ModelFile};
+pub use file::{DEFAULT_DHM, Identification, ModelFile};
 
 use std::fmt;
 use std::path::Path;

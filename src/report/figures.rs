@@ -102,6 +102,20 @@ fn tick_decimals(lo: f64, hi: f64) -> usize {
 /// # Errors
 /// The plotting library's message.
 pub fn render(title: &str, panels: &[Panel], cols: usize) -> Result<String, String> {
+    render_with(title, None, panels, cols)
+}
+
+/// As [`render`], with an optional second line under the title (smaller, red): what a reader
+/// must know before reading the panels, such as that the model was identified on them.
+///
+/// # Errors
+/// As [`render`].
+pub fn render_with(
+    title: &str,
+    subtitle: Option<&str>,
+    panels: &[Panel],
+    cols: usize,
+) -> Result<String, String> {
     let cols = cols.max(1);
     let rows = panels.len().div_ceil(cols).max(1);
     let (w, h) = (480 * cols as u32, 60 + 300 * rows as u32);
@@ -116,6 +130,14 @@ pub fn render(title: &str, panels: &[Panel], cols: usize) -> Result<String, Stri
             ("sans-serif", 22).into_font(),
         ))
         .map_err(|e| e.to_string())?;
+        if let Some(sub) = subtitle {
+            head.draw(&Text::new(
+                sub.to_string(),
+                (20, 36),
+                ("sans-serif", 13).into_font().color(&RED),
+            ))
+            .map_err(|e| e.to_string())?;
+        }
         let cells = body.split_evenly((rows, cols));
         for (panel, area) in panels.iter().zip(cells.iter()) {
             draw_panel(area, panel)?;

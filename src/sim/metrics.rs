@@ -189,8 +189,34 @@ impl Metrics {
         String::from_utf8(out).expect("serde_json writes UTF-8")
     }
 
+    /// As [`to_json`](Self::to_json), with a first entry `key: "text"`: what a reader of the
+    /// file must know about the numbers (an identified model's label, under `identification`,
+    /// one of [`NOTE_KEYS`]). [`from_json`](Self::from_json) skips it.
+    #[must_use]
+    pub fn to_json_with_note(&self, key: &str, text: &str) -> String {
+        struct Noted<'a>(&'a Metrics, &'a str, &'a str);
+        impl serde::Serialize for Noted<'_> {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                use serde::ser::SerializeMap as _;
+                let mut map = s.serialize_map(Some(self.0.0.len() + 1))?;
+                map.serialize_entry(self.1, self.2)?;
+                for (k, v) in &self.0.0 {
+                    map.serialize_entry(k, v)?;
+                }
+                map.end()
+            }
+        }
+        let mut out = Vec::new();
+        let mut ser = serde_json::Serializer::with_formatter(&mut out, DecimalFloats::default());
+        serde::Serialize::serialize(&Noted(self, key, text), &mut ser)
+            .expect("a map of string keys, a string and numbers serialises into memory");
+        out.push(b'\n');
+        String::from_utf8(out).expect("serde_json writes UTF-8")
+    }
+
     /// Parses the form written by [`to_json`](Self::to_json) (`null` becomes NaN), keeping the
-    /// file's key order.
+    /// file's key order; a note ([`to_json_with_note`](Self::to_json_with_note), under one of
+    /// [`NOTE_KEYS`]) is skipped, other text refused.
     ///
     /// # Errors
     /// A message when the text is not a flat JSON object of numbers and nulls.
@@ -211,6 +237,10 @@ impl serde::Serialize for Metrics {
     }
 }
 
+/// The keys a metrics file may hold text under ([`Metrics::to_json_with_note`]): notes for its
+/// reader, skipped by [`Metrics::from_json`]; any other text is an error.
+pub const NOTE_KEYS: [&str; 1] = ["identification"];
+
 impl<'de> serde::Deserialize<'de> for Metrics {
     /// A flat map of numbers and nulls (NaN), in the document's order.
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
@@ -218,15 +248,30 @@ impl<'de> serde::Deserialize<'de> for Metrics {
         impl<'de> serde::de::Visitor<'de> for Visitor {
             type Value = Metrics;
             fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-                f.write_str("a flat JSON object of numbers and nulls")
+                f.write_str("a flat JSON object of numbers and nulls (and text notes)")
             }
             fn visit_map<A: serde::de::MapAccess<'de>>(
                 self,
                 mut a: A,
             ) -> Result<Metrics, A::Error> {
+                #[derive(serde::Deserialize)]
+                #[serde(untagged)]
+                enum Entry {
+                    Number(Option<f64>),
+                    Text(#[allow(dead_code)] String),
+                }
                 let mut m = Metrics::default();
-                while let Some((k, v)) = a.next_entry::<String, Option<f64>>()? {
-                    m.put(k, v.unwrap_or(f64::NAN));
+                while let Some((k, v)) = a.next_entry::<String, Entry>()? {
+                    match v {
+                        Entry::Number(v) => m.put(k, v.unwrap_or(f64::NAN)),
+                        Entry::Text(_) if NOTE_KEYS.contains(&k.as_str()) => {}
+                        Entry::Text(_) => {
+                            return Err(serde::de::Error::custom(format!(
+                                "`{k}` holds text: only {} may",
+                                NOTE_KEYS.join(", ")
+                            )));
+                        }
+                    }
                 }
                 Ok(m)
             }
@@ -355,6 +400,21 @@ mod tests {
         }
         s.push_str("}\n");
         s
+    }
+
+    #[test]
+    fn a_note_is_written_first_and_skipped_on_reading() {
+        let mut m = Metrics::default();
+        m.put("stood_s", 30.0);
+        m.put("x", f64::NAN);
+        let text = m.to_json_with_note("identification", "IDENTIFIED model (a \"test\")");
+        assert!(
+            text.starts_with("{\n  \"identification\": \"IDENTIFIED model (a \\\"test\\\")\",\n")
+        );
+        let back = Metrics::from_json(&text).unwrap();
+        assert_eq!(back.0.len(), 2);
+        assert_eq!(back.get("stood_s"), Some(30.0));
+        assert!(Metrics::from_json("{\"other\": \"x\"}").is_err());
     }
 
     #[test]

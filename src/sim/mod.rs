@@ -31,12 +31,183 @@ pub use summary::RunSummary;
 pub use system::{ClosedLoop, EventCounts, NoiseRedraw, NoiseSpec, PhaseTimes};
 pub use trace::Trace;
 
+/// A stage of the right-hand side ([`ClosedLoop`]'s pipeline), as an error names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    /// Forward kinematics of (q, q̇).
+    Kinematics,
+    /// The MTU paths at a delayed state y(t − δ).
+    DelayedPaths,
+    /// The forward dynamics (ABA): q̈.
+    Dynamics,
+}
+
+impl std::fmt::Display for Stage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Kinematics => "kinematics",
+            Self::DelayedPaths => "paths at the delayed state",
+            Self::Dynamics => "forward dynamics",
+        })
+    }
+}
+
+/// What can go wrong setting a closed loop or a study up, before anything is integrated.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum SetupError {
+    /// The model does not assemble into a plant.
+    #[error(transparent)]
+    Plant(std::sync::Arc<crate::plant::assembly::PlantError>),
+    /// A skeleton algorithm failed on the initial state.
+    #[error(transparent)]
+    Skeleton(#[from] crate::plant::SkeletonError),
+    /// The controller cannot be built from its spec.
+    #[error(transparent)]
+    Control(#[from] crate::control::ControlError),
+    /// The model has no `[controller]`.
+    #[error("the model has no [controller] section")]
+    NoController,
+    /// An MTU without an actuated DoF to control it by.
+    #[error("MTU {0} spans no actuated DoF")]
+    MtuWithoutDof(String),
+    /// An MTU spanning a DoF the muscles do not actuate.
+    #[error("MTU {mtu} spans {dof}, which is not muscle-actuated")]
+    MtuOnUnactuatedDof {
+        /// The MTU.
+        mtu: String,
+        /// The DoF.
+        dof: String,
+    },
+    /// A movement concept of the caller's (`ClosedLoop::with_concepts`) failed to build.
+    #[error("own concepts: {0}")]
+    OwnConcepts(crate::control::ControlError),
+    /// `ideal_torque_dofs` without ideal-torque actuation.
+    #[error("controller.ideal_torque_dofs needs controller.actuation = \"ideal-torques\"")]
+    IdealTorqueDofsWithoutIdealTorques,
+    /// An ideal-torque DoF that no torque concept owns.
+    #[error("controller.ideal_torque_dofs: `{dof}` is not a DoF a torque concept owns ({owned})")]
+    NotATorqueDof {
+        /// The DoF named.
+        dof: String,
+        /// The DoFs that could be named, comma-separated.
+        owned: String,
+    },
+    /// An MTU has no static equilibrium in the initial posture.
+    #[error("MTU {mtu}: {message}")]
+    Equilibrium {
+        /// The MTU.
+        mtu: String,
+        /// The muscle model's message.
+        message: String,
+    },
+    /// `fit_tendons = true` cannot place an MTU's CE at its optimum.
+    #[error(
+        "field `mtu[{index}].l_ce_opt` (MTU `{mtu}`): l_SEE0 by `fit_tendons = true`: {message}"
+    )]
+    Tendon {
+        /// The MTU's index in the file.
+        index: usize,
+        /// The MTU.
+        mtu: String,
+        /// The muscle model's message.
+        message: String,
+    },
+    /// A vector of the wrong length handed to a closed-loop query.
+    #[error("{what}: {got} entries, want {want}")]
+    Length {
+        /// Which vector.
+        what: &'static str,
+        /// Its length.
+        got: usize,
+        /// The length wanted.
+        want: usize,
+    },
+    /// A thread pool that cannot be started.
+    #[error("cannot start {threads} threads: {message}")]
+    Threads {
+        /// The threads asked for.
+        threads: usize,
+        /// rayon's message.
+        message: String,
+    },
+    /// Not one of the paper's figures.
+    #[error("no figure `{0}` (fig5 … fig8)")]
+    NoFigure(String),
+    /// A figure built from the wrong number of runs.
+    #[error("{fig} takes {want} runs, got {got}")]
+    FigureRuns {
+        /// The figure.
+        fig: String,
+        /// Its number of runs.
+        want: usize,
+        /// The runs given.
+        got: usize,
+    },
+    /// One of a figure's scenarios failed to set up.
+    #[error("scenario {name}: {error}")]
+    FigureScenario {
+        /// The scenario.
+        name: String,
+        /// Why (its message is part of this one's).
+        error: Box<SimError>,
+    },
+    /// The paper's claim bounds (`golden/paper.toml`) cannot be read.
+    #[error("{0}")]
+    Claims(String),
+    /// The strength data of an identification's candidate cannot be refitted (the fit's
+    /// message).
+    #[error("the strength data cannot be refitted: {0}")]
+    Refit(String),
+}
+
+impl From<SetupError> for SimError {
+    /// [`SimError::Setup`]: its message carries the setup error's (not a cause of it).
+    fn from(e: SetupError) -> Self {
+        Self::Setup(e)
+    }
+}
+
+/// An error's message followed by each cause in its `source` chain, joined by ": ": the one
+/// line a trace, a summary or a figure's ending keeps of it.
+#[must_use]
+pub fn chain_message(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut s = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        s.push_str(": ");
+        s.push_str(&c.to_string());
+        cause = c.source();
+    }
+    s
+}
+
+impl From<crate::plant::assembly::PlantError> for SetupError {
+    fn from(e: crate::plant::assembly::PlantError) -> Self {
+        Self::Plant(std::sync::Arc::new(e))
+    }
+}
+
 /// What can go wrong in a closed-loop simulation.
 #[derive(Debug, Clone, thiserror::Error)]
 pub enum SimError {
     /// The model, the scenario or the controller could not be set up.
     #[error("setting up the simulation: {0}")]
-    Setup(String),
+    Setup(SetupError),
+    /// A stage of the right-hand side failed at `t` (a failure of the MTUs or the controller
+    /// has its own variant, [`SimError::Mtu`], [`SimError::Control`]).
+    #[error("t = {t:.4} s: {stage}")]
+    Runtime {
+        /// The time of the evaluation (for a delayed signal, the delayed time).
+        t: f64,
+        /// The stage that failed.
+        stage: Stage,
+        /// What failed.
+        #[source]
+        source: crate::plant::SkeletonError,
+    },
+    /// A run panicked (caught by a study that runs many: a sweep, an identification).
+    #[error("internal error in the run: {0}")]
+    Panicked(String),
     /// A scenario file or an override is wrong.
     #[error("{0}")]
     Scenario(String),

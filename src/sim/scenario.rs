@@ -53,9 +53,9 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 use toml::{Table, Value};
 
-use super::SimError;
 use super::run::{Method, RunOptions, RunResult, run};
 use super::system::{ClosedLoop, NoiseRedraw, NoiseSpec};
+use super::{SetupError, SimError};
 use crate::model::{FieldPath, ModelFile, ModelSource, locate};
 
 /// The built-in scenarios: (name, TOML text).
@@ -534,7 +534,7 @@ impl Scenario {
             };
             serde_json::json!({ "amplitude": n.amplitude, "seed": n.seed, "redraw": redraw })
         });
-        serde_json::json!({
+        let mut v = serde_json::json!({
             "synmove_version": env!("CARGO_PKG_VERSION"),
             "scenario_overrides": self.scenario_overrides,
             "scenario": self.name,
@@ -556,7 +556,15 @@ impl Scenario {
             },
             "noise": noise,
             "pelvis_drop_m": self.run.pelvis_drop,
-        })
+        });
+        // Only an identified model's runs carry the key (`synmove identify`).
+        if let (Some(id), Some(map)) = (&self.model.identification, v.as_object_mut()) {
+            map.insert(
+                "identification".into(),
+                serde_json::json!({ "label": id.label(), "section": id }),
+            );
+        }
+        v
     }
 
     /// The command line that repeats a run of this scenario on the model `synmove run` writes
@@ -610,8 +618,7 @@ impl Scenario {
 /// # Errors
 /// A [`SimError::Setup`] when the plant cannot be built or an MTU path is too short.
 pub fn fit_tendons(model: &mut ModelFile) -> Result<(), SimError> {
-    let plant = crate::plant::assembly::Plant::from_model(model)
-        .map_err(|e| SimError::Setup(e.to_string()))?;
+    let plant = crate::plant::assembly::Plant::from_model(model).map_err(SetupError::from)?;
     let u_ref = model.controller.as_ref().map_or(0.1, |c| c.zeta_u);
     // MTUs identified from strength data keep their own l_SEE0.
     let fit = plant
@@ -619,12 +626,14 @@ pub fn fit_tendons(model: &mut ModelFile) -> Result<(), SimError> {
         .map_err(|e| match e {
             // The rule failed on one MTU: name the field that sets the CE length it asks for.
             crate::plant::assembly::PlantError::Mtu { mtu, source } => {
-                let i = model.mtu.iter().position(|m| m.name == mtu).unwrap_or(0);
-                SimError::Setup(format!(
-                    "field `mtu[{i}].l_ce_opt` (MTU `{mtu}`): l_SEE0 by `fit_tendons = true`: {source}"
-                ))
+                let index = model.mtu.iter().position(|m| m.name == mtu).unwrap_or(0);
+                SetupError::Tendon {
+                    index,
+                    mtu,
+                    message: source.to_string(),
+                }
             }
-            other => SimError::Setup(other.to_string()),
+            other => SetupError::from(other),
         })?;
     for (m, l) in model.mtu.iter_mut().zip(fit) {
         if let Some(l) = l {

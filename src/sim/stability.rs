@@ -47,9 +47,9 @@ pub enum StabilityError {
         /// The state component whose perturbation gave it.
         column: usize,
     },
-    /// The system could not be set up for the linearisation.
-    #[error("{0}")]
-    Setup(String),
+    /// The system could not be set up for the linearisation, or failed at the state itself.
+    #[error(transparent)]
+    Sim(#[from] super::SimError),
 }
 
 /// ∂f/∂y at `(t, y)` by central differences with steps `rel_step·(1 + |y_i|)`: truncation
@@ -137,8 +137,7 @@ pub fn linearise_closed_loop(
 ) -> Result<(DMatrix<f64>, Vec<Branch>), StabilityError> {
     let mut f = vec![0.0; y.len()];
     // Free branches first: the ones the state itself is on.
-    sys.force_branches(None)
-        .map_err(|e| StabilityError::Setup(e.to_string()))?;
+    sys.force_branches(None)?;
     sys.rhs(t, y, &mut f, history);
     let n = sys.branches().len();
     let held = match hold {
@@ -146,17 +145,15 @@ pub fn linearise_closed_loop(
         BranchHold::Concentric => vec![Branch::Concentric; n],
         BranchHold::Eccentric => vec![Branch::Eccentric; n],
     };
-    sys.force_branches(Some(held.clone()))
-        .map_err(|e| StabilityError::Setup(e.to_string()))?;
+    sys.force_branches(Some(held.clone()))?;
     let j = linearise(sys, t, y, history, rel_step);
-    sys.force_branches(None)
-        .map_err(|e| StabilityError::Setup(e.to_string()))?;
+    sys.force_branches(None)?;
     let j = j?;
     sys.rhs(t, y, &mut f, history);
     // A perturbed evaluation that failed has already made the Jacobian non-finite; a fault
     // now is the state's own.
     if let Some(e) = sys.take_fault() {
-        return Err(StabilityError::Setup(e.to_string()));
+        return Err(e.into());
     }
     Ok((j, held))
 }

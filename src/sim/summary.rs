@@ -130,7 +130,7 @@ impl RunSummary {
     pub fn new(scenario: &Scenario, r: &RunResult) -> Self {
         let (end, reason) = match (&r.error, &r.fall) {
             (Some(e @ SimError::Interrupted { .. }), _) => (Ending::Interrupted, e.to_string()),
-            (Some(e), _) => (Ending::Failed, e.to_string()),
+            (Some(e), _) => (Ending::Failed, super::chain_message(e)),
             (None, Some(f)) => (
                 Ending::Fell,
                 format!("fell at t = {:.2} s: {}", f.t, f.what),

@@ -29,8 +29,8 @@ use std::time::Instant;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::SimError;
 use super::layout::SimLayout;
+use super::{SetupError, SimError, Stage};
 use crate::control::concepts::MovementConcept;
 use crate::control::{ControlError, ControlInputs, ControlLayout, Controller, JointStiffness};
 use crate::model::ModelFile;
@@ -294,11 +294,8 @@ impl ClosedLoop {
     where
         F: FnOnce(&ControlLayout) -> Result<Vec<Box<dyn MovementConcept>>, ControlError>,
     {
-        let plant = Plant::from_model(model).map_err(|e| SimError::Setup(e.to_string()))?;
-        let spec = model
-            .controller
-            .as_ref()
-            .ok_or_else(|| SimError::Setup("the model has no [controller] section".into()))?;
+        let plant = Plant::from_model(model).map_err(SetupError::from)?;
+        let spec = model.controller.as_ref().ok_or(SetupError::NoController)?;
         let skel = &plant.skeleton;
         let nq = skel.nv();
         let actuated: Vec<usize> = skel.actuated_dofs().to_vec();
@@ -315,7 +312,7 @@ impl ClosedLoop {
         for (k, name) in mtu_names.iter().enumerate() {
             let p = primary[k]
                 .and_then(theta_of)
-                .ok_or_else(|| SimError::Setup(format!("MTU {name} spans no actuated DoF")))?;
+                .ok_or_else(|| SetupError::MtuWithoutDof(name.clone()))?;
             mtu_dof.push(p);
             let s = plant
                 .routing
@@ -323,10 +320,10 @@ impl ClosedLoop {
                 .iter()
                 .map(|&qi| {
                     theta_of(qi).ok_or_else(|| {
-                        SimError::Setup(format!(
-                            "MTU {name} spans {}, which is not muscle-actuated",
-                            dof_names[qi]
-                        ))
+                        SimError::from(SetupError::MtuOnUnactuatedDof {
+                            mtu: name.clone(),
+                            dof: dof_names[qi].clone(),
+                        })
                     })
                 })
                 .collect::<Result<Vec<_>, _>>()?;
@@ -347,7 +344,7 @@ impl ClosedLoop {
         let d_sde = vec![plant.muscles.set.d_sde; mtu_names.len()];
         let cfg = spec
             .resolve(&clayout, &l_ce_opt, &d_sde)
-            .map_err(|e| SimError::Setup(e.to_string()))?;
+            .map_err(SetupError::from)?;
 
         // Initial posture, base placed on the ground.
         let mut data = plant.data();
@@ -387,9 +384,8 @@ impl ClosedLoop {
                 ankles.map(|_| x_com0),
                 ankles.map(|_| &mut com_offset as &mut crate::model::controller::ComOffsetFn<'_>),
             )
-            .map_err(|e| SimError::Setup(e.to_string()))?;
-        concepts
-            .extend(extra(&clayout).map_err(|e| SimError::Setup(format!("own concepts: {e}")))?);
+            .map_err(SetupError::from)?;
+        concepts.extend(extra(&clayout).map_err(SetupError::OwnConcepts)?);
         let full_stiffness = cfg.joint_stiffness == JointStiffness::Full;
         let delays_zero = cfg.delays.all_zero();
         let mut distinct: Vec<f64> = Vec::new();
@@ -398,15 +394,11 @@ impl ClosedLoop {
                 distinct.push(d);
             }
         }
-        let controller = Controller::new(&cfg, &clayout, concepts)
-            .map_err(|e| SimError::Setup(e.to_string()))?;
+        let controller = Controller::new(&cfg, &clayout, concepts).map_err(SetupError::from)?;
         let ideal_torques = match (spec.actuation, &spec.ideal_torque_dofs) {
             (ActuationSpec::Muscles, None) => Vec::new(),
             (ActuationSpec::Muscles, Some(_)) => {
-                return Err(SimError::Setup(
-                    "controller.ideal_torque_dofs needs controller.actuation = \"ideal-torques\""
-                        .into(),
-                ));
+                return Err(SetupError::IdealTorqueDofsWithoutIdealTorques.into());
             }
             (ActuationSpec::IdealTorques, None) => controller.torque_dofs().to_vec(),
             (ActuationSpec::IdealTorques, Some(names)) => {
@@ -422,11 +414,10 @@ impl ClosedLoop {
                                 .iter()
                                 .map(|&d| theta_names[d].as_str())
                                 .collect();
-                            SimError::Setup(format!(
-                                "controller.ideal_torque_dofs: `{n}` is not a DoF a torque \
-                                 concept owns ({})",
-                                owned.join(", ")
-                            ))
+                            SimError::from(SetupError::NotATorqueDof {
+                                dof: n.clone(),
+                                owned: owned.join(", "),
+                            })
                         })?;
                     if !dofs.contains(&d) {
                         dofs.push(d);
@@ -437,12 +428,11 @@ impl ClosedLoop {
         };
 
         let zeros = vec![0.0; nq];
-        forward_kinematics_velocity(skel, &mut data.skel, &q, &zeros)
-            .map_err(|e| SimError::Setup(e.to_string()))?;
+        forward_kinematics_velocity(skel, &mut data.skel, &q, &zeros).map_err(SetupError::from)?;
         let contacts = plant.initial_contact_states(&data);
         plant
             .update_paths(&mut data, &q, false)
-            .map_err(|e| SimError::Setup(e.to_string()))?;
+            .map_err(SetupError::from)?;
         let m = mtu_names.len();
         let mut l_ce = vec![0.0; m];
         let mut gamma = vec![0.0; m];
@@ -452,7 +442,10 @@ impl ClosedLoop {
             l_ce[k] = plant.muscles.mtus[k]
                 .params
                 .static_equilibrium(&plant.muscles.activation, data.routing.l_mtu[k], g)
-                .map_err(|e| SimError::Setup(format!("MTU {}: {e}", mtu_names[k])))?;
+                .map_err(|e| SetupError::Equilibrium {
+                    mtu: mtu_names[k].clone(),
+                    message: e.to_string(),
+                })?;
         }
 
         let n_ctrl = controller.state_layout().len();
@@ -545,7 +538,7 @@ impl ClosedLoop {
         );
         sys.controller
             .initial_states(&inputs, &mut xc)
-            .map_err(|e| SimError::Setup(e.to_string()))?;
+            .map_err(SetupError::from)?;
         x0[ctrl].copy_from_slice(&xc);
         Ok((sys, x0))
     }
@@ -683,13 +676,12 @@ impl ClosedLoop {
     pub fn torque_reach(&self, y: &[f64], out: &mut [(f64, f64)]) -> Result<(), SimError> {
         let l = &self.layout;
         if y.len() != l.len() || out.len() != self.actuated.len() {
-            return Err(SimError::Setup(format!(
-                "torque reach: state of {} (want {}), {} DoFs (want {})",
-                y.len(),
-                l.len(),
-                out.len(),
-                self.actuated.len()
-            )));
+            let (what, got, want) = if y.len() == l.len() {
+                ("torque reach: DoFs", out.len(), self.actuated.len())
+            } else {
+                ("torque reach: state", y.len(), l.len())
+            };
+            return Err(SetupError::Length { what, got, want }.into());
         }
         out.fill((0.0, 0.0));
         let act = &self.plant.muscles.activation;
@@ -763,11 +755,12 @@ impl ClosedLoop {
         if let Some(b) = &branches
             && b.len() != self.ws.branch.len()
         {
-            return Err(SimError::Setup(format!(
-                "{} forced branches for {} MTUs",
-                b.len(),
-                self.ws.branch.len()
-            )));
+            return Err(SetupError::Length {
+                what: "forced branches, one per MTU",
+                got: b.len(),
+                want: self.ws.branch.len(),
+            }
+            .into());
         }
         self.forced_branches = branches;
         Ok(())
@@ -807,7 +800,11 @@ impl ClosedLoop {
         // ABA), then l_MTU, R (, ∂R/∂θ); l̇_MTU = R q̇.
         let (q, qd) = (&y[self.layout.q.clone()], &y[self.layout.qd.clone()]);
         self.kinematics(q, qd, false)
-            .map_err(|e| SimError::Setup(e.to_string()))?;
+            .map_err(|source| SimError::Runtime {
+                t,
+                stage: Stage::Kinematics,
+                source,
+            })?;
         let l = &self.layout;
         let (l_ce, gamma) = (&y[l.l_ce.clone()], &y[l.gamma.clone()]);
         let plant = &self.plant;
@@ -892,7 +889,11 @@ impl ClosedLoop {
                     let (qq, qqd) = (&dw.y[l.q.clone()], &dw.y[l.qd.clone()]);
                     plant
                         .update_paths(&mut dw.data, qq, false)
-                        .map_err(|e| SimError::Setup(e.to_string()))?;
+                        .map_err(|source| SimError::Runtime {
+                            t: t - d,
+                            stage: Stage::DelayedPaths,
+                            source,
+                        })?;
                     plant
                         .routing
                         .rates_from_moment_arms(qqd, &mut dw.data.routing);
@@ -988,7 +989,7 @@ impl ClosedLoop {
         self.plant_forces(t, y, history)?;
         // Controller: sensed signals => u, ż (14).
         self.run_controller(t, y)?;
-        self.plant_rates(y, dydt, true)
+        self.plant_rates(t, y, dydt, true)
     }
 
     /// [`Self::evaluate`] with each stage's wall time added to `times`: the same calls in the
@@ -1010,7 +1011,7 @@ impl ClosedLoop {
         let t2 = Instant::now();
         times.controller_s += (t2 - t1).as_secs_f64();
         r?;
-        let r = self.plant_rates(y, dydt, true);
+        let r = self.plant_rates(t, y, dydt, true);
         let t3 = Instant::now();
         times.plant_rates_s += (t3 - t2).as_secs_f64();
         times.rhs_s += (t3 - t0).as_secs_f64();
@@ -1067,6 +1068,7 @@ impl ClosedLoop {
     /// [`observe`](Self::observe), whose signals need no q̈).
     fn plant_rates(
         &mut self,
+        t: f64,
         y: &[f64],
         dydt: &mut [f64],
         accelerations: bool,
@@ -1094,8 +1096,13 @@ impl ClosedLoop {
         dydt[l.q.clone()].copy_from_slice(qd);
         if accelerations {
             // Eq. (1): q̈ by the articulated body algorithm, on the kinematics of `sense`.
-            let ddq = aba_at(&plant.skeleton, &mut self.data.skel, qd, &ws.tau_q, None)
-                .map_err(|e| SimError::Setup(e.to_string()))?;
+            let ddq = aba_at(&plant.skeleton, &mut self.data.skel, qd, &ws.tau_q, None).map_err(
+                |source| SimError::Runtime {
+                    t,
+                    stage: Stage::Dynamics,
+                    source,
+                },
+            )?;
             dydt[l.qd.clone()].copy_from_slice(ddq.as_slice());
         }
         dydt[l.ctrl.clone()].copy_from_slice(&ws.ctrl_dot);
@@ -1119,7 +1126,7 @@ impl ClosedLoop {
         history: &History,
     ) -> Result<(), SimError> {
         self.plant_forces(t, y, history)?;
-        self.plant_rates(y, dydt, true)
+        self.plant_rates(t, y, dydt, true)
     }
 
     /// Evaluates the right-hand side at `(t, y)` outside the integrator (for recorders and
@@ -1136,7 +1143,7 @@ impl ClosedLoop {
         let r = self
             .plant_forces(t, y, history)
             .and_then(|()| self.run_controller(t, y))
-            .and_then(|()| self.plant_rates(y, &mut dydt, false));
+            .and_then(|()| self.plant_rates(t, y, &mut dydt, false));
         self.scratch = dydt;
         r
     }
@@ -1310,7 +1317,7 @@ fn place_on_ground(plant: &Plant, data: &mut Data, q: &mut [f64]) -> Result<(), 
     let Some(base) = skel.free_base() else {
         return Ok(());
     };
-    let setup = |e: crate::plant::SkeletonError| SimError::Setup(e.to_string());
+    let setup = |e: crate::plant::SkeletonError| SimError::from(SetupError::from(e));
     if let Ok(foot) = skel.body_by_name(FOOT_REFERENCE) {
         let zero = vec![0.0; skel.nv()];
         crate::plant::kinematics::forward_kinematics(skel, data, &zero).map_err(setup)?;

@@ -10,7 +10,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::control::concepts::SquatPlan;
-use crate::report::figures::{Panel, Series, render};
+use crate::model::Identification;
+use crate::report::figures::{Panel, Series, render_with};
 use crate::report::write_atomic;
 use crate::sim::metrics::{
     Metrics, correlation, main_frequency, max_abs, mean, peak_to_peak, rms, rms_difference, sway,
@@ -18,7 +19,7 @@ use crate::sim::metrics::{
 };
 use crate::sim::run::RunResult;
 use crate::sim::trace::{Column, Trace};
-use crate::sim::{Scenario, SimError};
+use crate::sim::{Scenario, SetupError, SimError};
 
 /// The paper's numbers and claims (`golden/paper.toml`).
 pub const PAPER_TOML: &str = include_str!("../../golden/paper.toml");
@@ -61,13 +62,14 @@ pub fn run_scenario(
     duration: Option<f64>,
     progress: &mut dyn FnMut(f64),
 ) -> Result<ScenarioRun, SimError> {
-    run_scenario_recording(name, sets, duration, &[], progress)
+    run_scenario_recording(name, sets, duration, &[], None, progress)
 }
 
 /// [`run_scenario`] recording `extra` channel patterns on top of the figures' (for the motion
 /// viewer, [`crate::report::view::VIEW_RECORD`]). Recording more reads more of each output
 /// sample and changes no number of the run; the returned scenario keeps the figures' record,
-/// so its provenance and the figure are those of [`run_scenario`].
+/// so its provenance and the figure are those of [`run_scenario`]. `model` replaces the
+/// scenario's model file (`reproduce-figN --model`).
 ///
 /// # Errors
 /// As [`run_scenario`].
@@ -76,9 +78,10 @@ pub fn run_scenario_recording(
     sets: &[String],
     duration: Option<f64>,
     extra: &[&str],
+    model: Option<&Path>,
     progress: &mut dyn FnMut(f64),
 ) -> Result<ScenarioRun, SimError> {
-    let mut scenario = Scenario::load(name, sets, None)?;
+    let mut scenario = Scenario::load(name, sets, model)?;
     if let Some(d) = duration {
         scenario.run.duration = d;
     }
@@ -111,6 +114,38 @@ pub struct Figure {
     pub endings: Vec<String>,
     /// Each run's settings ([`Scenario::provenance`]), written as `figN-provenance.json`.
     pub provenance: Vec<serde_json::Value>,
+    /// The identification of the runs' model when it was identified (`synmove identify`):
+    /// the figure's subtitle, the head of its comparison and a key of its metrics file say so.
+    pub identification: Option<Identification>,
+}
+
+/// The identification of the first run's model that has one.
+fn identification(runs: &[&ScenarioRun]) -> Option<Identification> {
+    runs.iter()
+        .find_map(|r| r.scenario.model.identification.clone())
+}
+
+/// A figure's subtitle: the identification label, with the figure's training runs named.
+fn subtitle(runs: &[&ScenarioRun]) -> Option<String> {
+    let id = identification(runs)?;
+    let trained: Vec<&str> = runs
+        .iter()
+        .map(|r| r.scenario.name.as_str())
+        .filter(|n| id.trained_on(n))
+        .collect();
+    Some(if trained.is_empty() {
+        format!(
+            "{}, trained on {}: no run of this figure was",
+            id.short_label(),
+            id.training.join(", ")
+        )
+    } else {
+        format!(
+            "{}, trained on {}: here a fit, not a prediction",
+            id.short_label(),
+            trained.join(", ")
+        )
+    })
 }
 
 fn col(r: &ScenarioRun, name: &str) -> Vec<f64> {
@@ -140,7 +175,7 @@ pub(crate) fn stood(r: &ScenarioRun) -> f64 {
 pub fn ending(r: &ScenarioRun) -> String {
     let name = &r.scenario.name;
     if let Some(e) = r.result.ending_error() {
-        format!("{name}: ended early — {e}")
+        format!("{name}: ended early — {}", crate::sim::chain_message(&e))
     } else {
         format!(
             "{name}: stood {:.1} s, {} f-evaluations per simulated second",
@@ -368,7 +403,8 @@ pub fn fig5(stance: &ScenarioRun) -> Figure {
     );
     Figure {
         name: "fig5".into(),
-        svg: render(&title, &panels, 2).unwrap_or_default(),
+        svg: render_with(&title, subtitle(&[r]).as_deref(), &panels, 2).unwrap_or_default(),
+        identification: identification(&[r]),
         data: trace,
         metrics: m,
         endings: vec![ending(r)],
@@ -473,7 +509,9 @@ pub fn fig6(noise: &ScenarioRun, stance: &ScenarioRun) -> Figure {
     let title = format!("Fig. 6 — stance with stimulation noise ({})", ending(noise));
     Figure {
         name: "fig6".into(),
-        svg: render(&title, &panels, 3).unwrap_or_default(),
+        svg: render_with(&title, subtitle(&[noise, stance]).as_deref(), &panels, 3)
+            .unwrap_or_default(),
+        identification: identification(&[noise, stance]),
         data: trace,
         metrics: m,
         endings: vec![ending(noise), ending(stance)],
@@ -567,12 +605,14 @@ pub fn fig7(runs: &[&ScenarioRun; 3]) -> Figure {
     let endings: Vec<String> = runs.iter().map(|r| ending(r)).collect();
     Figure {
         name: "fig7".into(),
-        svg: render(
+        svg: render_with(
             "Fig. 7 — joint co-contraction ζ^θ = −0.05 / 0 / 0.2",
+            subtitle(runs).as_deref(),
             &panels,
             3,
         )
         .unwrap_or_default(),
+        identification: identification(runs),
         data: trace,
         metrics: m,
         endings,
@@ -736,7 +776,14 @@ pub fn fig8(slow: &ScenarioRun, fast: &ScenarioRun, dofs: &[String], mtus: &[Str
     let endings = vec![ending(slow), ending(fast)];
     Figure {
         name: "fig8".into(),
-        svg: render("Fig. 8 — slow and fast squat", &panels, 2).unwrap_or_default(),
+        svg: render_with(
+            "Fig. 8 — slow and fast squat",
+            subtitle(&[slow, fast]).as_deref(),
+            &panels,
+            2,
+        )
+        .unwrap_or_default(),
+        identification: identification(&[slow, fast]),
         data: trace,
         metrics: m,
         endings,
@@ -783,13 +830,15 @@ pub fn figure_sets(fig: &str, scenario: &str, sets: &[String]) -> Vec<String> {
 /// Fig. 8 the error of building its controller (the axes of J^λθ).
 pub fn build_figure(fig: &str, runs: &[ScenarioRun]) -> Result<Figure, SimError> {
     let want = figure_scenarios(fig)
-        .ok_or_else(|| SimError::Setup(format!("no figure `{fig}` (fig5 … fig8)")))?
+        .ok_or_else(|| SetupError::NoFigure(fig.to_string()))?
         .len();
     if runs.len() != want {
-        return Err(SimError::Setup(format!(
-            "{fig} takes {want} runs, got {}",
-            runs.len()
-        )));
+        return Err(SetupError::FigureRuns {
+            fig: fig.to_string(),
+            want,
+            got: runs.len(),
+        }
+        .into());
     }
     Ok(match fig {
         "fig5" => fig5(&runs[0]),
@@ -816,12 +865,14 @@ pub fn reproduce(
     progress: &mut dyn FnMut(&str, f64),
     finished: &mut dyn FnMut(&ScenarioRun),
 ) -> Result<Figure, SimError> {
-    reproduce_recording(fig, sets, duration, &[], progress, finished)
+    reproduce_recording(fig, sets, duration, &[], None, progress, finished)
 }
 
 /// [`reproduce`] with `extra` channel patterns recorded on top of the figures' in every run
 /// ([`run_scenario_recording`]): the same figure, and runs whose traces also hold those
-/// channels (the figure binaries record the viewer's, [`crate::report::view::VIEW_RECORD`]).
+/// channels (the figure binaries record the viewer's, [`crate::report::view::VIEW_RECORD`]);
+/// `model` replaces every scenario's model file (an identified model labels the figure,
+/// [`Figure::identification`]).
 ///
 /// # Errors
 /// As [`reproduce`].
@@ -830,11 +881,11 @@ pub fn reproduce_recording(
     sets: &[String],
     duration: Option<f64>,
     extra: &[&str],
+    model: Option<&Path>,
     progress: &mut dyn FnMut(&str, f64),
     finished: &mut dyn FnMut(&ScenarioRun),
 ) -> Result<Figure, SimError> {
-    let names = figure_scenarios(fig)
-        .ok_or_else(|| SimError::Setup(format!("no figure `{fig}` (fig5 … fig8)")))?;
+    let names = figure_scenarios(fig).ok_or_else(|| SetupError::NoFigure(fig.to_string()))?;
     let mut runs = Vec::with_capacity(names.len());
     for name in names {
         let r = run_scenario_recording(
@@ -842,9 +893,13 @@ pub fn reproduce_recording(
             &figure_sets(fig, name, sets),
             duration,
             extra,
+            model,
             &mut |t| progress(name, t),
         )
-        .map_err(|e| SimError::Setup(format!("scenario {name}: {e}")))?;
+        .map_err(|e| SetupError::FigureScenario {
+            name: (*name).to_string(),
+            error: Box::new(e),
+        })?;
         finished(&r);
         runs.push(r);
     }
@@ -872,6 +927,15 @@ pub fn compare(fig: &Figure, golden: Option<&Metrics>) -> String {
         "# {} — synmove against the paper and the golden values\n\n",
         fig.name
     );
+    if let Some(id) = &fig.identification {
+        let _ = writeln!(
+            s,
+            "**{}.** Its values were fitted on the training scenarios; this figure's claims on \
+             them are fits, not predictions, and only those on the held-out scenarios are a \
+             validation. The golden column is the data-identified default model's.\n",
+            id.label()
+        );
+    }
     for e in &fig.endings {
         let _ = writeln!(s, "- {e}");
     }
@@ -910,9 +974,13 @@ pub fn write_figure(dir: &Path, fig: &Figure, golden: Option<&Metrics>) -> std::
         &dir.join(format!("{}.csv", fig.name)),
         fig.data.to_csv().as_bytes(),
     )?;
+    let metrics = match &fig.identification {
+        None => fig.metrics.to_json(),
+        Some(id) => fig.metrics.to_json_with_note("identification", &id.label()),
+    };
     write_atomic(
         &dir.join(format!("{}-metrics.json", fig.name)),
-        fig.metrics.to_json().as_bytes(),
+        metrics.as_bytes(),
     )?;
     write_atomic(&dir.join(format!("{}-compare.md", fig.name)), md.as_bytes())?;
     let provenance =
@@ -945,9 +1013,13 @@ pub fn bless(dir: &Path, fig: &Figure) -> std::io::Result<()> {
         &dir.join(format!("{}.csv", fig.name)),
         fig.data.to_csv().as_bytes(),
     )?;
+    let metrics = match &fig.identification {
+        None => fig.metrics.to_json(),
+        Some(id) => fig.metrics.to_json_with_note("identification", &id.label()),
+    };
     write_atomic(
         &dir.join(format!("{}-metrics.json", fig.name)),
-        fig.metrics.to_json().as_bytes(),
+        metrics.as_bytes(),
     )?;
     write_atomic(&dir.join(format!("{}.svg", fig.name)), fig.svg.as_bytes())
 }

@@ -64,11 +64,11 @@ use toml::{Table, Value};
 use super::claims::{Claim, Limits, claims, claims_of};
 use super::paper::{FIGURE_SCENARIOS, figure_scenarios, reproduce};
 use crate::model::{FieldPath, ModelError, ModelSource, Validator};
-use crate::sim::SimError;
 use crate::sim::interrupt;
 use crate::sim::metrics::Metrics;
 use crate::sim::scenario::{BUILT_IN, Scenario, check_key};
 use crate::sim::summary::{Ending, RunSummary, SUMMARY_RECORD};
+use crate::sim::{SetupError, SimError};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -476,16 +476,18 @@ impl Grid {
     /// Reproduces figure `fig` at point `run` ([`reproduce`]) and evaluates the claims on it.
     fn figure_point(&self, fig: &str, run: usize) -> FigureOutcome {
         let start = std::time::Instant::now();
-        let built = Limits::paper().map_err(SimError::Setup).and_then(|lim| {
-            let f = reproduce(
-                fig,
-                &self.sets_of(run),
-                self.duration,
-                &mut |_, _| {},
-                &mut |_| {},
-            )?;
-            Ok((claims(&f, &lim), f.endings))
-        });
+        let built = Limits::paper()
+            .map_err(|m| SimError::from(SetupError::Claims(m)))
+            .and_then(|lim| {
+                let f = reproduce(
+                    fig,
+                    &self.sets_of(run),
+                    self.duration,
+                    &mut |_, _| {},
+                    &mut |_| {},
+                )?;
+                Ok((claims(&f, &lim), f.endings))
+            });
         let wall_s = start.elapsed().as_secs_f64();
         match built {
             Ok((claims, endings)) => FigureOutcome {
@@ -534,7 +536,10 @@ impl Grid {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads.max(1))
             .build()
-            .map_err(|e| SimError::Setup(format!("cannot start {threads} threads: {e}")))?;
+            .map_err(|e| SetupError::Threads {
+                threads,
+                message: e.to_string(),
+            })?;
         let rows: Vec<Option<SweepRow>> = pool.install(|| {
             runs.par_iter()
                 .map(|&run| {
@@ -567,7 +572,7 @@ impl Grid {
                     .map(ToString::to_string)
                     .or_else(|| p.downcast_ref::<String>().cloned())
                     .unwrap_or_default();
-                let err = SimError::Setup(format!("internal error: {what}"));
+                let err = SimError::Panicked(what);
                 let outcome = if self.figure.is_some() {
                     Outcome::Figure(FigureOutcome {
                         claims: Vec::new(),

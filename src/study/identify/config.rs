@@ -42,6 +42,8 @@ struct Head {
     tol_x: Option<f64>,
     #[serde(default)]
     duration: Option<f64>,
+    #[serde(default)]
+    refit_max_iter: Option<usize>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -138,14 +140,194 @@ pub struct Parameter {
     pub sd: f64,
     /// Why the bounds and the prior are what they are.
     pub why: String,
+    /// A parameter of kind "anderson": the data coefficient it is (its `keys` are empty; its
+    /// MTU values come from refitting the joint, [`super::Evaluator::sets`]).
+    pub anderson: Option<AndersonCoefficient>,
 }
 
 impl Parameter {
-    /// The parameter's name: its keys joined by ` & `.
+    /// The parameter's name: its keys joined by ` & `, or `anderson.<joint>.<direction>.<c>`.
     #[must_use]
     pub fn name(&self) -> String {
-        self.keys.join(" & ")
+        match &self.anderson {
+            Some(a) => a.name(),
+            None => self.keys.join(" & "),
+        }
     }
+}
+
+/// One coefficient of one row of Anderson et al. (2007), Table 3 (`data/`), as a parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AndersonCoefficient {
+    /// hip, knee or ankle.
+    pub joint: String,
+    /// extension or flexion.
+    pub direction: String,
+    /// The row's sex (the built-in model's `[strength]` subject).
+    pub sex: String,
+    /// The row's age group.
+    pub age: String,
+    /// c1, c2, c3 (active), b1, k1, b2, k2 (passive, extension rows only).
+    pub coefficient: String,
+}
+
+impl AndersonCoefficient {
+    /// `anderson.<joint>.<direction>.<coefficient>`.
+    #[must_use]
+    pub fn name(&self) -> String {
+        format!(
+            "anderson.{}.{}.{}",
+            self.joint, self.direction, self.coefficient
+        )
+    }
+}
+
+/// The coefficients a parameter of kind "anderson" may move: those `fit-muscles` reads.
+pub const ANDERSON_COEFFICIENTS: [&str; 7] = ["c1", "c2", "c3", "b1", "k1", "b2", "k2"];
+
+/// The built-in model's strength subject (sex, age), whose rows the data parameters move.
+fn strength_subject() -> Result<(String, String), String> {
+    let file = crate::model::ModelFile::load(&crate::model::ModelFile::default_source())
+        .map_err(|e| e.to_string())?;
+    let s = file
+        .strength
+        .as_ref()
+        .ok_or("the built-in model has no [strength] section")?;
+    Ok((s.sex.clone(), s.age.clone()))
+}
+
+/// A parameter of kind "anderson" (docs/identify.md): its bounds are the data's mean ± 1 SD
+/// and its prior the data's mean and SD, read from the embedded tables, never written in the
+/// config.
+fn anderson_param(
+    p: &ParamSection,
+    at: &FieldPath,
+    params: &[Parameter],
+    v: &mut Validator,
+) -> Option<Parameter> {
+    use crate::model::strength::AndersonTable;
+    for (field, present) in [
+        ("key", p.key.is_some()),
+        ("keys", p.keys.is_some()),
+        ("lower", p.lower.is_some()),
+        ("upper", p.upper.is_some()),
+        ("mean", p.mean.is_some()),
+        ("sd", p.sd.is_some()),
+    ] {
+        v.check(!present, at.key(field), || {
+            if field.starts_with("key") {
+                format!(
+                    "a parameter of kind \"anderson\" sets no key: fit-muscles turns its value \
+                     into the joint's MTU parameters (remove `{field}`)"
+                )
+            } else {
+                format!(
+                    "a parameter of kind \"anderson\" takes its bounds (mean ± 1 SD) and its \
+                     prior (mean, SD) from the data tables (remove `{field}`)"
+                )
+            }
+        });
+    }
+    let why = p.why.clone().unwrap_or_default();
+    v.check(why.trim().len() >= 10, at.key("why"), || {
+        "justify why this coefficient is identified (`why = \"…\"`)".into()
+    });
+    let Some(dir) = p.direction.as_deref() else {
+        v.error(
+            at.key("direction"),
+            "missing field `direction` (`<joint>.<direction>`, e.g. \"knee.extension\")",
+        );
+        return None;
+    };
+    let Some((joint, direction)) = dir.split_once('.').filter(|(j, d)| {
+        ["hip", "knee", "ankle"].contains(j) && ["extension", "flexion"].contains(d)
+    }) else {
+        v.error(
+            at.key("direction"),
+            format!(
+                "`{dir}` is not a leg direction: hip, knee or ankle, then extension or flexion \
+                 (e.g. \"knee.extension\")"
+            ),
+        );
+        return None;
+    };
+    let Some(c) = p.coefficient.as_deref() else {
+        v.error(at.key("coefficient"), "missing field `coefficient`");
+        return None;
+    };
+    if !ANDERSON_COEFFICIENTS.contains(&c) {
+        v.error(
+            at.key("coefficient"),
+            format!(
+                "`{c}` is not a coefficient fit-muscles reads ({}; c4–c6 describe the \
+                 velocity dependence, which it does not use)",
+                ANDERSON_COEFFICIENTS.join(", ")
+            ),
+        );
+        return None;
+    }
+    if direction == "flexion" && c.starts_with(['b', 'k']) {
+        v.error(
+            at.key("coefficient"),
+            format!(
+                "the passive torque is fitted to the extension row only (the flexion row \
+                 describes the same torque): use direction = \"{joint}.extension\" for `{c}`"
+            ),
+        );
+        return None;
+    }
+    let (sex, age) = match strength_subject() {
+        Ok(s) => s,
+        Err(m) => {
+            v.error(at.key("direction"), m);
+            return None;
+        }
+    };
+    let coef = AndersonCoefficient {
+        joint: joint.to_string(),
+        direction: direction.to_string(),
+        sex,
+        age,
+        coefficient: c.to_string(),
+    };
+    if params.iter().any(|q| q.anderson.as_ref() == Some(&coef)) {
+        v.error(
+            at.key("coefficient"),
+            format!("`{}` is declared twice", coef.name()),
+        );
+        return None;
+    }
+    let value = |t: Result<AndersonTable, crate::model::strength::DataError>| {
+        let t = t.map_err(|e| e.to_string())?;
+        let r = t
+            .row(joint, direction, &coef.sex, &coef.age)
+            .map_err(|e| e.to_string())?;
+        r.coefficient(c)
+            .ok_or_else(|| format!("no coefficient `{c}`"))
+    };
+    let (mean, sd) = match (value(AndersonTable::mean()), value(AndersonTable::sd())) {
+        (Ok(m), Ok(s)) => (m, s),
+        (Err(e), _) | (_, Err(e)) => {
+            v.error(at.key("direction"), e);
+            return None;
+        }
+    };
+    if sd.is_nan() || sd <= 0.0 {
+        v.error(
+            at.key("coefficient"),
+            format!("`{}` has no spread in the data (SD {sd})", coef.name()),
+        );
+        return None;
+    }
+    Some(Parameter {
+        keys: Vec::new(),
+        lower: mean - sd,
+        upper: mean + sd,
+        mean,
+        sd,
+        why,
+        anderson: Some(coef),
+    })
 }
 
 /// One weighted term of the objective: weight × ((metric − target)/scale)².
@@ -185,6 +367,9 @@ pub struct Config {
     pub tol_x: Option<f64>,
     /// A duration that replaces every training scenario's \[s\].
     pub duration: Option<f64>,
+    /// The iteration limit of each candidate's refit of the strength data (Anderson
+    /// parameters; `fit_joint_from`).
+    pub refit_max_iter: usize,
     /// Fixed overrides of every run (`key=value`).
     pub sets: Vec<String>,
     /// The parameters.
@@ -324,6 +509,10 @@ impl Config {
         if let Some(d) = file.identify.duration {
             v.positive(d, head.key("duration"), "the duration");
         }
+        let refit_max_iter = file.identify.refit_max_iter.unwrap_or(300);
+        v.check(refit_max_iter >= 1, head.key("refit_max_iter"), || {
+            "at least one iteration".into()
+        });
         for (k, _) in &file.set {
             if let Err(m) = check_key(k) {
                 v.error(root.key("set").key(k), m);
@@ -336,19 +525,9 @@ impl Config {
             match p.kind.as_deref().unwrap_or("set") {
                 "set" => {}
                 "anderson" => {
-                    v.error(
-                        at.key("kind"),
-                        format!(
-                            "parameters of kind \"anderson\" (the Anderson et al. 2007 \
-                             coefficients of a leg direction{}, within ±1 SD of \
-                             data/anderson2007_table3_sd.csv, through fit-muscles) are not \
-                             implemented yet (docs/identify.md)",
-                            p.direction
-                                .as_deref()
-                                .map(|d| format!(" `{d}`"))
-                                .unwrap_or_default()
-                        ),
-                    );
+                    if let Some(q) = anderson_param(p, &at, &params, &mut v) {
+                        params.push(q);
+                    }
                     continue;
                 }
                 other => {
@@ -432,6 +611,7 @@ impl Config {
                 mean,
                 sd,
                 why,
+                anderson: None,
             });
         }
         v.check(!file.param.is_empty(), root.key("param"), || {
@@ -549,6 +729,7 @@ impl Config {
             tol_fun: file.identify.tol_fun,
             tol_x: file.identify.tol_x,
             duration: file.identify.duration,
+            refit_max_iter,
             sets: file
                 .set
                 .iter()

@@ -27,6 +27,10 @@
 //! The metrics are the figures' (`study::paper`): `fig5.*` from the stance run, `fig8.*_slow`
 //! from the slow squat; the targets default to the paper's values (`golden/paper.toml`).
 //!
+//! **Data parameters** (kind "anderson") move a coefficient of the strength data within ± 1 SD;
+//! each candidate's data are refitted into its joint's MTU values ([`Evaluator::strength_fits`],
+//! from the fit to the means), which become the candidate's overrides.
+//!
 //! **Determinism.** The candidates of a generation depend on the seed and the generation
 //! alone ([`cmaes`]); each is evaluated independently (rayon), the results collected in
 //! candidate order, so the run is identical for any thread count. A checkpoint
@@ -39,20 +43,25 @@ pub mod json;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-pub use config::{Config, Parameter, Term};
+pub use config::{AndersonCoefficient, Config, Parameter, Term};
 
 use self::cmaes::{Cmaes, ranking};
 use self::config::{claim_figure, claim_prefix, training_figure};
 use crate::model::ModelFile;
+use crate::model::strength::fit::{JointFit, fit_joint, fit_joint_from};
+use crate::model::strength::lm::LmOptions;
+use crate::model::strength::{AndersonTable, StrengthJointSpec};
+use crate::plant::assembly::Plant;
 use crate::report::figures::{Panel, Series, render};
 use crate::report::write_atomic;
-use crate::sim::SimError;
 use crate::sim::interrupt;
 use crate::sim::scenario::{apply_model_overrides, is_scenario_key, split_set};
+use crate::sim::{SetupError, SimError};
 use crate::study::claims::{Claim, Limits, claims};
 use crate::study::paper::{
     ScenarioRun, controller_names, fig5, fig8, reproduce, run_scenario, stood,
@@ -75,6 +84,10 @@ pub enum IdentifyError {
     /// A checkpoint that cannot be resumed.
     #[error("{0}")]
     Checkpoint(String),
+    /// A config whose parameters cannot be identified as declared (found before the first
+    /// generation).
+    #[error("{0}")]
+    Setup(String),
     /// The model or a scenario cannot be set up at all.
     #[error(transparent)]
     Sim(#[from] SimError),
@@ -85,6 +98,18 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> IdentifyError + '_ {
         path: path.to_path_buf(),
         source,
     }
+}
+
+/// A bound or prior for reading: the shortest form, or six decimals where that is long
+/// (a data mean ± SD such as 0.21000000000000002).
+fn short(x: f64) -> String {
+    let s = x.to_string();
+    if s.len() <= 12 {
+        return s;
+    }
+    let t = format!("{x:.6}");
+    let t = t.trim_end_matches('0').trim_end_matches('.');
+    t.to_string()
 }
 
 /// The periodic mirror onto [0, 1].
@@ -138,25 +163,173 @@ pub struct Evaluation {
 }
 
 /// The objective of a config: runs the training scenarios, and only them.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct Evaluator<'a> {
     cfg: &'a Config,
+    /// The fits to the data means of the joints the Anderson parameters touch, made once on
+    /// the model with the fixed overrides and the other parameters at their means: every
+    /// candidate's refit starts there ([`fit_joint_from`]).
+    nominal: OnceLock<Result<Vec<JointFit>, String>>,
 }
 
 impl<'a> Evaluator<'a> {
     /// The evaluator of `cfg`.
     #[must_use]
     pub fn new(cfg: &'a Config) -> Self {
-        Self { cfg }
+        Self {
+            cfg,
+            nominal: OnceLock::new(),
+        }
     }
 
     /// The overrides of every run at parameter values `p`: the config's fixed ones, then the
-    /// parameters'.
-    #[must_use]
-    pub fn sets(&self, p: &[f64]) -> Vec<String> {
+    /// parameters' keys, then (with Anderson parameters) the refitted joints' MTU values on
+    /// every side ([`strength_fits`](Self::strength_fits)).
+    ///
+    /// # Errors
+    /// A refit that cannot be set up (the model, its `[strength]` section, a data row).
+    pub fn sets(&self, p: &[f64]) -> Result<Vec<String>, String> {
+        let mut s = self.key_sets(p);
+        let fits = self.strength_fits(p)?;
+        if !fits.is_empty() {
+            let sides = self.strength_sides()?;
+            s.extend(fit_sets(&fits, &sides));
+        }
+        Ok(s)
+    }
+
+    fn key_sets(&self, p: &[f64]) -> Vec<String> {
         let mut s = self.cfg.sets.clone();
         s.extend(param_sets(&self.cfg.params, p));
         s
+    }
+
+    fn strength_sides(&self) -> Result<Vec<String>, String> {
+        let model = self.model(&self.key_sets(&self.means()))?;
+        Ok(model
+            .strength
+            .as_ref()
+            .map(|s| s.sides.clone())
+            .unwrap_or_default())
+    }
+
+    fn means(&self) -> Vec<f64> {
+        self.cfg.params.iter().map(|q| q.mean).collect()
+    }
+
+    fn model(&self, sets: &[String]) -> Result<ModelFile, String> {
+        let model_sets: Vec<(String, toml::Value)> = sets
+            .iter()
+            .map(|s| split_set(s))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| e.to_string())?
+            .into_iter()
+            .filter(|(k, _)| !is_scenario_key(k))
+            .collect();
+        apply_model_overrides(&ModelFile::default_source(), &model_sets).map_err(|e| e.to_string())
+    }
+
+    /// The joints whose data rows the Anderson parameters move, refitted to the data with the
+    /// candidate's coefficients (`fit-muscles`' least squares, from the fit to the means), in
+    /// the order of the model's `[strength]` section; empty without Anderson parameters.
+    ///
+    /// # Errors
+    /// As [`sets`](Self::sets).
+    pub fn strength_fits(&self, p: &[f64]) -> Result<Vec<JointFit>, String> {
+        let coefs: Vec<(&AndersonCoefficient, f64)> = self
+            .cfg
+            .params
+            .iter()
+            .zip(p)
+            .filter_map(|(q, &v)| q.anderson.as_ref().map(|a| (a, v)))
+            .collect();
+        if coefs.is_empty() {
+            return Ok(Vec::new());
+        }
+        let model = self.model(&self.key_sets(p))?;
+        let spec = model
+            .strength
+            .as_ref()
+            .ok_or("the model has no [strength] section to refit")?;
+        let touched: Vec<&StrengthJointSpec> = spec
+            .joint
+            .iter()
+            .filter(|j| coefs.iter().any(|(a, _)| a.joint == j.joint))
+            .collect();
+        for (a, _) in &coefs {
+            if !touched.iter().any(|j| j.joint == a.joint) {
+                return Err(format!(
+                    "`{}`: the model's [strength] section has no joint `{}`",
+                    a.name(),
+                    a.joint
+                ));
+            }
+            if (a.sex.as_str(), a.age.as_str()) != (spec.sex.as_str(), spec.age.as_str()) {
+                return Err(format!(
+                    "`{}` moves the row {},{} but the model's [strength] subject is {},{}",
+                    a.name(),
+                    a.sex,
+                    a.age,
+                    spec.sex,
+                    spec.age
+                ));
+            }
+        }
+        let subject = spec.subject(&model)?;
+        let side = spec.sides.first().ok_or("strength.sides is empty")?;
+        let plant = Plant::from_model(&model).map_err(|e| e.to_string())?;
+        let mean = AndersonTable::mean().map_err(|e| e.to_string())?;
+        let nominal = self
+            .nominal
+            .get_or_init(|| {
+                let base_sets = self.key_sets(&self.means());
+                nominal_fits(&base_sets, &touched, side, || {
+                    let base = self.model(&base_sets)?;
+                    let bspec = base.strength.as_ref().ok_or("no [strength] section")?;
+                    let bplant = Plant::from_model(&base).map_err(|e| e.to_string())?;
+                    let bsubject = bspec.subject(&base)?;
+                    touched
+                        .iter()
+                        .map(|j| fit_joint(&bplant, bspec, bsubject, &mean, j, side))
+                        .collect()
+                })
+            })
+            .clone()?;
+        let mut table = mean.clone();
+        for (a, v) in &coefs {
+            let row = table
+                .rows
+                .iter_mut()
+                .find(|r| {
+                    r.joint == a.joint
+                        && r.direction == a.direction
+                        && r.sex == a.sex
+                        && r.age == a.age
+                })
+                .ok_or_else(|| format!("`{}`: no such data row", a.name()))?;
+            *row.coefficient_mut(&a.coefficient)
+                .ok_or_else(|| format!("`{}`: no such coefficient", a.name()))? = *v;
+        }
+        table.origin = format!(
+            "{} with {}",
+            mean.origin,
+            coefs
+                .iter()
+                .map(|(a, v)| format!("{} = {}", a.name(), toml::Value::Float(*v)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        touched
+            .iter()
+            .zip(nominal.iter())
+            .map(|(j, from)| {
+                let opts = LmOptions {
+                    max_iter: self.cfg.refit_max_iter,
+                    ..LmOptions::default()
+                };
+                fit_joint_from(&plant, spec, subject, &table, j, from, opts)
+            })
+            .collect()
     }
 
     /// J at parameter values `p` (never fails: a run that cannot start stood 0 s and gives no
@@ -164,11 +337,26 @@ impl<'a> Evaluator<'a> {
     #[must_use]
     pub fn evaluate(&self, p: &[f64]) -> Evaluation {
         let cfg = self.cfg;
-        let sets = self.sets(p);
         let mut terms = Vec::new();
         let mut metrics: Vec<(String, f64)> = Vec::new();
         let mut ran = Vec::new();
-        for name in &cfg.training {
+        // A candidate whose data cannot be refitted runs nothing: every term is missing.
+        let prepared = self.strength_fits(p).and_then(|f| {
+            let sides = if f.is_empty() {
+                Vec::new()
+            } else {
+                self.strength_sides()?
+            };
+            let mut s = self.key_sets(p);
+            s.extend(fit_sets(&f, &sides));
+            Ok((s, f))
+        });
+        let runnable = prepared.is_ok();
+        let (sets, fits) = prepared.unwrap_or_default();
+        for f in &fits {
+            metrics.extend(fit_metrics(f));
+        }
+        for name in cfg.training.iter().filter(|_| runnable) {
             // The split is enforced by the config; this keeps it true for any `Config` value.
             if cfg.held_out.contains(name) {
                 continue;
@@ -177,7 +365,7 @@ impl<'a> Evaluator<'a> {
             let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                 run_scenario(name, &sets, cfg.duration, &mut |_| {})
             }))
-            .unwrap_or_else(|_| Err(SimError::Setup("internal error in the run".into())));
+            .unwrap_or_else(|_| Err(SimError::Panicked("a training run".into())));
             let duration = match &run {
                 Ok(r) => r.scenario.run.duration,
                 Err(_) => cfg.duration.unwrap_or(0.0),
@@ -220,6 +408,141 @@ impl<'a> Evaluator<'a> {
             ran,
         }
     }
+}
+
+/// The fits to the data means, made once per process for each base model and set of joints
+/// (the search, its setup check, the validation and the written model share them).
+fn nominal_fits(
+    base_sets: &[String],
+    joints: &[&StrengthJointSpec],
+    side: &str,
+    fit: impl FnOnce() -> Result<Vec<JointFit>, String>,
+) -> Result<Vec<JointFit>, String> {
+    type Cache = std::sync::Mutex<Vec<(String, Result<Vec<JointFit>, String>)>>;
+    static CACHE: OnceLock<Cache> = OnceLock::new();
+    let key = format!(
+        "{}|{}|{side}",
+        base_sets.join("\n"),
+        joints
+            .iter()
+            .map(|j| j.joint.as_str())
+            .collect::<Vec<_>>()
+            .join(",")
+    );
+    let cache = CACHE.get_or_init(Cache::default);
+    if let Ok(c) = cache.lock()
+        && let Some((_, r)) = c.iter().find(|(k, _)| *k == key)
+    {
+        return r.clone();
+    }
+    let r = fit();
+    if let Ok(mut c) = cache.lock() {
+        c.push((key, r.clone()));
+    }
+    r
+}
+
+/// The `key=value` overrides that put refitted joints' MTU values into a model, on every
+/// side of the `[strength]` section (the first side's fit, by symmetry, as `fit-muscles`).
+#[must_use]
+pub fn fit_sets(fits: &[JointFit], sides: &[String]) -> Vec<String> {
+    let mut out = Vec::new();
+    for f in fits {
+        for (name, v) in [
+            (&f.extensor, f.extensor_values),
+            (&f.flexor, f.flexor_values),
+        ] {
+            let base = name.strip_suffix(&format!("_{}", f.side)).unwrap_or(name);
+            for side in sides {
+                for (k, x) in v.fields() {
+                    out.push(format!("mtu[{base}_{side}].{k}={}", toml::Value::Float(x)));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Where refitted MTU values come from: the mean table with the candidate's coefficients.
+#[must_use]
+pub fn anderson_origin(cfg: &Config, p: &[f64]) -> String {
+    let moved: Vec<String> = cfg
+        .params
+        .iter()
+        .zip(p)
+        .filter_map(|(q, &v)| {
+            q.anderson
+                .as_ref()
+                .map(|a| format!("{} = {}", a.name(), toml::Value::Float(v)))
+        })
+        .collect();
+    format!(
+        "{} with {} (synmove identify {})",
+        crate::model::strength::ANDERSON_MEAN_ORIGIN,
+        moved.join(", "),
+        cfg.origin
+    )
+}
+
+/// The `identified` provenance of refitted MTUs (as `fit-muscles --write` writes it), as
+/// overrides.
+fn fit_provenance_sets(fits: &[JointFit], sides: &[String], origin: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    for f in fits {
+        for (name, score) in [(&f.extensor, f.extension), (&f.flexor, f.flexion)] {
+            let base = name.strip_suffix(&format!("_{}", f.side)).unwrap_or(name);
+            for side in sides {
+                let k = format!("mtu[{base}_{side}].identified");
+                out.push(format!(
+                    "{k}.data={}",
+                    toml::Value::String(origin.to_string())
+                ));
+                out.push(format!(
+                    "{k}.rows=[{}]",
+                    f.rows
+                        .iter()
+                        .map(|r| toml::Value::String(r.clone()).to_string())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ));
+                out.push(format!("{k}.objective={}", toml::Value::Float(f.objective)));
+                out.push(format!("{k}.rms_rel={}", toml::Value::Float(score.rms_rel)));
+                out.push(format!(
+                    "{k}.passive_err_rel={}",
+                    toml::Value::Float(f.passive_err_rel)
+                ));
+                out.push(format!(
+                    "{k}.peak_angle_deg=[{}, {}]",
+                    toml::Value::Float(score.peak_angle_deg_model),
+                    toml::Value::Float(score.peak_angle_deg_data)
+                ));
+            }
+        }
+    }
+    out
+}
+
+/// A refit's residual scores, as metrics `strength.<joint>.…` (reported, not in the
+/// objective unless a term names them).
+fn fit_metrics(f: &JointFit) -> Vec<(String, f64)> {
+    let j = &f.joint;
+    vec![
+        (format!("strength.{j}.objective"), f.objective),
+        (
+            format!("strength.{j}.rms_rel_extension"),
+            f.extension.rms_rel,
+        ),
+        (format!("strength.{j}.rms_rel_flexion"), f.flexion.rms_rel),
+        (
+            format!("strength.{j}.peak_err_deg_extension"),
+            f.extension.peak_angle_deg_model - f.extension.peak_angle_deg_data,
+        ),
+        (
+            format!("strength.{j}.peak_err_deg_flexion"),
+            f.flexion.peak_angle_deg_model - f.flexion.peak_angle_deg_data,
+        ),
+        (format!("strength.{j}.passive_err_rel"), f.passive_err_rel),
+    ]
 }
 
 /// The figure metrics a training run gives alone, as `figN.<key>`.
@@ -411,7 +734,11 @@ pub fn run(
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads.max(1))
         .build()
-        .map_err(|e| SimError::Setup(format!("cannot start {} threads: {e}", opts.threads)))?;
+        .map_err(|e| SetupError::Threads {
+            threads: opts.threads,
+            message: e.to_string(),
+        })
+        .map_err(SimError::from)?;
     let ev = Evaluator::new(cfg);
     let mut done_now = 0;
     while cp.stopped.is_none() {
@@ -481,11 +808,39 @@ pub fn run(
 /// have, or a value it refuses, stops the run before its first generation instead of costing
 /// every candidate its `stand_weight · duration`.
 fn check_setup(cfg: &Config) -> Result<(), IdentifyError> {
+    // A key a scenario file sets itself would override the identified model's value when that
+    // scenario runs the written model (`--model identified.toml`): the search would have seen
+    // one value, the figures another.
+    for name in cfg.training.iter().chain(&cfg.held_out) {
+        let Some((_, text)) = crate::sim::scenario::BUILT_IN
+            .iter()
+            .find(|(n, _)| n == name)
+        else {
+            continue;
+        };
+        let own: Vec<String> = toml::from_str::<toml::Table>(text)
+            .ok()
+            .and_then(|t| t.get("set").and_then(toml::Value::as_table).cloned())
+            .map(|t| t.keys().cloned().collect())
+            .unwrap_or_default();
+        for p in &cfg.params {
+            if let Some(k) = p.keys.iter().find(|k| own.contains(k)) {
+                return Err(IdentifyError::Setup(format!(
+                    "parameter `{k}` is set by scenario `{name}`'s own file: a model identified \
+                     with it would not carry its value into that scenario"
+                )));
+            }
+        }
+    }
     let means: Vec<f64> = cfg.params.iter().map(|p| p.mean).collect();
-    let sets = Evaluator::new(cfg).sets(&means);
+    let sets = Evaluator::new(cfg).sets(&means).map_err(|e| {
+        IdentifyError::Setup(format!(
+            "the data parameters cannot be refitted at the prior means: {e}"
+        ))
+    })?;
     for name in &cfg.training {
         crate::sim::Scenario::load(name, &sets, None).map_err(|e| {
-            SimError::Setup(format!(
+            IdentifyError::Setup(format!(
                 "training scenario `{name}` does not load with the config's overrides at the \
                  prior means: {e}"
             ))
@@ -539,7 +894,20 @@ pub fn identified_model(cfg: &Config, cp: &Checkpoint) -> Result<String, Identif
         .best
         .as_ref()
         .ok_or_else(|| IdentifyError::Checkpoint("no generation has run".into()))?;
-    let sets = Evaluator::new(cfg).sets(&best.params);
+    let ev = Evaluator::new(cfg);
+    let mut sets = ev
+        .sets(&best.params)
+        .map_err(|e| IdentifyError::Setup(format!("the best candidate cannot be refitted: {e}")))?;
+    let fits = ev
+        .strength_fits(&best.params)
+        .map_err(|e| IdentifyError::Setup(format!("the best candidate cannot be refitted: {e}")))?;
+    if !fits.is_empty() {
+        sets.extend(fit_provenance_sets(
+            &fits,
+            &ev.strength_sides().map_err(IdentifyError::Setup)?,
+            &anderson_origin(cfg, &best.params),
+        ));
+    }
     let model_sets: Vec<(String, toml::Value)> = sets
         .iter()
         .map(|s| split_set(s))
@@ -547,9 +915,28 @@ pub fn identified_model(cfg: &Config, cp: &Checkpoint) -> Result<String, Identif
         .into_iter()
         .filter(|(k, _)| !is_scenario_key(k))
         .collect();
-    let model = apply_model_overrides(&ModelFile::default_source(), &model_sets)?;
+    let mut model = apply_model_overrides(&ModelFile::default_source(), &model_sets)?;
+    model.model.name = format!("{}-identified", model.model.name);
+    model.model.description = format!(
+        "{}, with values identified by synmove identify on {} ({})",
+        model.model.description,
+        cfg.training.join(", "),
+        cfg.origin
+    );
+    model.identification = Some(crate::model::Identification {
+        config: cfg.origin.clone(),
+        seed: cfg.seed,
+        generations: cp.es.generation,
+        stopped: cp
+            .stopped
+            .clone()
+            .unwrap_or_else(|| "not stopped".to_string()),
+        objective: best.evaluation.objective,
+        training: cfg.training.clone(),
+        held_out: cfg.held_out.clone(),
+    });
     let body = toml::to_string(&model)
-        .map_err(|e| SimError::Setup(format!("cannot write the model as TOML: {e}")))?;
+        .map_err(|e| IdentifyError::Setup(format!("cannot write the model as TOML: {e}")))?;
     let mut head = String::new();
     let _ = writeln!(
         head,
@@ -580,10 +967,10 @@ pub fn identified_model(cfg: &Config, cp: &Checkpoint) -> Result<String, Identif
             "# | {} | {} | [{}, {}] | {} ± {} |",
             p.name(),
             toml::Value::Float(*v),
-            p.lower,
-            p.upper,
-            p.mean,
-            p.sd
+            short(p.lower),
+            short(p.upper),
+            short(p.mean),
+            short(p.sd)
         );
     }
     let fixed: Vec<&String> = cfg.sets.iter().collect();
@@ -598,8 +985,10 @@ pub fn identified_model(cfg: &Config, cp: &Checkpoint) -> Result<String, Identif
 }
 
 /// The convergence figure: best and median objective (log10) and σ by generation.
-#[must_use]
-pub fn convergence_svg(cfg: &Config, cp: &Checkpoint) -> String {
+///
+/// # Errors
+/// The plotting library's message.
+pub fn convergence_svg(cfg: &Config, cp: &Checkpoint) -> Result<String, IdentifyError> {
     let g: Vec<f64> = cp.history.iter().map(|r| r.generation as f64).collect();
     let lg = |v: f64| if v > 0.0 { v.log10() } else { f64::NAN };
     let best: Vec<f64> = cp.history.iter().map(|r| lg(r.best)).collect();
@@ -646,7 +1035,7 @@ pub fn convergence_svg(cfg: &Config, cp: &Checkpoint) -> String {
         &panels,
         2,
     )
-    .unwrap_or_default()
+    .map_err(|e| IdentifyError::Setup(format!("cannot draw convergence.svg: {e}")))
 }
 
 /// The held-out claims of a validation: one per held-out figure run.
@@ -684,6 +1073,9 @@ pub fn validate(cfg: &Config, p: &[f64], on_figure: &mut dyn FnMut(&str)) -> Vec
         .map(|fig| {
             on_figure(fig);
             let built = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                let sets = sets
+                    .clone()
+                    .map_err(|m| SimError::from(SetupError::Refit(m)))?;
                 reproduce(
                     fig,
                     &sets,
@@ -692,7 +1084,7 @@ pub fn validate(cfg: &Config, p: &[f64], on_figure: &mut dyn FnMut(&str)) -> Vec
                     &mut |_| {},
                 )
             }))
-            .unwrap_or_else(|_| Err(SimError::Setup("internal error in the run".into())));
+            .unwrap_or_else(|_| Err(SimError::Panicked(format!("the held-out {fig}"))));
             match (built, &lim) {
                 (Ok(f), Ok(lim)) => {
                     let (held_out, other) = claims(&f, lim)
@@ -777,10 +1169,10 @@ pub fn report_markdown(cfg: &Config, cp: &Checkpoint, validation: Option<&[Valid
                 "| `{}` | {:.6} | [{}, {}] | {} ± {} | {} |",
                 p.name(),
                 v,
-                p.lower,
-                p.upper,
-                p.mean,
-                p.sd,
+                short(p.lower),
+                short(p.upper),
+                short(p.mean),
+                short(p.sd),
                 p.why.replace('\n', " ")
             );
         }
@@ -860,7 +1252,7 @@ fn write_outputs(
         written.push(p);
         Ok(())
     };
-    put("convergence.svg", &convergence_svg(cfg, cp))?;
+    put("convergence.svg", &convergence_svg(cfg, cp)?)?;
     put("identified.toml", &identified_model(cfg, cp)?)?;
     let validation = match &cp.best {
         Some(b) if cfg.validate && !cfg.held_out.is_empty() => {
