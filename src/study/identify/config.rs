@@ -185,15 +185,22 @@ impl AndersonCoefficient {
 /// The coefficients a parameter of kind "anderson" may move: those `fit-muscles` reads.
 pub const ANDERSON_COEFFICIENTS: [&str; 7] = ["c1", "c2", "c3", "b1", "k1", "b2", "k2"];
 
-/// The built-in model's strength subject (sex, age), whose rows the data parameters move.
+/// The built-in model's strength subject (sex, age), whose rows the data parameters move
+/// (read once: the built-in model does not change while the program runs).
 fn strength_subject() -> Result<(String, String), String> {
-    let file = crate::model::ModelFile::load(&crate::model::ModelFile::default_source())
-        .map_err(|e| e.to_string())?;
-    let s = file
-        .strength
-        .as_ref()
-        .ok_or("the built-in model has no [strength] section")?;
-    Ok((s.sex.clone(), s.age.clone()))
+    static SUBJECT: std::sync::OnceLock<Result<(String, String), String>> =
+        std::sync::OnceLock::new();
+    SUBJECT
+        .get_or_init(|| {
+            let file = crate::model::ModelFile::load(&crate::model::ModelFile::default_source())
+                .map_err(|e| e.to_string())?;
+            let s = file
+                .strength
+                .as_ref()
+                .ok_or("the built-in model has no [strength] section")?;
+            Ok((s.sex.clone(), s.age.clone()))
+        })
+        .clone()
 }
 
 /// A parameter of kind "anderson" (docs/identify.md): its bounds are the data's mean ± 1 SD

@@ -55,7 +55,7 @@ pub use config::{AndersonCoefficient, Config, Parameter, Term};
 use self::cmaes::{Cmaes, ranking};
 use self::config::{claim_figure, claim_prefix, training_figure};
 use crate::model::ModelFile;
-use crate::model::strength::fit::{JointFit, fit_joint, fit_joint_from};
+use crate::model::strength::fit::{DirectionScore, JointFit, MtuValues, fit_joint, fit_joint_from};
 use crate::model::strength::lm::LmOptions;
 use crate::model::strength::{AndersonTable, StrengthJointSpec};
 use crate::plant::assembly::Plant;
@@ -73,7 +73,7 @@ mod objective;
 mod outputs;
 
 use objective::fit_provenance_sets;
-pub use objective::{Evaluation, Evaluator, anderson_origin, fit_sets};
+pub use objective::{Evaluation, Evaluator, Refit, anderson_origin, fit_sets};
 use outputs::write_outputs;
 pub use outputs::{Validation, convergence_svg, identified_model, report_markdown, validate};
 

@@ -20,23 +20,16 @@ pub struct Evaluation {
 }
 
 /// The objective of a config: runs the training scenarios, and only them.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct Evaluator<'a> {
     cfg: &'a Config,
-    /// The fits to the data means of the joints the Anderson parameters touch, made once on
-    /// the model with the fixed overrides and the other parameters at their means: every
-    /// candidate's refit starts there ([`fit_joint_from`]).
-    nominal: OnceLock<Result<Vec<JointFit>, String>>,
 }
 
 impl<'a> Evaluator<'a> {
     /// The evaluator of `cfg`.
     #[must_use]
     pub fn new(cfg: &'a Config) -> Self {
-        Self {
-            cfg,
-            nominal: OnceLock::new(),
-        }
+        Self { cfg }
     }
 
     /// The overrides of every run at parameter values `p`: the config's fixed ones, then the
@@ -46,28 +39,21 @@ impl<'a> Evaluator<'a> {
     /// # Errors
     /// A refit that cannot be set up (the model, its `[strength]` section, a data row).
     pub fn sets(&self, p: &[f64]) -> Result<Vec<String>, String> {
+        self.prepare(p).map(|(s, _)| s)
+    }
+
+    /// [`sets`](Self::sets) with the refit they came from.
+    pub(super) fn prepare(&self, p: &[f64]) -> Result<(Vec<String>, Refit), String> {
+        let refit = self.strength_fits(p)?;
         let mut s = self.key_sets(p);
-        let fits = self.strength_fits(p)?;
-        if !fits.is_empty() {
-            let sides = self.strength_sides()?;
-            s.extend(fit_sets(&fits, &sides));
-        }
-        Ok(s)
+        s.extend(fit_sets(&refit));
+        Ok((s, refit))
     }
 
     fn key_sets(&self, p: &[f64]) -> Vec<String> {
         let mut s = self.cfg.sets.clone();
         s.extend(param_sets(&self.cfg.params, p));
         s
-    }
-
-    pub(super) fn strength_sides(&self) -> Result<Vec<String>, String> {
-        let model = self.model(&self.key_sets(&self.means()))?;
-        Ok(model
-            .strength
-            .as_ref()
-            .map(|s| s.sides.clone())
-            .unwrap_or_default())
     }
 
     fn means(&self) -> Vec<f64> {
@@ -92,7 +78,7 @@ impl<'a> Evaluator<'a> {
     ///
     /// # Errors
     /// As [`sets`](Self::sets).
-    pub fn strength_fits(&self, p: &[f64]) -> Result<Vec<JointFit>, String> {
+    pub fn strength_fits(&self, p: &[f64]) -> Result<Refit, String> {
         let coefs: Vec<(&AndersonCoefficient, f64)> = self
             .cfg
             .params
@@ -101,7 +87,7 @@ impl<'a> Evaluator<'a> {
             .filter_map(|(q, &v)| q.anderson.as_ref().map(|a| (a, v)))
             .collect();
         if coefs.is_empty() {
-            return Ok(Vec::new());
+            return Ok(Refit::default());
         }
         let model = self.model(&self.key_sets(p))?;
         let spec = model
@@ -136,22 +122,19 @@ impl<'a> Evaluator<'a> {
         let side = spec.sides.first().ok_or("strength.sides is empty")?;
         let plant = Plant::from_model(&model).map_err(|e| e.to_string())?;
         let mean = AndersonTable::mean().map_err(|e| e.to_string())?;
-        let nominal = self
-            .nominal
-            .get_or_init(|| {
-                let base_sets = self.key_sets(&self.means());
-                nominal_fits(&base_sets, &touched, side, || {
-                    let base = self.model(&base_sets)?;
-                    let bspec = base.strength.as_ref().ok_or("no [strength] section")?;
-                    let bplant = Plant::from_model(&base).map_err(|e| e.to_string())?;
-                    let bsubject = bspec.subject(&base)?;
-                    touched
-                        .iter()
-                        .map(|j| fit_joint(&bplant, bspec, bsubject, &mean, j, side))
-                        .collect()
-                })
-            })
-            .clone()?;
+        // Every candidate's refit starts at the fit to the means, made once per process on
+        // the model with the fixed overrides and the other parameters at their means.
+        let base_sets = self.key_sets(&self.means());
+        let nominal = nominal_fits(&base_sets, &touched, side, || {
+            let base = self.model(&base_sets)?;
+            let bspec = base.strength.as_ref().ok_or("no [strength] section")?;
+            let bplant = Plant::from_model(&base).map_err(|e| e.to_string())?;
+            let bsubject = bspec.subject(&base)?;
+            touched
+                .iter()
+                .map(|j| fit_joint(&bplant, bspec, bsubject, &mean, j, side))
+                .collect()
+        })?;
         let mut table = mean.clone();
         for (a, v) in &coefs {
             let row = table
@@ -167,15 +150,6 @@ impl<'a> Evaluator<'a> {
             *row.coefficient_mut(&a.coefficient)
                 .ok_or_else(|| format!("`{}`: no such coefficient", a.name()))? = *v;
         }
-        table.origin = format!(
-            "{} with {}",
-            mean.origin,
-            coefs
-                .iter()
-                .map(|(a, v)| format!("{} = {}", a.name(), toml::Value::Float(*v)))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
         touched
             .iter()
             .zip(nominal.iter())
@@ -186,7 +160,11 @@ impl<'a> Evaluator<'a> {
                 };
                 fit_joint_from(&plant, spec, subject, &table, j, from, opts)
             })
-            .collect()
+            .collect::<Result<_, _>>()
+            .map(|fits| Refit {
+                fits,
+                sides: spec.sides.clone(),
+            })
     }
 
     /// J at parameter values `p` (never fails: a run that cannot start stood 0 s and gives no
@@ -198,19 +176,10 @@ impl<'a> Evaluator<'a> {
         let mut metrics: Vec<(String, f64)> = Vec::new();
         let mut ran = Vec::new();
         // A candidate whose data cannot be refitted runs nothing: every term is missing.
-        let prepared = self.strength_fits(p).and_then(|f| {
-            let sides = if f.is_empty() {
-                Vec::new()
-            } else {
-                self.strength_sides()?
-            };
-            let mut s = self.key_sets(p);
-            s.extend(fit_sets(&f, &sides));
-            Ok((s, f))
-        });
+        let prepared = self.prepare(p);
         let runnable = prepared.is_ok();
-        let (sets, fits) = prepared.unwrap_or_default();
-        for f in &fits {
+        let (sets, refit) = prepared.unwrap_or_default();
+        for f in &refit.fits {
             metrics.extend(fit_metrics(f));
         }
         for name in cfg.training.iter().filter(|_| runnable) {
@@ -299,25 +268,47 @@ pub(super) fn nominal_fits(
     r
 }
 
+/// Joints refitted to a candidate's strength data, and the sides of the model's `[strength]`
+/// section their values go to (empty without data parameters).
+#[derive(Debug, Clone, Default)]
+pub struct Refit {
+    /// One fit per touched joint, on the first side.
+    pub fits: Vec<JointFit>,
+    /// Every side the fits are written to (by symmetry, as `fit-muscles`).
+    pub sides: Vec<String>,
+}
+
+impl Refit {
+    /// Each refitted MTU on every side: its `[[mtu]]` name, its values, its direction's score
+    /// and the joint's fit.
+    fn mtus(&self) -> impl Iterator<Item = (String, MtuValues, DirectionScore, &JointFit)> {
+        self.fits.iter().flat_map(move |f| {
+            [
+                (&f.extensor, f.extensor_values, f.extension),
+                (&f.flexor, f.flexor_values, f.flexion),
+            ]
+            .into_iter()
+            .flat_map(move |(name, v, score)| {
+                let base = name.strip_suffix(&format!("_{}", f.side)).unwrap_or(name);
+                self.sides
+                    .iter()
+                    .map(move |side| (format!("{base}_{side}"), v, score, f))
+            })
+        })
+    }
+}
+
 /// The `key=value` overrides that put refitted joints' MTU values into a model, on every
 /// side of the `[strength]` section (the first side's fit, by symmetry, as `fit-muscles`).
 #[must_use]
-pub fn fit_sets(fits: &[JointFit], sides: &[String]) -> Vec<String> {
-    let mut out = Vec::new();
-    for f in fits {
-        for (name, v) in [
-            (&f.extensor, f.extensor_values),
-            (&f.flexor, f.flexor_values),
-        ] {
-            let base = name.strip_suffix(&format!("_{}", f.side)).unwrap_or(name);
-            for side in sides {
-                for (k, x) in v.fields() {
-                    out.push(format!("mtu[{base}_{side}].{k}={}", toml::Value::Float(x)));
-                }
-            }
-        }
-    }
-    out
+pub fn fit_sets(refit: &Refit) -> Vec<String> {
+    refit
+        .mtus()
+        .flat_map(|(name, v, _, _)| {
+            v.fields()
+                .map(|(k, x)| format!("mtu[{name}].{k}={}", toml::Value::Float(x)))
+        })
+        .collect()
 }
 
 /// Where refitted MTU values come from: the mean table with the candidate's coefficients.
@@ -343,42 +334,33 @@ pub fn anderson_origin(cfg: &Config, p: &[f64]) -> String {
 
 /// The `identified` provenance of refitted MTUs (as `fit-muscles --write` writes it), as
 /// overrides.
-pub(super) fn fit_provenance_sets(
-    fits: &[JointFit],
-    sides: &[String],
-    origin: &str,
-) -> Vec<String> {
+pub(super) fn fit_provenance_sets(refit: &Refit, origin: &str) -> Vec<String> {
     let mut out = Vec::new();
-    for f in fits {
-        for (name, score) in [(&f.extensor, f.extension), (&f.flexor, f.flexion)] {
-            let base = name.strip_suffix(&format!("_{}", f.side)).unwrap_or(name);
-            for side in sides {
-                let k = format!("mtu[{base}_{side}].identified");
-                out.push(format!(
-                    "{k}.data={}",
-                    toml::Value::String(origin.to_string())
-                ));
-                out.push(format!(
-                    "{k}.rows=[{}]",
-                    f.rows
-                        .iter()
-                        .map(|r| toml::Value::String(r.clone()).to_string())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ));
-                out.push(format!("{k}.objective={}", toml::Value::Float(f.objective)));
-                out.push(format!("{k}.rms_rel={}", toml::Value::Float(score.rms_rel)));
-                out.push(format!(
-                    "{k}.passive_err_rel={}",
-                    toml::Value::Float(f.passive_err_rel)
-                ));
-                out.push(format!(
-                    "{k}.peak_angle_deg=[{}, {}]",
-                    toml::Value::Float(score.peak_angle_deg_model),
-                    toml::Value::Float(score.peak_angle_deg_data)
-                ));
-            }
-        }
+    for (name, _, score, f) in refit.mtus() {
+        let k = format!("mtu[{name}].identified");
+        out.push(format!(
+            "{k}.data={}",
+            toml::Value::String(origin.to_string())
+        ));
+        out.push(format!(
+            "{k}.rows=[{}]",
+            f.rows
+                .iter()
+                .map(|r| toml::Value::String(r.clone()).to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+        out.push(format!("{k}.objective={}", toml::Value::Float(f.objective)));
+        out.push(format!("{k}.rms_rel={}", toml::Value::Float(score.rms_rel)));
+        out.push(format!(
+            "{k}.passive_err_rel={}",
+            toml::Value::Float(f.passive_err_rel)
+        ));
+        out.push(format!(
+            "{k}.peak_angle_deg=[{}, {}]",
+            toml::Value::Float(score.peak_angle_deg_model),
+            toml::Value::Float(score.peak_angle_deg_data)
+        ));
     }
     out
 }

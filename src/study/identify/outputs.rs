@@ -13,20 +13,13 @@ pub fn identified_model(cfg: &Config, cp: &Checkpoint) -> Result<String, Identif
         .best
         .as_ref()
         .ok_or_else(|| IdentifyError::Checkpoint("no generation has run".into()))?;
-    let ev = Evaluator::new(cfg);
-    let mut sets = ev
-        .sets(&best.params)
+    let (mut sets, refit) = Evaluator::new(cfg)
+        .prepare(&best.params)
         .map_err(|e| IdentifyError::Setup(format!("the best candidate cannot be refitted: {e}")))?;
-    let fits = ev
-        .strength_fits(&best.params)
-        .map_err(|e| IdentifyError::Setup(format!("the best candidate cannot be refitted: {e}")))?;
-    if !fits.is_empty() {
-        sets.extend(fit_provenance_sets(
-            &fits,
-            &ev.strength_sides().map_err(IdentifyError::Setup)?,
-            &anderson_origin(cfg, &best.params),
-        ));
-    }
+    sets.extend(fit_provenance_sets(
+        &refit,
+        &anderson_origin(cfg, &best.params),
+    ));
     let model_sets: Vec<(String, toml::Value)> = sets
         .iter()
         .map(|s| split_set(s))

@@ -129,6 +129,20 @@ pub struct Figure {
     pub identification: Option<Identification>,
 }
 
+impl Figure {
+    /// `figN-metrics.json`: the metrics, led by the identification's label when the model
+    /// was identified.
+    #[must_use]
+    pub fn metrics_json(&self) -> String {
+        match &self.identification {
+            None => self.metrics.to_json(),
+            Some(id) => self
+                .metrics
+                .to_json_with_note("identification", &id.label()),
+        }
+    }
+}
+
 /// The identification of the first run's model that has one.
 fn identification(runs: &[&ScenarioRun]) -> Option<Identification> {
     runs.iter()
@@ -475,13 +489,9 @@ pub fn write_figure(dir: &Path, fig: &Figure, golden: Option<&Metrics>) -> std::
         &dir.join(format!("{}.csv", fig.name)),
         fig.data.to_csv().as_bytes(),
     )?;
-    let metrics = match &fig.identification {
-        None => fig.metrics.to_json(),
-        Some(id) => fig.metrics.to_json_with_note("identification", &id.label()),
-    };
     write_atomic(
         &dir.join(format!("{}-metrics.json", fig.name)),
-        metrics.as_bytes(),
+        fig.metrics_json().as_bytes(),
     )?;
     write_atomic(&dir.join(format!("{}-compare.md", fig.name)), md.as_bytes())?;
     let provenance =
@@ -514,13 +524,9 @@ pub fn bless(dir: &Path, fig: &Figure) -> std::io::Result<()> {
         &dir.join(format!("{}.csv", fig.name)),
         fig.data.to_csv().as_bytes(),
     )?;
-    let metrics = match &fig.identification {
-        None => fig.metrics.to_json(),
-        Some(id) => fig.metrics.to_json_with_note("identification", &id.label()),
-    };
     write_atomic(
         &dir.join(format!("{}-metrics.json", fig.name)),
-        metrics.as_bytes(),
+        fig.metrics_json().as_bytes(),
     )?;
     write_atomic(&dir.join(format!("{}.svg", fig.name)), fig.svg.as_bytes())
 }
