@@ -484,15 +484,7 @@ pub fn compare(fig: &Figure, golden: Option<&Metrics>) -> String {
 /// The I/O error of the first file that cannot be written.
 pub fn write_figure(dir: &Path, fig: &Figure, golden: Option<&Metrics>) -> std::io::Result<String> {
     let md = compare(fig, golden);
-    write_atomic(&dir.join(format!("{}.svg", fig.name)), fig.svg.as_bytes())?;
-    write_atomic(
-        &dir.join(format!("{}.csv", fig.name)),
-        fig.data.to_csv().as_bytes(),
-    )?;
-    write_atomic(
-        &dir.join(format!("{}-metrics.json", fig.name)),
-        fig.metrics_json().as_bytes(),
-    )?;
+    write_pinned(dir, fig)?;
     write_atomic(&dir.join(format!("{}-compare.md", fig.name)), md.as_bytes())?;
     let provenance =
         serde_json::to_string_pretty(&fig.provenance).map_err(std::io::Error::other)?;
@@ -520,6 +512,11 @@ pub fn controller_names(r: &ScenarioRun) -> Result<(Vec<String>, Vec<String>), S
 /// # Errors
 /// The I/O error of a file that cannot be written.
 pub fn bless(dir: &Path, fig: &Figure) -> std::io::Result<()> {
+    write_pinned(dir, fig)
+}
+
+/// The three files the goldens pin: `figN.csv`, `figN-metrics.json`, `figN.svg`.
+fn write_pinned(dir: &Path, fig: &Figure) -> std::io::Result<()> {
     write_atomic(
         &dir.join(format!("{}.csv", fig.name)),
         fig.data.to_csv().as_bytes(),
