@@ -1,12 +1,14 @@
 //! Evaluates the closed-loop right-hand side of the default model at its initial state many
 //! times: a small driver for profilers (`perf record`, `valgrind --tool=callgrind`). A second
 //! argument T evaluates it instead at the state quiet stance reaches at T seconds (the angles
-//! no longer zero, as inside a run).
+//! no longer zero, as inside a run). Further arguments `key=value` override the model as
+//! `--set` does (e.g. `controller.delay_lambda=0.005` for the delayed signals' plant stage).
 //!
 //! ```sh
 //! cargo run --release --example rhs_loop -- 100000
 //! cargo run --release --example rhs_loop -- 100000 15
 //! valgrind --tool=callgrind target/release/examples/rhs_loop 20000
+//! cargo run --release --example rhs_loop -- 100000 0 controller.delay_lambda=0.005
 //! ```
 
 use std::hint::black_box;
@@ -14,6 +16,7 @@ use std::time::Instant;
 
 use synmove::model::ModelFile;
 use synmove::ode::{Adams, Integrator, OdeOptions, OutputMode};
+use synmove::sim::scenario::{apply_model_overrides, split_set};
 use synmove::sim::system::ClosedLoop;
 
 /// This thread's CPU time \[s\].
@@ -33,7 +36,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some(s) => s.parse()?,
         None => 100_000,
     };
-    let model = ModelFile::default_dhm()?;
+    let sets = std::env::args()
+        .skip(3)
+        .map(|s| split_set(&s))
+        .collect::<Result<Vec<_>, _>>()?;
+    let model = apply_model_overrides(&ModelFile::default_source(), &sets)?;
     let (mut sys, y0) = ClosedLoop::new(&model, None)?;
     let at: f64 = match std::env::args().nth(2) {
         Some(s) => s.parse()?,
