@@ -482,16 +482,16 @@ fn setup_and_runtime_failures_are_typed_with_their_causes() {
     );
     let e = SimError::Runtime {
         t: 1.5,
-        stage: Stage::Dynamics,
+        stage: Stage::Rates,
         source: SkeletonError::DuplicateName {
             what: "body",
             name: "x".into(),
         },
     };
-    assert_eq!(e.to_string(), "t = 1.5000 s: forward dynamics");
+    assert_eq!(e.to_string(), "t = 1.5000 s: rates (forward dynamics)");
     assert!(e.source().is_some());
     assert_eq!(
         chain_message(&e),
-        "t = 1.5000 s: forward dynamics: duplicate body name `x`"
+        "t = 1.5000 s: rates (forward dynamics): duplicate body name `x`"
     );
 }

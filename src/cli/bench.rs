@@ -10,7 +10,7 @@ use serde_json::json;
 use synmove::ode::Tolerance;
 use synmove::sim::perf::time_rhs;
 use synmove::sim::summary::RunSummary;
-use synmove::sim::{PhaseTimes, RunResult, Scenario};
+use synmove::sim::{PhaseTimes, RunResult, Scenario, Stage};
 
 /// What `synmove bench` was asked for.
 pub struct BenchRequest<'a> {
@@ -262,24 +262,24 @@ impl Phases {
         }
     }
 
-    /// The parts of the wall time: (name, seconds), in the order of a step's work.
-    fn parts(&self) -> [(&'static str, f64); 6] {
+    /// The parts of the wall time: (name, seconds), in the order of a step's work: the
+    /// right-hand side's stages, then the rest of the step.
+    fn parts(&self) -> Vec<(&'static str, f64)> {
         let t = &self.times;
-        [
-            ("plant forces", t.plant_forces_s),
-            ("controller", t.controller_s),
-            ("plant rates", t.plant_rates_s),
+        let mut parts: Vec<_> = Stage::ALL.iter().map(|&s| (s.name(), t.stage(s))).collect();
+        parts.extend([
             ("event functions", t.events_s),
             ("recorder", t.recorder_s),
             ("integrator", self.integrator_s),
-        ]
+        ]);
+        parts
     }
 
     /// The real-time factor the run would have if the controller, the event functions and the
     /// recorder cost nothing: the plant and the integrator alone.
     fn plant_and_integrator_rtf(&self) -> f64 {
         let t = &self.times;
-        self.simulated_s / (self.wall_s - t.controller_s - t.events_s - t.recorder_s)
+        self.simulated_s / (self.wall_s - t.stage(Stage::Controller) - t.events_s - t.recorder_s)
     }
 
     fn per_step_us(&self, seconds: f64) -> f64 {

@@ -31,23 +31,69 @@ pub use summary::RunSummary;
 pub use system::{ClosedLoop, EventCounts, NoiseRedraw, NoiseSpec, PhaseTimes};
 pub use trace::Trace;
 
-/// A stage of the right-hand side ([`ClosedLoop`]'s pipeline), as an error names it.
+/// A stage of the right-hand side ([`ClosedLoop`]'s pipeline), in the order one evaluation runs
+/// them; an error names the stage it failed in, and [`PhaseTimes`] times each.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stage {
-    /// Forward kinematics of (q, q̇).
+    /// (q, q̇) => body poses and velocities.
     Kinematics,
-    /// The MTU paths at a delayed state y(t − δ).
-    DelayedPaths,
-    /// The forward dynamics (ABA): q̈.
-    Dynamics,
+    /// Poses, q̇ => l_MTU, R (, ∂R/∂θ), l̇_MTU = R q̇.
+    Paths,
+    /// (l_CE, l_MTU, l̇_MTU, γ) => a, l̇_CE, f_MTU and the quasi-static stiffnesses.
+    Muscles,
+    /// (R, f_MTU) => τ_MTU = −Rᵀ f.
+    GeneralisedForces,
+    /// (q, q̇, contact states) => T = τ_MTU + τ_lmt + τ_bsh + Σ Jᵀ f.
+    PassiveAndContact,
+    /// The controller's inputs, at t or delayed: the plant at each delayed state y(t − δ).
+    Sensors,
+    /// Sensed signals => u, ż.
+    Controller,
+    /// (u, p^rnd, γ, l̇_CE, q̇, T, ż) => ẏ: the activation dynamics and the forward dynamics.
+    Rates,
+}
+
+impl Stage {
+    /// Every stage, in evaluation order.
+    pub const ALL: [Self; 8] = [
+        Self::Kinematics,
+        Self::Paths,
+        Self::Muscles,
+        Self::GeneralisedForces,
+        Self::PassiveAndContact,
+        Self::Sensors,
+        Self::Controller,
+        Self::Rates,
+    ];
+
+    /// The stage's position in [`Stage::ALL`].
+    #[must_use]
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+
+    /// A short name (the key of the stage's time in `synmove bench --phases`).
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Kinematics => "kinematics",
+            Self::Paths => "paths",
+            Self::Muscles => "muscles",
+            Self::GeneralisedForces => "generalised forces",
+            Self::PassiveAndContact => "passive and contact",
+            Self::Sensors => "sensors",
+            Self::Controller => "controller",
+            Self::Rates => "rates",
+        }
+    }
 }
 
 impl std::fmt::Display for Stage {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
-            Self::Kinematics => "kinematics",
-            Self::DelayedPaths => "paths at the delayed state",
-            Self::Dynamics => "forward dynamics",
+            Self::Sensors => "sensors (the plant at the delayed state)",
+            Self::Rates => "rates (forward dynamics)",
+            s => s.name(),
         })
     }
 }
@@ -212,22 +258,24 @@ pub enum SimError {
     #[error("{0}")]
     Scenario(String),
     /// An MTU evaluation failed.
-    #[error("t = {t:.4} s: MTU {mtu}: {message}")]
+    #[error("t = {t:.4} s: MTU {mtu}")]
     Mtu {
-        /// The time.
+        /// The time (for a delayed signal, the delayed time).
         t: f64,
         /// The MTU.
         mtu: String,
         /// What failed.
-        message: String,
+        #[source]
+        source: crate::plant::muscle::MtuError,
     },
     /// The controller failed.
-    #[error("t = {t:.4} s: controller: {message}")]
+    #[error("t = {t:.4} s: controller")]
     Control {
         /// The time.
         t: f64,
         /// What failed.
-        message: String,
+        #[source]
+        source: crate::control::ControlError,
     },
     /// The integrator failed.
     #[error("integration failed: {0}")]

@@ -40,51 +40,16 @@ impl ClosedLoop {
         let plant = Plant::from_model(model).map_err(SetupError::from)?;
         let spec = model.controller.as_ref().ok_or(SetupError::NoController)?;
         let skel = &plant.skeleton;
-        let nq = skel.nv();
         let actuated: Vec<usize> = skel.actuated_dofs().to_vec();
         let dof_names: Vec<String> = skel.joints().iter().map(|j| j.name.clone()).collect();
-        let theta_names: Vec<String> = actuated.iter().map(|&i| dof_names[i].clone()).collect();
-        let mtu_names: Vec<String> = plant.muscles.mtus.iter().map(|m| m.name.clone()).collect();
-        let theta_of = |qi: usize| actuated.iter().position(|&a| a == qi);
-
-        // Control layout: the MTUs' spans mapped from q to θ indices (routing order kept, so
-        // the routing's r_vals / dr_vals are passed verbatim).
-        let primary = plant.mtu_primary_dofs();
-        let mut mtu_dof = Vec::with_capacity(mtu_names.len());
-        let mut spans = Vec::with_capacity(mtu_names.len());
-        for (k, name) in mtu_names.iter().enumerate() {
-            let p = primary[k]
-                .and_then(theta_of)
-                .ok_or_else(|| SetupError::MtuWithoutDof(name.clone()))?;
-            mtu_dof.push(p);
-            let s = plant
-                .routing
-                .spanned_dofs(k)
-                .iter()
-                .map(|&qi| {
-                    theta_of(qi).ok_or_else(|| {
-                        SimError::from(SetupError::MtuOnUnactuatedDof {
-                            mtu: name.clone(),
-                            dof: dof_names[qi].clone(),
-                        })
-                    })
-                })
-                .collect::<Result<Vec<_>, _>>()?;
-            spans.push(s);
-        }
-        let clayout = ControlLayout {
-            dof_names: theta_names.clone(),
-            mtu_names: mtu_names.clone(),
-            mtu_dof,
-            mtu_spans: spans,
-        };
+        let clayout = control_layout(&plant, &actuated, &dof_names)?;
         let l_ce_opt: Vec<f64> = plant
             .muscles
             .mtus
             .iter()
             .map(|m| m.params.l_ce_opt())
             .collect();
-        let d_sde = vec![plant.muscles.set.d_sde; mtu_names.len()];
+        let d_sde = vec![plant.muscles.set.d_sde; clayout.mtu_names.len()];
         let cfg = spec
             .resolve(&clayout, &l_ce_opt, &d_sde)
             .map_err(SetupError::from)?;
@@ -97,11 +62,7 @@ impl ClosedLoop {
             (Some(l), Some(r)) => Some([l, r]),
             _ => None,
         };
-        let com = com_of(&data.skel);
-        let x_ankle = ankles.map_or(0.0, |[l, r]| {
-            0.5 * (data.skel.o_m_i[l].pos.x + data.skel.o_m_i[r].pos.x)
-        });
-        let x_com0 = com[0] - x_ankle;
+        let x_com0 = com_ahead_of_ankles(&data.skel, ankles);
         // The COM offset ahead of the mean ankle position with some DoFs moved from the initial
         // posture (the base as placed there): for the squat's set-point, which follows its
         // nominal posture.
@@ -113,11 +74,7 @@ impl ClosedLoop {
                 q_moved[actuated[d]] = angle;
             }
             crate::plant::kinematics::position_pass(skel, &mut scratch.skel, &q_moved);
-            let c = com_of(&scratch.skel);
-            let x_a = ankles.map_or(0.0, |[l, r]| {
-                0.5 * (scratch.skel.o_m_i[l].pos.x + scratch.skel.o_m_i[r].pos.x)
-            });
-            c[0] - x_a
+            com_ahead_of_ankles(&scratch.skel, ankles)
         };
         // Without ankle joints there is no model value of x_COM,0 (a stance concept then needs
         // it in the file and says so).
@@ -130,115 +87,32 @@ impl ClosedLoop {
             .map_err(SetupError::from)?;
         concepts.extend(extra(&clayout).map_err(SetupError::OwnConcepts)?);
         let full_stiffness = cfg.joint_stiffness == JointStiffness::Full;
-        let delays_zero = cfg.delays.all_zero();
-        let mut distinct: Vec<f64> = Vec::new();
-        for &d in cfg.delays.lambda.iter().chain(&cfg.delays.tau) {
-            if d > 0.0 && !distinct.contains(&d) {
-                distinct.push(d);
-            }
-        }
         let controller = Controller::new(&cfg, &clayout, concepts).map_err(SetupError::from)?;
-        let ideal_torques = match (spec.actuation, &spec.ideal_torque_dofs) {
-            (ActuationSpec::Muscles, None) => Vec::new(),
-            (ActuationSpec::Muscles, Some(_)) => {
-                return Err(SetupError::IdealTorqueDofsWithoutIdealTorques.into());
-            }
-            (ActuationSpec::IdealTorques, None) => controller.torque_dofs().to_vec(),
-            (ActuationSpec::IdealTorques, Some(names)) => {
-                let mut dofs = Vec::with_capacity(names.len());
-                for n in names {
-                    let d = theta_names
-                        .iter()
-                        .position(|t| t == n)
-                        .filter(|d| controller.torque_dofs().contains(d))
-                        .ok_or_else(|| {
-                            let owned: Vec<&str> = controller
-                                .torque_dofs()
-                                .iter()
-                                .map(|&d| theta_names[d].as_str())
-                                .collect();
-                            SimError::from(SetupError::NotATorqueDof {
-                                dof: n.clone(),
-                                owned: owned.join(", "),
-                            })
-                        })?;
-                    if !dofs.contains(&d) {
-                        dofs.push(d);
-                    }
-                }
-                dofs
-            }
-        };
+        let ideal_torques = ideal_torque_dofs(spec, &controller, &clayout.dof_names)?;
 
-        let zeros = vec![0.0; nq];
+        let zeros = vec![0.0; skel.nv()];
         forward_kinematics_velocity(skel, &mut data.skel, &q, &zeros).map_err(SetupError::from)?;
         let contacts = plant.initial_contact_states(&data);
         plant
             .update_paths(&mut data, &q, false)
             .map_err(SetupError::from)?;
-        let m = mtu_names.len();
-        let mut l_ce = vec![0.0; m];
-        let mut gamma = vec![0.0; m];
-        for k in 0..m {
-            let g = cfg.zeta_u[k].clamp(0.0, 1.0);
-            gamma[k] = g;
-            l_ce[k] = plant.muscles.mtus[k]
-                .params
-                .static_equilibrium(&plant.muscles.activation, data.routing.l_mtu[k], g)
-                .map_err(|e| SetupError::Equilibrium {
-                    mtu: mtu_names[k].clone(),
-                    message: e.to_string(),
-                })?;
-        }
+        let (l_ce, gamma) = initial_muscle_state(&plant, &data, &cfg.zeta_u)?;
 
-        let n_ctrl = controller.state_layout().len();
         let ctrl_names: Vec<String> = controller.state_layout().names().to_vec();
-        let layout = SimLayout::new(&dof_names, &mtu_names, &ctrl_names);
-        let n_kin = layout.q.len() + layout.qd.len();
-        let n_theta = actuated.len();
-        let nc = plant.contacts.len();
-        let ws = Work {
-            l_ce_dot: vec![0.0; m],
-            f_mtu: vec![0.0; m],
-            df_mtu: vec![0.0; m],
-            df_see: vec![0.0; m],
-            activity: vec![0.0; m],
-            branch: vec![Branch::Concentric; m],
-            tau_q: vec![0.0; nq],
-            tau_mtu_q: vec![0.0; nq],
-            tau_mtu: vec![0.0; n_theta],
-            theta: vec![0.0; n_theta],
-            theta_dot: vec![0.0; n_theta],
-            theta_tau: vec![0.0; n_theta],
-            l_ce_s: vec![0.0; m],
-            l_ce_dot_s: vec![0.0; m],
-            l_ce_theta: vec![0.0; m],
-            tau_mtu_s: vec![0.0; n_theta],
-            u: vec![0.0; m],
-            u_noise: vec![0.0; m],
-            ctrl_dot: vec![0.0; n_ctrl],
-            contact_out: vec![ContactOutput::default(); nc],
-            x_com: [0.0; 3],
-            x_ankle: [0.0; 2],
-        };
-        let delayed = (!delays_zero).then(|| DelayWork {
-            y: vec![0.0; layout.len()],
-            data: plant.data(),
-            l_ce_dot: vec![0.0; m],
-            tau_q: vec![0.0; nq],
-            f: vec![0.0; m],
-            distinct,
-        });
+        let layout = SimLayout::new(&dof_names, &clayout.mtu_names, &ctrl_names);
+        let ws = Work::new(&plant, actuated.len(), ctrl_names.len());
+        let delayed =
+            (!cfg.delays.all_zero()).then(|| DelayWork::new(&plant, &layout, &cfg.delays));
         let mut noise = noise.map(Noise::new);
-        let mut noise_p = vec![0.0; m];
+        let mut noise_p = vec![0.0; l_ce.len()];
         if let Some(n) = noise.as_mut() {
             n.draw(&mut noise_p);
         }
+        let n_kin = layout.q.len() + layout.qd.len();
         let mut sys = Self {
-            n_contact_events: nc * EVENTS_PER_CONTACT,
+            n_contact_events: plant.contacts.len() * EVENTS_PER_CONTACT,
             plant,
             controller,
-            layout,
             actuated,
             ankles,
             contacts,
@@ -252,39 +126,166 @@ impl ClosedLoop {
             fault: None,
             x_com0,
             events: EventCounts::default(),
-            scratch: Vec::new(),
+            scratch: vec![0.0; layout.len()],
             kin_at: vec![0.0; n_kin],
             kin_valid: false,
             forced_branches: None,
             phases: None,
+            layout,
         };
-        sys.scratch = vec![0.0; sys.layout.len()];
         let mut x0 = vec![0.0; sys.layout.len()];
         x0[sys.layout.q.clone()].copy_from_slice(&q);
         x0[sys.layout.l_ce.clone()].copy_from_slice(&l_ce);
         x0[sys.layout.gamma.clone()].copy_from_slice(&gamma);
-        // Controller states: sense at the initial state, then let the controller start its
-        // filters at the current errors (integrals at 0).
+        sys.initial_controller_states(&mut x0)?;
+        Ok((sys, x0))
+    }
+
+    /// The controller states of the initial state `x0` (their part of `x0` is written): the
+    /// stages before the controller at `x0`, then the controller starts its filters at the
+    /// current errors (integrals at 0).
+    fn initial_controller_states(&mut self, x0: &mut [f64]) -> Result<(), SimError> {
         let mut history = History::new(x0.len(), 0, 1);
-        history.reset(0.0, &x0);
-        sys.sense(0.0, &x0, &history)?;
-        let ctrl = sys.layout.ctrl.clone();
+        history.reset(0.0, x0);
+        self.plant_stages(0.0, x0, &history, &mut stages::Untimed)?;
+        let ctrl = self.layout.ctrl.clone();
         let mut xc = vec![0.0; ctrl.len()];
         let inputs = control_inputs(
-            &sys.ws,
-            &sys.data,
-            &sys.layout,
-            sys.delayed.is_none(),
-            full_stiffness,
+            &self.ws,
+            &self.data,
+            &self.layout,
+            self.delayed.is_none(),
+            self.full_stiffness,
             0.0,
-            &x0,
+            x0,
         );
-        sys.controller
+        self.controller
             .initial_states(&inputs, &mut xc)
             .map_err(SetupError::from)?;
         x0[ctrl].copy_from_slice(&xc);
-        Ok((sys, x0))
+        Ok(())
     }
+}
+
+/// The controller's layout of the plant: the controlled DoFs' names and the MTUs' spans mapped
+/// from q to θ indices (routing order kept, so the routing's r_vals / dr_vals are passed
+/// verbatim).
+///
+/// # Errors
+/// An MTU without a controlled primary DoF, or spanning a DoF that is not controlled.
+fn control_layout(
+    plant: &Plant,
+    actuated: &[usize],
+    dof_names: &[String],
+) -> Result<ControlLayout, SimError> {
+    let theta_of = |qi: usize| actuated.iter().position(|&a| a == qi);
+    let mtu_names: Vec<String> = plant.muscles.mtus.iter().map(|m| m.name.clone()).collect();
+    let primary = plant.mtu_primary_dofs();
+    let mut mtu_dof = Vec::with_capacity(mtu_names.len());
+    let mut spans = Vec::with_capacity(mtu_names.len());
+    for (k, name) in mtu_names.iter().enumerate() {
+        let p = primary[k]
+            .and_then(theta_of)
+            .ok_or_else(|| SetupError::MtuWithoutDof(name.clone()))?;
+        mtu_dof.push(p);
+        let s = plant
+            .routing
+            .spanned_dofs(k)
+            .iter()
+            .map(|&qi| {
+                theta_of(qi).ok_or_else(|| {
+                    SimError::from(SetupError::MtuOnUnactuatedDof {
+                        mtu: name.clone(),
+                        dof: dof_names[qi].clone(),
+                    })
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        spans.push(s);
+    }
+    Ok(ControlLayout {
+        dof_names: actuated.iter().map(|&i| dof_names[i].clone()).collect(),
+        mtu_names,
+        mtu_dof,
+        mtu_spans: spans,
+    })
+}
+
+/// x_COM − mean ankle x \[m\] of the kinematics in `data` (the COM's x without ankles).
+fn com_ahead_of_ankles(data: &Data, ankles: Option<[usize; 2]>) -> f64 {
+    let com = com_of(data);
+    let x_ankle = ankles.map_or(0.0, |[l, r]| {
+        0.5 * (data.o_m_i[l].pos.x + data.o_m_i[r].pos.x)
+    });
+    com[0] - x_ankle
+}
+
+/// The controlled DoFs whose generalised force carries τ^des with `actuation =
+/// "ideal-torques"`: all the torque concepts' DoFs, or the named ones; empty with the muscles.
+///
+/// # Errors
+/// `ideal_torque_dofs` without ideal torques, or a name that is not a torque concept's DoF.
+fn ideal_torque_dofs(
+    spec: &crate::model::controller::ControllerSpec,
+    controller: &Controller,
+    theta_names: &[String],
+) -> Result<Vec<usize>, SimError> {
+    let owned = controller.torque_dofs();
+    match (spec.actuation, &spec.ideal_torque_dofs) {
+        (ActuationSpec::Muscles, None) => Ok(Vec::new()),
+        (ActuationSpec::Muscles, Some(_)) => {
+            Err(SetupError::IdealTorqueDofsWithoutIdealTorques.into())
+        }
+        (ActuationSpec::IdealTorques, None) => Ok(owned.to_vec()),
+        (ActuationSpec::IdealTorques, Some(names)) => {
+            let mut dofs = Vec::with_capacity(names.len());
+            for n in names {
+                let d = theta_names
+                    .iter()
+                    .position(|t| t == n)
+                    .filter(|d| owned.contains(d))
+                    .ok_or_else(|| {
+                        let owned: Vec<&str> =
+                            owned.iter().map(|&d| theta_names[d].as_str()).collect();
+                        SimError::from(SetupError::NotATorqueDof {
+                            dof: n.clone(),
+                            owned: owned.join(", "),
+                        })
+                    })?;
+                if !dofs.contains(&d) {
+                    dofs.push(d);
+                }
+            }
+            Ok(dofs)
+        }
+    }
+}
+
+/// The MTUs' initial state (l_CE, γ): γ = u_ref = ζ^u (clamped to [0, 1]) and l_CE at the
+/// static equilibrium at the initial l_MTU in `data.routing`.
+///
+/// # Errors
+/// An MTU without a static equilibrium.
+fn initial_muscle_state(
+    plant: &Plant,
+    data: &PlantData,
+    zeta_u: &[f64],
+) -> Result<(Vec<f64>, Vec<f64>), SimError> {
+    let m = plant.muscles.mtus.len();
+    let mut l_ce = vec![0.0; m];
+    let mut gamma = vec![0.0; m];
+    for (k, mtu) in plant.muscles.mtus.iter().enumerate() {
+        let g = zeta_u[k].clamp(0.0, 1.0);
+        gamma[k] = g;
+        l_ce[k] = mtu
+            .params
+            .static_equilibrium(&plant.muscles.activation, data.routing.l_mtu[k], g)
+            .map_err(|e| SetupError::Equilibrium {
+                mtu: mtu.name.clone(),
+                message: e.to_string(),
+            })?;
+    }
+    Ok((l_ce, gamma))
 }
 
 /// Places the base so that the reference foot is flat at its neutral pose, then lowers it by

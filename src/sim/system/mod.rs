@@ -1,20 +1,22 @@
 //! The closed loop: plant + controller as one ODE system ([`ClosedLoop`]), with its initial state
 //! and its events.
 //!
-//! One right-hand-side evaluation reads top to bottom like the data flow of the design
-//! (`(t, x) => ẋ`), each stage one call:
+//! One right-hand-side evaluation (`stages.rs`) runs eight named stages ([`Stage`]), each one
+//! function that reads the state and earlier stages' fields and writes its own:
 //!
 //! ```text
-//! (q, q̇)                      => body poses and velocities, l_MTU, R (, ∂R/∂θ)     kinematics, (8)
-//! (R, q̇)                      => l̇_MTU = R q̇
-//! (l_CE, l_MTU, l̇_MTU, γ)     => a, l̇_CE, f_MTU, ∂f/∂l_CE, k_SEE                  (57), (5), (4)
-//! (R, f_MTU)                  => τ_MTU = −Rᵀ f                                     (9)
-//! (q, q̇, contact states)      => τ_lmt + τ_bsh, contact forces Jᵀf                 (61–67)
-//! (θ, θ̇, l_CE, l̇_CE, τ_MTU, x_COM; delays) => u, ż                              (14)
-//! (u, p^rnd)                  => u^noise = (1 + p) u                               (44)
-//! (u^noise, γ)                => γ̇ = M_H (u^noise − γ)                             (56)
-//! (q, q̇, T)                   => q̈ (ABA)                                           (1)
+//! kinematics           (q, q̇)                       => body poses and velocities
+//! paths                (poses, q̇)                   => l_MTU, R (, ∂R/∂θ), l̇_MTU = R q̇      (8)
+//! muscles              (l_CE, l_MTU, l̇_MTU, γ)      => a, l̇_CE, f_MTU, ∂f/∂l_CE, k_SEE      (57), (5), (4)
+//! generalised forces   (R, f_MTU)                   => τ_MTU = −Rᵀ f                         (9)
+//! passive and contact  (q, q̇, poses, contacts)      => T = τ_MTU + τ_lmt + τ_bsh + Σ Jᵀf     (61–67)
+//! sensors              (y, history; delays)         => θ, θ̇, l_CE, l̇_CE, τ_MTU at t − δ, x_COM  (15)
+//! controller           sensed signals, z            => u, ż                                  (14)
+//! rates                (u, p^rnd, γ, l̇_CE, q̇, T, ż) => u^noise (44), γ̇ (56), q̈ by ABA (1), ż
 //! ```
+//!
+//! The sensors run the paths, muscle and generalised-force stages again at each delayed state
+//! y(t − δ) on a second plant workspace. Timing ([`PhaseTimes`]) wraps the stages.
 //!
 //! The state is x = [q, q̇, l_CE, γ, z] ([`SimLayout`]); the discrete state (contact phases and
 //! stick anchors, the current noise sample) lives in [`ClosedLoop`] and changes only in
@@ -26,9 +28,6 @@
 use std::borrow::Cow;
 use std::time::Instant;
 
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-
 use super::layout::SimLayout;
 use super::{SetupError, SimError, Stage};
 use crate::control::concepts::MovementConcept;
@@ -39,48 +38,22 @@ use crate::ode::{Direction, Event, EventAction, History, OdeSystem, StepAction};
 use crate::plant::assembly::{Plant, PlantData};
 use crate::plant::contact::{ContactOutput, ContactState, EVENTS_PER_CONTACT};
 use crate::plant::dynamics::aba_at;
-use crate::plant::kinematics::{body_pose_at, forward_kinematics_velocity, place_base};
+use crate::plant::kinematics::{
+    body_pose_at, forward_kinematics, forward_kinematics_velocity, place_base,
+};
 use crate::plant::muscle::Branch;
 use crate::plant::skeleton::Data;
 
 mod build;
+mod noise;
+mod ode;
 mod stages;
+mod workspace;
 
+use noise::Noise;
+pub use noise::{NoiseRedraw, NoiseSpec};
 use stages::{com_of, control_inputs};
-
-/// The stimulation noise of Sect. 3.3, (44): u^noise = (1 + p_k) u, p_k uniform in
-/// (−amplitude, amplitude], redrawn by `redraw` from a seeded ChaCha8 stream.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct NoiseSpec {
-    /// Half-width of the uniform distribution (0.5 in the paper).
-    pub amplitude: f64,
-    /// When the factors are redrawn.
-    pub redraw: NoiseRedraw,
-    /// Seed of the random stream.
-    pub seed: u64,
-}
-
-/// When the noise factors of (44) are redrawn.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum NoiseRedraw {
-    /// Every `period` seconds of simulated time, as time events: the integrator ends a step on
-    /// each redraw and restarts there (docs/model.md §4's reading of the paper's "100 Hz": 10 ms).
-    Period(f64),
-    /// After every `every`-th accepted integration step: the paper's own rule ("at every tenth
-    /// full integration time-step", Sect. 3.3). With `restart` the integrator starts afresh at
-    /// each redraw, as at every other jump in the right-hand side; a restarted Adams method
-    /// begins with short steps, so ten steps span less than ten times h_max and the redraws
-    /// come faster than the 100 Hz the paper equates them with. Without `restart` the method
-    /// carries its difference table across the jump and its error control shortens the steps
-    /// so far that the next redraw comes sooner still: the redraws feed on themselves. Either
-    /// way the rate depends on the solver and its tolerances.
-    Steps {
-        /// Accepted steps between two redraws.
-        every: u32,
-        /// Whether the integrator restarts at each redraw.
-        restart: bool,
-    },
-}
+use workspace::{DelayWork, Work};
 
 /// The power of each force element on the multibody system \[W\]
 /// ([`ClosedLoop::element_powers`]).
@@ -114,20 +87,17 @@ pub struct EventCounts {
 /// step, interpolation and event location, less the event functions) is the run's wall time
 /// less these parts.
 ///
-/// Each timed call reads the clock two to four times (tens of ns each), so a timed run is a
-/// little slower than an untimed one; it computes the same trace bit for bit.
+/// A timed evaluation runs the same stage functions as an untimed one, through a timer that
+/// reads the clock before and after each stage (two reads of tens of ns per stage), so a timed
+/// run is a little slower than an untimed one; it computes the same trace bit for bit.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PhaseTimes {
     /// Right-hand sides the integrator asked for.
     pub rhs_calls: u64,
-    /// Their wall time \[s\], all three stages.
+    /// Their wall time \[s\], all stages.
     pub rhs_s: f64,
-    /// Of `rhs_s`: the plant's forces (kinematics, paths, MTU laws, contacts) \[s\].
-    pub plant_forces_s: f64,
-    /// Of `rhs_s`: the controller \[s\].
-    pub controller_s: f64,
-    /// Of `rhs_s`: the plant's rates (activation, ABA) \[s\].
-    pub plant_rates_s: f64,
+    /// Of `rhs_s`: each stage's \[s\], indexed by [`Stage::index`].
+    pub stage_s: [f64; Stage::ALL.len()],
     /// Evaluations of the event functions.
     pub event_calls: u64,
     /// Their wall time \[s\].
@@ -139,84 +109,20 @@ pub struct PhaseTimes {
     pub recorder_s: f64,
 }
 
+impl PhaseTimes {
+    /// The wall time \[s\] of one stage.
+    #[must_use]
+    pub fn stage(&self, stage: Stage) -> f64 {
+        self.stage_s[stage.index()]
+    }
+}
+
 impl EventCounts {
     /// Every event handled: state events (contact and joint-limit) and noise redraws.
     #[must_use]
     pub fn total(&self) -> u64 {
         self.contact + self.joint_limit + self.noise
     }
-}
-
-#[derive(Debug, Clone)]
-struct Noise {
-    spec: NoiseSpec,
-    rng: ChaCha8Rng,
-    /// Index of the current sample (with a period: the sample drawn at t = index · period).
-    index: u64,
-    /// Accepted steps since the last redraw ([`NoiseRedraw::Steps`]).
-    steps: u32,
-}
-
-impl Noise {
-    fn new(spec: NoiseSpec) -> Self {
-        Self {
-            spec,
-            rng: ChaCha8Rng::seed_from_u64(spec.seed),
-            index: 0,
-            steps: 0,
-        }
-    }
-    fn draw(&mut self, p: &mut [f64]) {
-        for x in p.iter_mut() {
-            // random() is in [0, 1), so a − 2a·r is in (−a, a].
-            let r: f64 = self.rng.random();
-            *x = self.spec.amplitude * (1.0 - 2.0 * r);
-        }
-    }
-}
-
-/// Per-evaluation buffers, all sized at construction.
-#[derive(Debug, Clone)]
-struct Work {
-    l_ce_dot: Vec<f64>,
-    f_mtu: Vec<f64>,
-    df_mtu: Vec<f64>,
-    df_see: Vec<f64>,
-    activity: Vec<f64>,
-    /// Each MTU's force–velocity branch in the last evaluation.
-    branch: Vec<Branch>,
-    /// Generalised forces T (n_q).
-    tau_q: Vec<f64>,
-    /// τ_MTU on all q (n_q).
-    tau_mtu_q: Vec<f64>,
-    /// τ_MTU on the controlled DoFs (n_θ).
-    tau_mtu: Vec<f64>,
-    theta: Vec<f64>,
-    theta_dot: Vec<f64>,
-    theta_tau: Vec<f64>,
-    l_ce_s: Vec<f64>,
-    l_ce_dot_s: Vec<f64>,
-    l_ce_theta: Vec<f64>,
-    tau_mtu_s: Vec<f64>,
-    u: Vec<f64>,
-    u_noise: Vec<f64>,
-    ctrl_dot: Vec<f64>,
-    contact_out: Vec<ContactOutput>,
-    x_com: [f64; 3],
-    x_ankle: [f64; 2],
-}
-
-/// The workspace for signals read at a delayed time: the delayed state and a second plant
-/// workspace to evaluate l̇_CE and τ_MTU there.
-#[derive(Debug, Clone)]
-struct DelayWork {
-    y: Vec<f64>,
-    data: PlantData,
-    l_ce_dot: Vec<f64>,
-    tau_q: Vec<f64>,
-    f: Vec<f64>,
-    /// The distinct non-zero delays of l̇_CE (δ_λ) and τ_MTU (δ_τ).
-    distinct: Vec<f64>,
 }
 
 /// The closed loop of plant, controller and stimulation noise as an [`OdeSystem`].
@@ -374,13 +280,13 @@ impl ClosedLoop {
     #[must_use]
     pub fn mtu_values(&self) -> MtuValues<'_> {
         MtuValues {
-            l_ce_dot: &self.ws.l_ce_dot,
-            f_mtu: &self.ws.f_mtu,
-            activity: &self.ws.activity,
+            l_ce_dot: &self.ws.mtu.l_ce_dot,
+            f_mtu: &self.ws.mtu.f_mtu,
+            activity: &self.ws.mtu.activity,
             u: &self.ws.u,
             u_noise: &self.ws.u_noise,
-            df_mtu_dl_ce: &self.ws.df_mtu,
-            df_see_dl_see: &self.ws.df_see,
+            df_mtu_dl_ce: &self.ws.mtu.df_mtu,
+            df_see_dl_see: &self.ws.mtu.df_see,
         }
     }
 
@@ -438,7 +344,7 @@ impl ClosedLoop {
     /// The last evaluation's CE velocities l̇_CE per MTU \[m/s\].
     #[must_use]
     pub fn l_ce_dot(&self) -> &[f64] {
-        &self.ws.l_ce_dot
+        &self.ws.mtu.l_ce_dot
     }
 
     /// The last evaluation's τ_MTU on the controlled DoFs \[N m\] (undelayed).
@@ -450,7 +356,7 @@ impl ClosedLoop {
     /// The last evaluation's centre of mass \[m\] and ankle x positions \[m\].
     #[must_use]
     pub fn com(&self) -> ([f64; 3], [f64; 2]) {
-        (self.ws.x_com, self.ws.x_ankle)
+        (self.ws.sensed.x_com, self.ws.sensed.x_ankle)
     }
 
     /// The current noise factors p_k (zero without noise).
@@ -463,7 +369,7 @@ impl ClosedLoop {
     /// [`ClosedLoop::observe`]).
     #[must_use]
     pub fn branches(&self) -> &[Branch] {
-        &self.ws.branch
+        &self.ws.mtu.branch
     }
 
     /// Makes every later evaluation use these force–velocity branches, one per MTU, instead of
@@ -476,12 +382,12 @@ impl ClosedLoop {
     /// A [`SimError::Setup`] when the list does not have one entry per MTU.
     pub fn force_branches(&mut self, branches: Option<Vec<Branch>>) -> Result<(), SimError> {
         if let Some(b) = &branches
-            && b.len() != self.ws.branch.len()
+            && b.len() != self.ws.mtu.branch.len()
         {
             return Err(SetupError::Length {
                 what: "forced branches, one per MTU",
                 got: b.len(),
-                want: self.ws.branch.len(),
+                want: self.ws.mtu.branch.len(),
             }
             .into());
         }
@@ -539,121 +445,4 @@ pub struct MtuValues<'a> {
     pub df_mtu_dl_ce: &'a [f64],
     /// The tendon stiffness ∂f_SEE/∂l_SEE \[N/m\].
     pub df_see_dl_see: &'a [f64],
-}
-
-impl OdeSystem for ClosedLoop {
-    fn dim(&self) -> usize {
-        self.layout.len()
-    }
-
-    fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64], history: &History) {
-        let r = match self.phases.take() {
-            None => self.evaluate(t, y, dydt, history),
-            Some(mut times) => {
-                let r = self.evaluate_timed(t, y, dydt, history, &mut times);
-                self.phases = Some(times);
-                r
-            }
-        };
-        if let Err(e) = r {
-            // The integrator stops at a non-finite derivative and names the component; the
-            // fault keeps the full message for the caller.
-            let i = self.fault_component(&e);
-            dydt[i] = f64::NAN;
-            if self.fault.is_none() {
-                self.fault = Some(e);
-            }
-        }
-    }
-
-    fn n_events(&self) -> usize {
-        self.n_contact_events + self.plant.passive.n_limit_events()
-    }
-
-    fn events(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
-        let Some(mut times) = self.phases.take() else {
-            self.event_values(y, g);
-            return;
-        };
-        let start = Instant::now();
-        self.event_values(y, g);
-        times.events_s += start.elapsed().as_secs_f64();
-        times.event_calls += 1;
-        self.phases = Some(times);
-    }
-
-    fn event_direction(&self, index: usize) -> Direction {
-        if index < self.n_contact_events {
-            Direction::Falling
-        } else {
-            Direction::Both
-        }
-    }
-
-    fn on_event(&mut self, _t: f64, y: &mut [f64], event: Event) -> EventAction {
-        match event {
-            Event::State(i) if i < self.n_contact_events => {
-                self.events.contact += 1;
-                let l = &self.layout;
-                let (q, qd) = (&y[l.q.clone()], &y[l.qd.clone()]);
-                if self.kinematics(q, qd, true).is_ok()
-                    && let Some(params) = &self.plant.contact_params
-                {
-                    let c = i / EVENTS_PER_CONTACT;
-                    let kin = self.plant.contact_kinematics(&self.data, c);
-                    if self.contacts[c].transition(params, &kin, i % EVENTS_PER_CONTACT) {
-                        self.events.contact_transitions += 1;
-                    }
-                }
-            }
-            Event::State(_) => self.events.joint_limit += 1,
-            Event::Time => {
-                self.events.noise += 1;
-                if let Some(n) = self.noise.as_mut() {
-                    n.index += 1;
-                    n.draw(&mut self.noise_p);
-                }
-            }
-        }
-        EventAction::Continue
-    }
-
-    fn after_step(&mut self, _t: f64) -> StepAction {
-        let Some(n) = self.noise.as_mut() else {
-            return StepAction::Unchanged;
-        };
-        let NoiseRedraw::Steps { every, restart } = n.spec.redraw else {
-            return StepAction::Unchanged;
-        };
-        n.steps += 1;
-        if n.steps < every {
-            return StepAction::Unchanged;
-        }
-        n.steps = 0;
-        n.index += 1;
-        n.draw(&mut self.noise_p);
-        self.events.noise += 1;
-        if restart {
-            StepAction::Restart
-        } else {
-            StepAction::Continue
-        }
-    }
-
-    fn next_time_event(&self, t: f64) -> Option<f64> {
-        let n = self.noise.as_ref()?;
-        let NoiseRedraw::Period(p) = n.spec.redraw else {
-            return None;
-        };
-        // The next redraw after the current sample, strictly ahead of t.
-        let mut next = (n.index + 1) as f64 * p;
-        if next <= t {
-            next = ((t / p).floor() + 1.0) * p;
-        }
-        Some(next)
-    }
-
-    fn state_name(&self, index: usize) -> Option<Cow<'_, str>> {
-        self.layout.name(index).map(Cow::Borrowed)
-    }
 }

@@ -1,11 +1,45 @@
-//! The right-hand side's stages: kinematics, paths, MTUs, generalised forces and the sensed
-//! and delayed signals (`sense`), the controller, the plant's rates, and the wrappers that
-//! time them.
+//! The right-hand side as named stages, in the order [`ClosedLoop::evaluate`] runs them:
+//! kinematics → paths → muscles → generalised forces → passive and contact → sensors →
+//! controller → rates ([`Stage`]). Each stage is one function with its `inputs => outputs`
+//! line, reading the state and the fields earlier stages wrote and writing its own fields of
+//! the workspace ([`Work`]). The paths, muscle and generalised-force stages are free functions
+//! of a plant workspace, so the same three serve the state at t and each delayed state
+//! y(t − δ) the sensors read. Timing wraps the stages ([`StageTimer`]); it is not a second
+//! copy of the pipeline.
 
 use super::*;
 
+/// How [`ClosedLoop::evaluate`] times its stages: [`Untimed`] for the integrator's
+/// evaluations, [`PhaseTimes`] when the times are measured. The evaluation is generic over the
+/// timer, so the untimed one reads no clock and tests no flag.
+pub(super) trait StageTimer {
+    /// Runs `f`, the work of `stage`.
+    fn stage<R>(&mut self, stage: Stage, f: impl FnOnce() -> R) -> R;
+}
+
+/// Runs the stages without timing them.
+pub(super) struct Untimed;
+
+impl StageTimer for Untimed {
+    #[inline(always)]
+    fn stage<R>(&mut self, _stage: Stage, f: impl FnOnce() -> R) -> R {
+        f()
+    }
+}
+
+impl StageTimer for PhaseTimes {
+    fn stage<R>(&mut self, stage: Stage, f: impl FnOnce() -> R) -> R {
+        let t0 = Instant::now();
+        let r = f();
+        let dt = t0.elapsed().as_secs_f64();
+        self.stage_s[stage.index()] += dt;
+        self.rhs_s += dt;
+        r
+    }
+}
+
 impl ClosedLoop {
-    /// Forward kinematics with velocities of (q, q̇) into `data.skel`. With `reuse`, skipped
+    /// Kinematics: `(q, q̇) => body poses and velocities` in `data.skel`. With `reuse`, skipped
     /// when `data.skel` already holds exactly this state (the event functions, evaluated at
     /// the state of the step's last right-hand side).
     pub(super) fn kinematics(
@@ -27,139 +61,169 @@ impl ClosedLoop {
         Ok(())
     }
 
-    /// The plant stage at `(t, y)` up to the controller's inputs (kinematics, paths, MTUs,
-    /// generalised forces without the controller, sensed and delayed signals).
-    pub(super) fn sense(&mut self, t: f64, y: &[f64], history: &History) -> Result<(), SimError> {
-        // (q, q̇) => poses, velocities (one kinematics pass, read again by the contacts and
-        // ABA), then l_MTU, R (, ∂R/∂θ); l̇_MTU = R q̇.
-        let (q, qd) = (&y[self.layout.q.clone()], &y[self.layout.qd.clone()]);
-        self.kinematics(q, qd, false)
+    /// The whole right-hand side `(t, y) => dydt`, stage by stage; errors as values.
+    pub(super) fn evaluate<T: StageTimer>(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        dydt: &mut [f64],
+        history: &History,
+        timer: &mut T,
+    ) -> Result<(), SimError> {
+        self.plant_stages(t, y, history, timer)?;
+        timer.stage(Stage::Controller, || self.run_controller(t, y))?;
+        timer.stage(Stage::Rates, || self.rates(t, y, dydt, true))
+    }
+
+    /// The stages before the controller: kinematics, paths, muscles, generalised forces,
+    /// passive and contact forces, sensors.
+    pub(super) fn plant_stages<T: StageTimer>(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        history: &History,
+        timer: &mut T,
+    ) -> Result<(), SimError> {
+        let l = &self.layout;
+        let (q, qd) = (&y[l.q.clone()], &y[l.qd.clone()]);
+        let (l_ce, gamma) = (&y[l.l_ce.clone()], &y[l.gamma.clone()]);
+        timer
+            .stage(Stage::Kinematics, || self.kinematics(q, qd, false))
             .map_err(|source| SimError::Runtime {
                 t,
                 stage: Stage::Kinematics,
                 source,
             })?;
-        let l = &self.layout;
-        let (l_ce, gamma) = (&y[l.l_ce.clone()], &y[l.gamma.clone()]);
-        let plant = &self.plant;
-        let ws = &mut self.ws;
-        plant.update_paths_at(&mut self.data, self.full_stiffness);
-        plant
-            .routing
-            .rates_from_moment_arms(qd, &mut self.data.routing);
+        timer.stage(Stage::Paths, || self.paths(qd));
+        timer.stage(Stage::Muscles, || self.muscles(t, l_ce, gamma))?;
+        timer.stage(Stage::GeneralisedForces, || self.generalised_forces());
+        timer.stage(Stage::PassiveAndContact, || self.passive_and_contact(q, qd));
+        timer.stage(Stage::Sensors, || self.sensors(t, y, history))
+    }
 
-        // (l_CE, l_MTU, l̇_MTU, γ) => a, l̇_CE, f_MTU, quasi-static stiffnesses.
-        mtu_stage(
-            plant,
+    /// Paths: `(poses, q̇) => l_MTU, R (, ∂R/∂θ with the full joint stiffness), l̇_MTU = R q̇`
+    /// (8) into `data.routing`.
+    fn paths(&mut self, qd: &[f64]) {
+        paths_at(&self.plant, &mut self.data, qd, self.full_stiffness);
+    }
+
+    /// Muscles: `(l_CE, γ, l_MTU, l̇_MTU) => l̇_CE, f_MTU, ∂f_MTU/∂l_CE, ∂f_SEE/∂l_SEE, a,
+    /// branch` (57), (5), (4) into `ws.mtu`.
+    fn muscles(&mut self, t: f64, l_ce: &[f64], gamma: &[f64]) -> Result<(), SimError> {
+        let mtu = &mut self.ws.mtu;
+        let quasi = QuasiOut {
+            df: &mut mtu.df_mtu,
+            dsee: &mut mtu.df_see,
+            a: &mut mtu.activity,
+            branch: &mut mtu.branch,
+        };
+        muscles_at(
+            &self.plant,
             &self.data,
-            l_ce,
-            gamma,
-            &mut ws.l_ce_dot,
-            &mut ws.f_mtu,
-            Some(QuasiOut {
-                df: &mut ws.df_mtu,
-                dsee: &mut ws.df_see,
-                a: &mut ws.activity,
-                branch: &mut ws.branch,
-            }),
+            (l_ce, gamma),
+            (&mut mtu.l_ce_dot, &mut mtu.f_mtu),
+            Some(quasi),
             self.forced_branches.as_deref(),
         )
-        .map_err(|(k, e)| SimError::Mtu {
-            t,
-            mtu: plant.muscles.mtus[k].name.clone(),
-            message: e,
-        })?;
+        .map_err(|e| e.at(t, &self.plant))
+    }
 
-        // τ_MTU = −Rᵀ f; on the controlled DoFs for the controller.
-        ws.tau_mtu_q.fill(0.0);
-        plant
-            .routing
-            .add_generalised_forces(&self.data.routing, &ws.f_mtu, &mut ws.tau_mtu_q);
-        for (j, &qi) in self.actuated.iter().enumerate() {
-            ws.tau_mtu[j] = ws.tau_mtu_q[qi];
+    /// Generalised forces: `(R, f_MTU) => τ_MTU = −Rᵀ f` (9) on all q, and on the controlled
+    /// DoFs for the controller.
+    fn generalised_forces(&mut self) {
+        let ws = &mut self.ws;
+        generalised_forces_at(&self.plant, &self.data, &ws.mtu.f_mtu, &mut ws.tau_mtu_q);
+        for (tau, &qi) in ws.tau_mtu.iter_mut().zip(&self.actuated) {
+            *tau = ws.tau_mtu_q[qi];
         }
+    }
 
-        // Whole-body quantities for the concepts.
-        ws.x_com = com_of(&self.data.skel);
-        ws.x_ankle = self.ankles.map_or([0.0; 2], |[l, r]| {
+    /// Passive and contact forces: `(q, q̇, poses, contact states, τ_MTU) => T = τ_MTU +
+    /// τ_lmt + τ_bsh + Σ Jᵀ f_contact` (61–67), and each contact's force.
+    fn passive_and_contact(&mut self, q: &[f64], qd: &[f64]) {
+        let ws = &mut self.ws;
+        ws.tau_q.copy_from_slice(&ws.tau_mtu_q);
+        self.plant.passive.add_torques(q, qd, &mut ws.tau_q);
+        self.plant.add_contact_forces(
+            &self.data,
+            &self.contacts,
+            &mut ws.contact_out,
+            &mut ws.tau_q,
+        );
+    }
+
+    /// Sensors: `(y, history, poses, l̇_CE, τ_MTU; delays) => θ, θ̇, θ_τ, l_CE, l̇_CE, l_CE,θ,
+    /// τ_MTU at their delays, x_COM, x_ankle` (15). Undelayed, only θ and θ̇ are gathered (the
+    /// controller reads the rest in place). l̇_CE and τ_MTU are not states: at each distinct
+    /// delay δ the paths, muscle and generalised-force stages run again at y(t − δ), on the
+    /// delayed workspace, and the entries with that delay are taken from there.
+    fn sensors(&mut self, t: f64, y: &[f64], history: &History) -> Result<(), SimError> {
+        let l = &self.layout;
+        let (q, qd, l_ce) = (&y[l.q.clone()], &y[l.qd.clone()], &y[l.l_ce.clone()]);
+        let ws = &mut self.ws;
+        let sensed = &mut ws.sensed;
+        sensed.x_com = com_of(&self.data.skel);
+        sensed.x_ankle = self.ankles.map_or([0.0; 2], |[l, r]| {
             [self.data.skel.o_m_i[l].pos.x, self.data.skel.o_m_i[r].pos.x]
         });
-
-        // Sensed signals, delayed as the controller prescribes.
+        let Some(dw) = self.delayed.as_mut() else {
+            let angles = sensed.theta.iter_mut().zip(&mut sensed.theta_dot);
+            for ((theta, theta_dot), &qi) in angles.zip(&self.actuated) {
+                *theta = q[qi];
+                *theta_dot = qd[qi];
+            }
+            return Ok(());
+        };
         let delays = self.controller.delays();
-        match self.delayed.as_mut() {
-            None => {
-                // Undelayed: θ and θ̇ gathered; l_CE, l̇_CE and τ_MTU are read in place by
-                // `run_controller`.
-                for (j, &qi) in self.actuated.iter().enumerate() {
-                    ws.theta[j] = q[qi];
-                    ws.theta_dot[j] = qd[qi];
+        let read = |d: f64, i: usize, now: f64| {
+            if d > 0.0 {
+                history.eval_component(t - d, i)
+            } else {
+                now
+            }
+        };
+        for (j, &qi) in self.actuated.iter().enumerate() {
+            sensed.theta[j] = read(delays.theta[j], l.q.start + qi, q[qi]);
+            sensed.theta_dot[j] = read(delays.theta[j], l.qd.start + qi, qd[qi]);
+            sensed.theta_tau[j] = read(delays.tau[j], l.q.start + qi, q[qi]);
+            sensed.tau_mtu[j] = ws.tau_mtu[j];
+        }
+        let mtu_dof = &self.controller.layout().mtu_dof;
+        for k in 0..l_ce.len() {
+            sensed.l_ce[k] = read(delays.lambda[k], l.l_ce.start + k, l_ce[k]);
+            sensed.l_ce_theta[k] = read(delays.theta[mtu_dof[k]], l.l_ce.start + k, l_ce[k]);
+            sensed.l_ce_dot[k] = ws.mtu.l_ce_dot[k];
+        }
+        let plant = &self.plant;
+        for &d in &dw.distinct {
+            history.eval(t - d, &mut dw.y);
+            let y = &dw.y;
+            let (q, qd) = (&y[l.q.clone()], &y[l.qd.clone()]);
+            let stage = |source| SimError::Runtime {
+                t: t - d,
+                stage: Stage::Sensors,
+                source,
+            };
+            forward_kinematics(&plant.skeleton, &mut dw.data.skel, q).map_err(stage)?;
+            paths_at(plant, &mut dw.data, qd, false);
+            muscles_at(
+                plant,
+                &dw.data,
+                (&y[l.l_ce.clone()], &y[l.gamma.clone()]),
+                (&mut dw.l_ce_dot, &mut dw.f_mtu),
+                None,
+                self.forced_branches.as_deref(),
+            )
+            .map_err(|e| e.at(t - d, plant))?;
+            generalised_forces_at(plant, &dw.data, &dw.f_mtu, &mut dw.tau_mtu_q);
+            for k in 0..l_ce.len() {
+                if delays.lambda[k] == d {
+                    sensed.l_ce_dot[k] = dw.l_ce_dot[k];
                 }
             }
-            Some(dw) => {
-                let read = |d: f64, i: usize, now: f64| {
-                    if d > 0.0 {
-                        history.eval_component(t - d, i)
-                    } else {
-                        now
-                    }
-                };
-                for (j, &qi) in self.actuated.iter().enumerate() {
-                    ws.theta[j] = read(delays.theta[j], l.q.start + qi, q[qi]);
-                    ws.theta_dot[j] = read(delays.theta[j], l.qd.start + qi, qd[qi]);
-                    ws.theta_tau[j] = read(delays.tau[j], l.q.start + qi, q[qi]);
-                    ws.tau_mtu_s[j] = ws.tau_mtu[j];
-                }
-                let mtu_dof = &self.controller.layout().mtu_dof;
-                for k in 0..l_ce.len() {
-                    ws.l_ce_s[k] = read(delays.lambda[k], l.l_ce.start + k, l_ce[k]);
-                    ws.l_ce_theta[k] = read(delays.theta[mtu_dof[k]], l.l_ce.start + k, l_ce[k]);
-                    ws.l_ce_dot_s[k] = ws.l_ce_dot[k];
-                }
-                // l̇_CE and τ_MTU are not states: evaluate the plant at each distinct delayed
-                // state y(t − δ) and take the entries with that delay.
-                for &d in &dw.distinct {
-                    history.eval(t - d, &mut dw.y);
-                    let (qq, qqd) = (&dw.y[l.q.clone()], &dw.y[l.qd.clone()]);
-                    plant
-                        .update_paths(&mut dw.data, qq, false)
-                        .map_err(|source| SimError::Runtime {
-                            t: t - d,
-                            stage: Stage::DelayedPaths,
-                            source,
-                        })?;
-                    plant
-                        .routing
-                        .rates_from_moment_arms(qqd, &mut dw.data.routing);
-                    mtu_stage(
-                        plant,
-                        &dw.data,
-                        &dw.y[l.l_ce.clone()],
-                        &dw.y[l.gamma.clone()],
-                        &mut dw.l_ce_dot,
-                        &mut dw.f,
-                        None,
-                        self.forced_branches.as_deref(),
-                    )
-                    .map_err(|(k, e)| SimError::Mtu {
-                        t: t - d,
-                        mtu: plant.muscles.mtus[k].name.clone(),
-                        message: e,
-                    })?;
-                    dw.tau_q.fill(0.0);
-                    plant
-                        .routing
-                        .add_generalised_forces(&dw.data.routing, &dw.f, &mut dw.tau_q);
-                    for k in 0..l_ce.len() {
-                        if delays.lambda[k] == d {
-                            ws.l_ce_dot_s[k] = dw.l_ce_dot[k];
-                        }
-                    }
-                    for (j, &qi) in self.actuated.iter().enumerate() {
-                        if delays.tau[j] == d {
-                            ws.tau_mtu_s[j] = dw.tau_q[qi];
-                        }
-                    }
+            for (j, &qi) in self.actuated.iter().enumerate() {
+                if delays.tau[j] == d {
+                    sensed.tau_mtu[j] = dw.tau_mtu_q[qi];
                 }
             }
         }
@@ -206,51 +270,7 @@ impl ClosedLoop {
         let r = self.controller.evaluate(&inputs, &mut u, &mut state_dot);
         self.ws.u = u;
         self.ws.ctrl_dot = state_dot;
-        r.map_err(|e| SimError::Control {
-            t,
-            message: e.to_string(),
-        })
-    }
-
-    /// The whole right-hand side `(t, y) => dydt`; errors as values.
-    pub(super) fn evaluate(
-        &mut self,
-        t: f64,
-        y: &[f64],
-        dydt: &mut [f64],
-        history: &History,
-    ) -> Result<(), SimError> {
-        self.plant_forces(t, y, history)?;
-        // Controller: sensed signals => u, ż (14).
-        self.run_controller(t, y)?;
-        self.plant_rates(t, y, dydt, true)
-    }
-
-    /// [`Self::evaluate`] with each stage's wall time added to `times`: the same calls in the
-    /// same order, so the same result bit for bit.
-    pub(super) fn evaluate_timed(
-        &mut self,
-        t: f64,
-        y: &[f64],
-        dydt: &mut [f64],
-        history: &History,
-        times: &mut PhaseTimes,
-    ) -> Result<(), SimError> {
-        let t0 = Instant::now();
-        let r = self.plant_forces(t, y, history);
-        let t1 = Instant::now();
-        times.plant_forces_s += (t1 - t0).as_secs_f64();
-        r?;
-        let r = self.run_controller(t, y);
-        let t2 = Instant::now();
-        times.controller_s += (t2 - t1).as_secs_f64();
-        r?;
-        let r = self.plant_rates(t, y, dydt, true);
-        let t3 = Instant::now();
-        times.plant_rates_s += (t3 - t2).as_secs_f64();
-        times.rhs_s += (t3 - t0).as_secs_f64();
-        times.rhs_calls += 1;
-        r
+        r.map_err(|source| SimError::Control { t, source })
     }
 
     /// Measures from now on where the wall time goes ([`PhaseTimes`], read by
@@ -273,39 +293,14 @@ impl ClosedLoop {
         }
     }
 
-    /// The plant's forces: `(t, y, contact states) => τ_MTU, sensed (and delayed) signals,
-    /// T = τ_MTU + τ_lmt + τ_bsh + Σ Jᵀ f_contact` (everything of the right-hand side before the
-    /// controller).
-    pub(super) fn plant_forces(
-        &mut self,
-        t: f64,
-        y: &[f64],
-        history: &History,
-    ) -> Result<(), SimError> {
-        self.sense(t, y, history)?;
-        let l = &self.layout;
-        let (q, qd) = (&y[l.q.clone()], &y[l.qd.clone()]);
-        let plant = &self.plant;
-        let ws = &mut self.ws;
-        ws.tau_q.copy_from_slice(&ws.tau_mtu_q);
-        plant.passive.add_torques(q, qd, &mut ws.tau_q);
-        plant.add_contact_forces(
-            &self.data,
-            &self.contacts,
-            &mut ws.contact_out,
-            &mut ws.tau_q,
-        );
-        Ok(())
-    }
-
-    /// The plant's rates: `(u, p^rnd, γ, l̇_CE, q̇, T, ż) => dydt`: the noise (44), the
-    /// activation dynamics (56), q̈ by the articulated body algorithm (1), and the controller
-    /// state rates ż of the last controller evaluation copied through. With ideal torques, T
-    /// carries the last evaluation's τ^des instead of τ_MTU on the torque concepts' DoFs.
+    /// Rates: `(u, p^rnd, γ, l̇_CE, q̇, T, ż) => dydt`: the noise (44), the activation
+    /// dynamics (56), q̈ by the articulated body algorithm (1), and the controller state rates
+    /// ż of the last controller evaluation copied through. With ideal torques, T carries the
+    /// last evaluation's τ^des instead of τ_MTU on the torque concepts' DoFs.
     ///
     /// Without `accelerations` the ABA is skipped and `dydt`'s q̈ part is left as it was (for
     /// [`observe`](Self::observe), whose signals need no q̈).
-    pub(super) fn plant_rates(
+    fn rates(
         &mut self,
         t: f64,
         y: &[f64],
@@ -327,18 +322,24 @@ impl ClosedLoop {
         }
         let act = &plant.muscles.activation;
         let gamma = &y[l.gamma.clone()];
-        for k in 0..ws.u.len() {
-            ws.u_noise[k] = (1.0 + self.noise_p[k]) * ws.u[k];
-            dydt[l.gamma.start + k] = act.gamma_dot(ws.u_noise[k], gamma[k]);
+        let gamma_dot = &mut dydt[l.gamma.clone()];
+        for ((u_noise, (&u, &p)), (g_dot, &g)) in ws
+            .u_noise
+            .iter_mut()
+            .zip(ws.u.iter().zip(&self.noise_p))
+            .zip(gamma_dot.iter_mut().zip(gamma))
+        {
+            *u_noise = (1.0 + p) * u;
+            *g_dot = act.gamma_dot(*u_noise, g);
         }
-        dydt[l.l_ce.clone()].copy_from_slice(&ws.l_ce_dot);
+        dydt[l.l_ce.clone()].copy_from_slice(&ws.mtu.l_ce_dot);
         dydt[l.q.clone()].copy_from_slice(qd);
         if accelerations {
-            // Eq. (1): q̈ by the articulated body algorithm, on the kinematics of `sense`.
+            // Eq. (1): q̈ by the articulated body algorithm, on the poses of the kinematics.
             let ddq = aba_at(&plant.skeleton, &mut self.data.skel, qd, &ws.tau_q, None).map_err(
                 |source| SimError::Runtime {
                     t,
-                    stage: Stage::Dynamics,
+                    stage: Stage::Rates,
                     source,
                 },
             )?;
@@ -364,8 +365,8 @@ impl ClosedLoop {
         dydt: &mut [f64],
         history: &History,
     ) -> Result<(), SimError> {
-        self.plant_forces(t, y, history)?;
-        self.plant_rates(t, y, dydt, true)
+        self.plant_stages(t, y, history, &mut Untimed)?;
+        self.rates(t, y, dydt, true)
     }
 
     /// Evaluates the right-hand side at `(t, y)` outside the integrator (for recorders and
@@ -380,9 +381,9 @@ impl ClosedLoop {
     pub fn observe(&mut self, t: f64, y: &[f64], history: &History) -> Result<(), SimError> {
         let mut dydt = std::mem::take(&mut self.scratch);
         let r = self
-            .plant_forces(t, y, history)
+            .plant_stages(t, y, history, &mut Untimed)
             .and_then(|()| self.run_controller(t, y))
-            .and_then(|()| self.plant_rates(t, y, &mut dydt, false));
+            .and_then(|()| self.rates(t, y, &mut dydt, false));
         self.scratch = dydt;
         r
     }
@@ -398,12 +399,20 @@ impl ClosedLoop {
         dydt: &mut [f64],
         history: &History,
     ) -> Result<(), SimError> {
-        self.evaluate(t, y, dydt, history)
+        self.evaluate(t, y, dydt, history, &mut Untimed)
     }
 }
 
-/// Where [`mtu_stage`] writes, per MTU, what the controller and the reports read besides l̇_CE
-/// and f_MTU: ∂f_MTU/∂l_CE, ∂f_SEE/∂l_SEE, the activity and the force–velocity branch.
+/// Paths at one state: `(poses in data.skel, q̇) => l_MTU, R (, ∂R/∂θ), l̇_MTU = R q̇` (8) into
+/// `data.routing`, on the poses of the last kinematics in `data.skel`.
+pub(super) fn paths_at(plant: &Plant, data: &mut PlantData, qd: &[f64], with_derivatives: bool) {
+    plant.update_paths_at(data, with_derivatives);
+    plant.routing.rates_from_moment_arms(qd, &mut data.routing);
+}
+
+/// Where [`muscles_at`] writes at the current state, per MTU, what the controller and the reports
+/// read besides l̇_CE and f_MTU: ∂f_MTU/∂l_CE, ∂f_SEE/∂l_SEE, the activity and the
+/// force–velocity branch.
 pub(super) struct QuasiOut<'a> {
     df: &'a mut [f64],
     dsee: &'a mut [f64],
@@ -411,20 +420,42 @@ pub(super) struct QuasiOut<'a> {
     branch: &'a mut [Branch],
 }
 
-/// The MTU stage for all MTUs: `(l_CE, l_MTU, l̇_MTU, γ) => (l̇_CE, f_MTU[, ∂f/∂l_CE, k_SEE, a,
-/// branch])`, each MTU on the force–velocity branch `branches` holds it to, if given
-/// ([`ClosedLoop::force_branches`]). Returns the failing MTU's index and message.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn mtu_stage(
+/// An MTU the muscle stage could not evaluate: its index and the error.
+pub(super) struct MtuFailure {
+    k: usize,
+    source: crate::plant::muscle::MtuError,
+}
+
+impl MtuFailure {
+    /// Out of line, so that the muscle loop keeps its registers for the MTU laws (measured:
+    /// 78 fewer instructions per right-hand side than the failure built in the loop).
+    #[cold]
+    #[inline(never)]
+    fn new(k: usize, source: crate::plant::muscle::MtuError) -> Self {
+        Self { k, source }
+    }
+
+    /// The failure as the simulation's error at time `t`, naming the MTU.
+    pub(super) fn at(self, t: f64, plant: &Plant) -> SimError {
+        SimError::Mtu {
+            t,
+            mtu: plant.muscles.mtus[self.k].name.clone(),
+            source: self.source,
+        }
+    }
+}
+
+/// Muscles at one state, for all MTUs: `(l_CE, γ; l_MTU, l̇_MTU in data.routing) => (l̇_CE, f_MTU[, ∂f/∂l_CE,
+/// k_SEE, a, branch])` (57), (5), (4), each MTU on the force–velocity branch `branches` holds
+/// it to, if given ([`ClosedLoop::force_branches`]).
+pub(super) fn muscles_at(
     plant: &Plant,
     data: &PlantData,
-    l_ce: &[f64],
-    gamma: &[f64],
-    l_ce_dot: &mut [f64],
-    f_mtu: &mut [f64],
+    (l_ce, gamma): (&[f64], &[f64]),
+    (l_ce_dot, f_mtu): (&mut [f64], &mut [f64]),
     mut quasi: Option<QuasiOut<'_>>,
     branches: Option<&[Branch]>,
-) -> Result<(), (usize, String)> {
+) -> Result<(), MtuFailure> {
     let act = &plant.muscles.activation;
     let pw = act.powers();
     let mtus = &plant.muscles.mtus[..];
@@ -438,7 +469,7 @@ pub(super) fn mtu_stage(
         let e = m
             .params
             .evaluate_pow(act, pw, l_ce[k], l_mtu[k], ld_mtu[k], gamma[k], forced)
-            .map_err(|e| (k, e.to_string()))?;
+            .map_err(|source| MtuFailure::new(k, source))?;
         l_ce_dot[k] = e.contraction.l_ce_dot;
         f_mtu[k] = e.contraction.f_mtu;
         if let Some(o) = quasi.as_mut() {
@@ -449,6 +480,19 @@ pub(super) fn mtu_stage(
         }
     }
     Ok(())
+}
+
+/// Generalised forces at one state: `(R in data.routing, f_MTU) => τ_MTU = −Rᵀ f` (9) on all q.
+pub(super) fn generalised_forces_at(
+    plant: &Plant,
+    data: &PlantData,
+    f_mtu: &[f64],
+    tau_mtu_q: &mut [f64],
+) {
+    tau_mtu_q.fill(0.0);
+    plant
+        .routing
+        .add_generalised_forces(&data.routing, f_mtu, tau_mtu_q);
 }
 
 /// The controller's inputs from the signals of the last plant stage (`sense`) at `(t, y)`.
@@ -464,23 +508,24 @@ pub(super) fn control_inputs<'a>(
     t: f64,
     y: &'a [f64],
 ) -> ControlInputs<'a> {
+    let (s, m) = (&ws.sensed, &ws.mtu);
     let (theta_tau, l_ce, l_ce_dot, l_ce_theta, tau_mtu) = if undelayed {
         let l_ce = &y[layout.l_ce.clone()];
-        (&ws.theta[..], l_ce, &ws.l_ce_dot[..], l_ce, &ws.tau_mtu[..])
+        (&s.theta[..], l_ce, &m.l_ce_dot[..], l_ce, &ws.tau_mtu[..])
     } else {
         (
-            &ws.theta_tau[..],
-            &ws.l_ce_s[..],
-            &ws.l_ce_dot_s[..],
-            &ws.l_ce_theta[..],
-            &ws.tau_mtu_s[..],
+            &s.theta_tau[..],
+            &s.l_ce[..],
+            &s.l_ce_dot[..],
+            &s.l_ce_theta[..],
+            &s.tau_mtu[..],
         )
     };
     ControlInputs {
         t,
         states: &y[layout.ctrl.clone()],
-        theta: &ws.theta,
-        theta_dot: &ws.theta_dot,
+        theta: &s.theta,
+        theta_dot: &s.theta_dot,
         theta_tau,
         l_ce,
         l_ce_dot,
@@ -488,12 +533,12 @@ pub(super) fn control_inputs<'a>(
         tau_mtu,
         moment_arms: &data.routing.r_vals,
         moment_arm_derivatives: full_stiffness.then_some(&data.routing.dr_vals[..]),
-        f_mtu: &ws.f_mtu,
-        df_mtu_dl_ce: &ws.df_mtu,
-        df_see_dl_see: &ws.df_see,
-        x_com: ws.x_com[0],
-        x_ankle_l: ws.x_ankle[0],
-        x_ankle_r: ws.x_ankle[1],
+        f_mtu: &m.f_mtu,
+        df_mtu_dl_ce: &m.df_mtu,
+        df_see_dl_see: &m.df_see,
+        x_com: s.x_com[0],
+        x_ankle_l: s.x_ankle[0],
+        x_ankle_r: s.x_ankle[1],
     }
 }
 
