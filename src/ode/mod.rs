@@ -6,7 +6,7 @@
 //! This module owns the shared vocabulary: the system trait [`OdeSystem`], the integrator trait
 //! [`Integrator`], options, statistics and errors. The files below it own
 //!
-//! - `adams.rs`: DE/STEP/INTRP (modified divided differences, orders 1–12),
+//! - `adams/`: DE/STEP/INTRP (modified divided differences, orders 1–12),
 //! - `dopri.rs`: Dormand–Prince 5(4) with Hairer's continuous extension,
 //! - `events.rs`: sign-change detection and the bracketing (Illinois) root finder,
 //! - `history.rs`: the ring buffer of past interpolants ([`History`]),
