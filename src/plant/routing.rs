@@ -215,132 +215,23 @@ impl Routing {
         let mut has_rings = Vec::new();
         let mut point_mask = Vec::new();
         for (m, path) in paths.iter().enumerate() {
-            if path.len() < 2 {
-                return Err(RoutingError::TooFewPoints { mtu: m });
-            }
-            let n_rings = path.iter().filter(|p| p.ring.is_some()).count();
-            if path[0].ring.is_some() || path[path.len() - 1].ring.is_some() {
-                return Err(RoutingError::Ring {
-                    mtu: m,
-                    what: "a path must start and end at a plain point, not a via-ellipse".into(),
-                });
-            }
-            if n_rings > MAX_RINGS {
-                return Err(RoutingError::Ring {
-                    mtu: m,
-                    what: format!("{n_rings} via-ellipses in one path (at most {MAX_RINGS})"),
-                });
-            }
-            for (i, p) in path.iter().enumerate() {
-                if p.body >= topo.ancestors.len() {
-                    return Err(RoutingError::UnknownBody {
-                        mtu: m,
-                        point: i,
-                        body: p.body,
-                    });
-                }
-            }
-            // The DoFs this MTU spans: those on the tree path between consecutive bodies.
-            let mut spanned: Vec<usize> = Vec::new();
-            for w in path.windows(2) {
-                let (aa, ab) = (&topo.ancestors[w[0].body], &topo.ancestors[w[1].body]);
-                for d in aa.iter().filter(|d| !ab.contains(d)) {
-                    spanned.push(*d);
-                }
-                for d in ab.iter().filter(|d| !aa.contains(d)) {
-                    spanned.push(*d);
-                }
-            }
-            spanned.sort_unstable();
-            spanned.dedup();
-            if n_rings > 0 && spanned.len() > 64 {
-                return Err(RoutingError::Ring {
-                    mtu: m,
-                    what: format!(
-                        "a path with via-ellipses spans {} DoFs (at most 64)",
-                        spanned.len()
-                    ),
-                });
-            }
+            let n_rings = check_path(m, path, topo)?;
+            let spanned = spanned_dofs(m, path, topo, n_rings)?;
             for p in path {
-                point_mask.push(if n_rings > 0 {
-                    spanned
-                        .iter()
-                        .enumerate()
-                        .filter(|(_, d)| topo.ancestors[p.body].contains(d))
-                        .fold(0u64, |acc, (k, _)| acc | (1u64 << k))
-                } else {
-                    0
-                });
+                point_mask.push(ring_point_mask(p, &spanned, n_rings, topo));
             }
             has_rings.push(n_rings > 0);
             let seg_start = segments.len();
             let p0 = points.len();
             points.extend_from_slice(path);
-            let mut touched = vec![false; spanned.len()];
-            for (i, w) in path.windows(2).enumerate() {
-                let (aa, ab) = (&topo.ancestors[w[0].body], &topo.ancestors[w[1].body]);
-                let t0 = terms.len();
-                for (dl, &d) in spanned.iter().enumerate() {
-                    let in_a = aa.contains(&d);
-                    let in_b = ab.contains(&d);
-                    if in_a != in_b {
-                        terms.push(SegTerm {
-                            dof_local: dl,
-                            dof: d,
-                            side: if in_b { 1.0 } else { -1.0 },
-                            first: !touched[dl],
-                        });
-                        touched[dl] = true;
-                    }
-                }
-                let rigid = w[0].body == w[1].body;
-                segments.push(Segment {
-                    a: p0 + i,
-                    b: p0 + i + 1,
-                    terms: (t0, terms.len()),
-                    rigid,
-                    fixed_len: if rigid {
-                        (w[1].local - w[0].local).norm()
-                    } else {
-                        0.0
-                    },
-                });
-            }
+            push_segments(path, p0, &spanned, topo, &mut segments, &mut terms);
             mtu_segments.push((seg_start, segments.len()));
-            // For the Hessian: for a pair (j, k) on one root path, the one nearer the root
-            // appears earlier in any ancestor list that holds both.
-            let n = spanned.len();
-            let mut anc = vec![usize::MAX; n * n];
-            for (x, &j) in spanned.iter().enumerate() {
-                for (y, &k) in spanned.iter().enumerate() {
-                    if let Some(list) = topo
-                        .ancestors
-                        .iter()
-                        .find(|l| l.contains(&j) && l.contains(&k))
-                    {
-                        let pj = list.iter().position(|&d| d == j).unwrap_or(0);
-                        let pk = list.iter().position(|&d| d == k).unwrap_or(0);
-                        anc[x * n + y] = if pj <= pk { j } else { k };
-                    }
-                }
-            }
-            ancestor_of.push(anc);
+            ancestor_of.push(nearer_root_table(&spanned, topo));
             let d0 = dofs.len();
             dofs.extend_from_slice(&spanned);
             mtu_dofs.push((d0, dofs.len()));
         }
-        // Ring paths place their own points.
-        let mut moving_points: Vec<usize> = mtu_segments
-            .iter()
-            .zip(&has_rings)
-            .filter(|(_, r)| !**r)
-            .flat_map(|(&(s0, s1), _)| segments[s0..s1].iter())
-            .filter(|s| !s.rigid)
-            .flat_map(|s| [s.a, s.b])
-            .collect();
-        moving_points.sort_unstable();
-        moving_points.dedup();
+        let moving_points = moving_points(&mtu_segments, &has_rings, &segments);
         Ok(Self {
             points,
             moving_points,
@@ -590,7 +481,6 @@ impl Routing {
         let h = &mut data.hess[..nv * nv];
         h.fill(0.0);
         let anc = &self.ancestor_of[m];
-        let (axis, origin) = (frames.joint_axis, frames.joint_origin);
         for pos in 0..k.saturating_sub(1) {
             let (a, b) = (p0 + data.path_idx[pos], p0 + data.path_idx[pos + 1]);
             let (na, nb) = (data.nodes[a], data.nodes[b]);
@@ -600,99 +490,19 @@ impl Routing {
                 continue;
             }
             let e = s / len;
+            let seg = RingSegment { na, nb, e, len };
             let terms = &mut data.ring_terms;
-            terms.clear();
-            let (ma, mb) = (self.point_mask[a], self.point_mask[b]);
-            for (dl, &d) in dofs.iter().enumerate() {
-                let (ina, inb) = ((ma >> dl) & 1 == 1, (mb >> dl) & 1 == 1);
-                if ina != inb {
-                    let (x, side) = if inb { (nb.x, 1.0) } else { (na.x, -1.0) };
-                    terms.push(RingTerm {
-                        var: dl,
-                        ds: axis[d].cross(&(x - origin[d])) * side,
-                        side,
-                        dof: d,
-                    });
-                }
-            }
-            let var_a = n + rings_before;
-            if na.ring.is_some() {
-                rings_before += 1;
-            }
-            let var_b = n + rings_before;
-            for (node, side, var) in [(na, -1.0, var_a), (nb, 1.0, var_b)] {
-                if let Some(r) = node.ring {
-                    terms.push(RingTerm {
-                        var,
-                        ds: r.tangent(node.phi) * side,
-                        side,
-                        dof: usize::MAX,
-                    });
-                }
-            }
+            let masks = (self.point_mask[a], self.point_mask[b]);
+            ring_segment_terms(terms, &seg, dofs, masks, frames, &mut rings_before);
             for tu in terms.iter() {
                 for tv in terms.iter() {
-                    let mut hv = (tu.ds.dot(&tv.ds) - e.dot(&tu.ds) * e.dot(&tv.ds)) / len;
-                    if tu.side == tv.side {
-                        let node = if tu.side > 0.0 { nb } else { na };
-                        match (tu.dof != usize::MAX, tv.dof != usize::MAX) {
-                            (true, true) => {
-                                let root = anc[tu.var * n + tv.var];
-                                if root != usize::MAX {
-                                    let (mj, nj) = if root == tu.dof {
-                                        (tu.dof, tv.dof)
-                                    } else {
-                                        (tv.dof, tu.dof)
-                                    };
-                                    let inner = axis[nj].cross(&(node.x - origin[nj]));
-                                    hv += tu.side * e.dot(&axis[mj].cross(&inner));
-                                }
-                            }
-                            (true, false) | (false, true) => {
-                                let j = if tu.dof != usize::MAX { tu.dof } else { tv.dof };
-                                if let Some(r) = node.ring {
-                                    hv += tu.side * e.dot(&axis[j].cross(&r.tangent(node.phi)));
-                                }
-                            }
-                            (false, false) => {
-                                if let Some(r) = node.ring {
-                                    hv -= tu.side * e.dot(&(node.x - r.c));
-                                }
-                            }
-                        }
-                    }
+                    let hv = ring_hessian_term(tu, tv, &seg, anc, n, frames);
                     h[tu.var * nv + tv.var] += hv;
                 }
             }
         }
-        // ∂R/∂θ = H_θθ − H_θφ H_φφ⁻¹ H_φθ.
-        let mut hpp = Matrix4::identity();
-        for r in 0..nr {
-            for c in 0..nr {
-                hpp[(r, c)] = h[(n + r) * nv + n + c];
-            }
-        }
-        let inv = if nr > 0 {
-            hpp.cholesky()
-                .map(|c| c.inverse())
-                .or_else(|| hpp.try_inverse())
-        } else {
-            None
-        };
         let off = data.dr_offsets[m];
-        for x in 0..n {
-            for y in 0..n {
-                let mut v = h[x * nv + y];
-                if let Some(inv) = inv {
-                    for r in 0..nr {
-                        for c in 0..nr {
-                            v -= h[x * nv + n + r] * inv[(r, c)] * h[(n + c) * nv + y];
-                        }
-                    }
-                }
-                data.dr_vals[off + x * n + y] = v;
-            }
-        }
+        schur_complement(h, n, nr, &mut data.dr_vals[off..off + n * n]);
     }
 
     /// Length rates l̇_MTU from the world velocities of the path points' bodies: needs
@@ -868,6 +678,304 @@ fn unit(s: &Vector3<f64>, len: f64) -> Vector3<f64> {
         s * (1.0 / len)
     } else {
         Vector3::zeros()
+    }
+}
+
+/// Checks MTU `m`'s path: at least two points, plain points at both ends, at most
+/// [`MAX_RINGS`] via-ellipses, every body known. Returns the number of via-ellipses.
+fn check_path(m: usize, path: &[PathPoint], topo: &RoutingTopology) -> Result<usize, RoutingError> {
+    if path.len() < 2 {
+        return Err(RoutingError::TooFewPoints { mtu: m });
+    }
+    let n_rings = path.iter().filter(|p| p.ring.is_some()).count();
+    if path[0].ring.is_some() || path[path.len() - 1].ring.is_some() {
+        return Err(RoutingError::Ring {
+            mtu: m,
+            what: "a path must start and end at a plain point, not a via-ellipse".into(),
+        });
+    }
+    if n_rings > MAX_RINGS {
+        return Err(RoutingError::Ring {
+            mtu: m,
+            what: format!("{n_rings} via-ellipses in one path (at most {MAX_RINGS})"),
+        });
+    }
+    for (i, p) in path.iter().enumerate() {
+        if p.body >= topo.ancestors.len() {
+            return Err(RoutingError::UnknownBody {
+                mtu: m,
+                point: i,
+                body: p.body,
+            });
+        }
+    }
+    Ok(n_rings)
+}
+
+/// The DoFs MTU `m` spans, ascending: those on the tree path between consecutive bodies (at
+/// most 64 for a path with via-ellipses, whose point masks are 64-bit).
+fn spanned_dofs(
+    m: usize,
+    path: &[PathPoint],
+    topo: &RoutingTopology,
+    n_rings: usize,
+) -> Result<Vec<usize>, RoutingError> {
+    let mut spanned: Vec<usize> = Vec::new();
+    for w in path.windows(2) {
+        let (aa, ab) = (&topo.ancestors[w[0].body], &topo.ancestors[w[1].body]);
+        for d in aa.iter().filter(|d| !ab.contains(d)) {
+            spanned.push(*d);
+        }
+        for d in ab.iter().filter(|d| !aa.contains(d)) {
+            spanned.push(*d);
+        }
+    }
+    spanned.sort_unstable();
+    spanned.dedup();
+    if n_rings > 0 && spanned.len() > 64 {
+        return Err(RoutingError::Ring {
+            mtu: m,
+            what: format!(
+                "a path with via-ellipses spans {} DoFs (at most 64)",
+                spanned.len()
+            ),
+        });
+    }
+    Ok(spanned)
+}
+
+/// The point mask of `p` on a path with via-ellipses: bit k set when the k-th spanned DoF is
+/// an ancestor of the point's body (0 on a path without rings).
+fn ring_point_mask(
+    p: &PathPoint,
+    spanned: &[usize],
+    n_rings: usize,
+    topo: &RoutingTopology,
+) -> u64 {
+    if n_rings > 0 {
+        spanned
+            .iter()
+            .enumerate()
+            .filter(|(_, d)| topo.ancestors[p.body].contains(d))
+            .fold(0u64, |acc, (k, _)| acc | (1u64 << k))
+    } else {
+        0
+    }
+}
+
+/// Appends the segments of a path whose first point is `p0` in the flat point list, with
+/// their terms: per segment, the spanned DoFs that move one end only.
+fn push_segments(
+    path: &[PathPoint],
+    p0: usize,
+    spanned: &[usize],
+    topo: &RoutingTopology,
+    segments: &mut Vec<Segment>,
+    terms: &mut Vec<SegTerm>,
+) {
+    let mut touched = vec![false; spanned.len()];
+    for (i, w) in path.windows(2).enumerate() {
+        let (aa, ab) = (&topo.ancestors[w[0].body], &topo.ancestors[w[1].body]);
+        let t0 = terms.len();
+        for (dl, &d) in spanned.iter().enumerate() {
+            let in_a = aa.contains(&d);
+            let in_b = ab.contains(&d);
+            if in_a != in_b {
+                terms.push(SegTerm {
+                    dof_local: dl,
+                    dof: d,
+                    side: if in_b { 1.0 } else { -1.0 },
+                    first: !touched[dl],
+                });
+                touched[dl] = true;
+            }
+        }
+        let rigid = w[0].body == w[1].body;
+        segments.push(Segment {
+            a: p0 + i,
+            b: p0 + i + 1,
+            terms: (t0, terms.len()),
+            rigid,
+            fixed_len: if rigid {
+                (w[1].local - w[0].local).norm()
+            } else {
+                0.0
+            },
+        });
+    }
+}
+
+/// For the Hessian: for each pair (j, k) of the spanned DoFs (row-major), the one nearer the
+/// root, or `usize::MAX` when they are not on one root path. For a pair on one root path, the
+/// one nearer the root appears earlier in any ancestor list that holds both.
+fn nearer_root_table(spanned: &[usize], topo: &RoutingTopology) -> Vec<usize> {
+    let n = spanned.len();
+    let mut anc = vec![usize::MAX; n * n];
+    for (x, &j) in spanned.iter().enumerate() {
+        for (y, &k) in spanned.iter().enumerate() {
+            if let Some(list) = topo
+                .ancestors
+                .iter()
+                .find(|l| l.contains(&j) && l.contains(&k))
+            {
+                let pj = list.iter().position(|&d| d == j).unwrap_or(0);
+                let pk = list.iter().position(|&d| d == k).unwrap_or(0);
+                anc[x * n + y] = if pj <= pk { j } else { k };
+            }
+        }
+    }
+    anc
+}
+
+/// The points of the segments that are not rigid on paths without via-ellipses, ascending
+/// (ring paths place their own points).
+fn moving_points(
+    mtu_segments: &[(usize, usize)],
+    has_rings: &[bool],
+    segments: &[Segment],
+) -> Vec<usize> {
+    let mut moving_points: Vec<usize> = mtu_segments
+        .iter()
+        .zip(has_rings)
+        .filter(|(_, r)| !**r)
+        .flat_map(|(&(s0, s1), _)| segments[s0..s1].iter())
+        .filter(|s| !s.rigid)
+        .flat_map(|s| [s.a, s.b])
+        .collect();
+    moving_points.sort_unstable();
+    moving_points.dedup();
+    moving_points
+}
+
+/// One segment of a deflected path: its end nodes, unit vector e and length.
+#[derive(Debug, Clone, Copy)]
+struct RingSegment {
+    na: Node,
+    nb: Node,
+    e: Vector3<f64>,
+    len: f64,
+}
+
+/// The first-derivative terms ∂s/∂v of one segment of a deflected path, into `terms`: the
+/// spanned DoFs `dofs` that move one end only (by the point masks `(ma, mb)` of its ends),
+/// then the angles of the rings at its ends. `rings_before` counts the active rings passed
+/// along the path (the start's ring is counted here).
+fn ring_segment_terms(
+    terms: &mut Vec<RingTerm>,
+    seg: &RingSegment,
+    dofs: &[usize],
+    (ma, mb): (u64, u64),
+    frames: &TreeFrames<'_>,
+    rings_before: &mut usize,
+) {
+    let (axis, origin) = (frames.joint_axis, frames.joint_origin);
+    let n = dofs.len();
+    let (na, nb) = (seg.na, seg.nb);
+    terms.clear();
+    for (dl, &d) in dofs.iter().enumerate() {
+        let (ina, inb) = ((ma >> dl) & 1 == 1, (mb >> dl) & 1 == 1);
+        if ina != inb {
+            let (x, side) = if inb { (nb.x, 1.0) } else { (na.x, -1.0) };
+            terms.push(RingTerm {
+                var: dl,
+                ds: axis[d].cross(&(x - origin[d])) * side,
+                side,
+                dof: d,
+            });
+        }
+    }
+    let var_a = n + *rings_before;
+    if na.ring.is_some() {
+        *rings_before += 1;
+    }
+    let var_b = n + *rings_before;
+    for (node, side, var) in [(na, -1.0, var_a), (nb, 1.0, var_b)] {
+        if let Some(r) = node.ring {
+            terms.push(RingTerm {
+                var,
+                ds: r.tangent(node.phi) * side,
+                side,
+                dof: usize::MAX,
+            });
+        }
+    }
+}
+
+/// One entry ∂²L/∂u∂v of a deflected path's segment for its terms `tu`, `tv`: the
+/// first-order part (ds_u·ds_v − (e·ds_u)(e·ds_v))/L and, when both move the same end, e·∂²s
+/// (joint–joint, joint–angle or angle–angle). `anc` is the MTU's nearer-root table over its
+/// `n` spanned DoFs.
+fn ring_hessian_term(
+    tu: &RingTerm,
+    tv: &RingTerm,
+    seg: &RingSegment,
+    anc: &[usize],
+    n: usize,
+    frames: &TreeFrames<'_>,
+) -> f64 {
+    let (axis, origin) = (frames.joint_axis, frames.joint_origin);
+    let (na, nb, e, len) = (seg.na, seg.nb, seg.e, seg.len);
+    let mut hv = (tu.ds.dot(&tv.ds) - e.dot(&tu.ds) * e.dot(&tv.ds)) / len;
+    if tu.side == tv.side {
+        let node = if tu.side > 0.0 { nb } else { na };
+        match (tu.dof != usize::MAX, tv.dof != usize::MAX) {
+            (true, true) => {
+                let root = anc[tu.var * n + tv.var];
+                if root != usize::MAX {
+                    let (mj, nj) = if root == tu.dof {
+                        (tu.dof, tv.dof)
+                    } else {
+                        (tv.dof, tu.dof)
+                    };
+                    let inner = axis[nj].cross(&(node.x - origin[nj]));
+                    hv += tu.side * e.dot(&axis[mj].cross(&inner));
+                }
+            }
+            (true, false) | (false, true) => {
+                let j = if tu.dof != usize::MAX { tu.dof } else { tv.dof };
+                if let Some(r) = node.ring {
+                    hv += tu.side * e.dot(&axis[j].cross(&r.tangent(node.phi)));
+                }
+            }
+            (false, false) => {
+                if let Some(r) = node.ring {
+                    hv -= tu.side * e.dot(&(node.x - r.c));
+                }
+            }
+        }
+    }
+    hv
+}
+
+/// ∂R/∂θ = H_θθ − H_θφ H_φφ⁻¹ H_φθ from the Hessian `h` over `n` DoFs and `nr` ring angles
+/// (row-major, `n + nr` square), into `out` (`n` square, row-major).
+fn schur_complement(h: &[f64], n: usize, nr: usize, out: &mut [f64]) {
+    let nv = n + nr;
+    let mut hpp = Matrix4::identity();
+    for r in 0..nr {
+        for c in 0..nr {
+            hpp[(r, c)] = h[(n + r) * nv + n + c];
+        }
+    }
+    let inv = if nr > 0 {
+        hpp.cholesky()
+            .map(|c| c.inverse())
+            .or_else(|| hpp.try_inverse())
+    } else {
+        None
+    };
+    for x in 0..n {
+        for y in 0..n {
+            let mut v = h[x * nv + y];
+            if let Some(inv) = inv {
+                for r in 0..nr {
+                    for c in 0..nr {
+                        v -= h[x * nv + n + r] * inv[(r, c)] * h[(n + c) * nv + y];
+                    }
+                }
+            }
+            out[x * n + y] = v;
+        }
     }
 }
 
