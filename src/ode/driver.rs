@@ -88,6 +88,17 @@ pub(crate) fn slack(t: f64) -> f64 {
     4.0 * f64::EPSILON * t.abs().max(f64::MIN_POSITIVE)
 }
 
+/// What one block of the driver's loop decided.
+#[derive(Debug, Clone, Copy)]
+enum Flow {
+    /// Return this outcome to the caller.
+    Return(Outcome),
+    /// Start the next pass of the loop.
+    Next,
+    /// Go on to the next block of this pass.
+    Proceed,
+}
+
 /// Method + history + events + statistics.
 #[derive(Debug)]
 pub(crate) struct Driver<M> {
@@ -308,86 +319,21 @@ impl<M: Method> Driver<M> {
                 return Err(self.too_many(sys, stiff_before));
             }
             // 1. Event located in the last step.
-            if let Some(te) = self.pending {
-                if !single && tout < te {
-                    self.output(tout, &mut yout);
-                    return Ok(Outcome::Reached { t: tout });
-                }
-                self.m.interpolate(te, &mut self.y_ev);
-                let mut stop = None;
-                for i in 0..self.ev.len() {
-                    if self.ev.triggered[i] {
-                        self.stats.events += 1;
-                        let ev = Event::State(i);
-                        if sys.on_event(te, &mut self.y_ev, ev) == EventAction::Stop
-                            && stop.is_none()
-                        {
-                            stop = Some(ev);
-                        }
-                    }
-                }
-                self.check_event_state(sys, te)?;
-                self.restart(sys, te)?;
-                if let Some(event) = stop {
-                    if let Some(y) = yout.as_deref_mut() {
-                        y.copy_from_slice(&self.y_ev);
-                    }
-                    return Ok(Outcome::Stopped { t: te, event });
-                }
-                if single {
-                    return Ok(Outcome::Step { t: te });
-                }
-                continue;
+            match self.handle_pending_event(sys, tout, single, &mut yout)? {
+                Flow::Return(outcome) => return Ok(outcome),
+                Flow::Next => continue,
+                Flow::Proceed => {}
             }
-            // 1b. The system's turn after the last accepted step: outputs inside the step
-            // first (they belong to the right-hand side the step was taken with).
-            if let Some(ts) = self.step_end {
-                if !single && tout < ts {
-                    self.output(tout, &mut yout);
-                    return Ok(Outcome::Reached { t: tout });
-                }
-                self.step_end = None;
-                match sys.after_step(ts) {
-                    StepAction::Unchanged => {}
-                    StepAction::Continue => {
-                        self.stats.step_events += 1;
-                        self.m.rhs_changed(sys, &self.hist, &mut self.stats)?;
-                    }
-                    StepAction::Restart => {
-                        self.stats.step_events += 1;
-                        self.y_ev.copy_from_slice(self.m.y());
-                        self.restart(sys, ts)?;
-                    }
-                }
+            // 1b. The system's turn after the last accepted step.
+            if let Some(outcome) = self.after_step_turn(sys, tout, single, &mut yout)? {
+                return Ok(outcome);
             }
             let t_now = self.m.t();
             // 2. Scheduled time event reached.
-            if let Some(tt) = self.next_time
-                && t_now >= tt - slack(tt)
-            {
-                if !single && tout < tt {
-                    // The output lies before the time event: keep the step's interpolant.
-                    self.output(tout, &mut yout);
-                    return Ok(Outcome::Reached { t: tout });
-                }
-                self.m.interpolate(tt, &mut self.y_ev);
-                self.stats.time_events += 1;
-                let action = sys.on_event(tt, &mut self.y_ev, Event::Time);
-                self.check_event_state(sys, tt)?;
-                self.restart(sys, tt)?;
-                if action == EventAction::Stop {
-                    if let Some(y) = yout.as_deref_mut() {
-                        y.copy_from_slice(&self.y_ev);
-                    }
-                    return Ok(Outcome::Stopped {
-                        t: tt,
-                        event: Event::Time,
-                    });
-                }
-                if single {
-                    return Ok(Outcome::Step { t: tt });
-                }
-                continue;
+            match self.handle_time_event(sys, t_now, tout, single, &mut yout)? {
+                Flow::Return(outcome) => return Ok(outcome),
+                Flow::Next => continue,
+                Flow::Proceed => {}
             }
             // 3. Output reached (or within round-off of it).
             if single {
@@ -409,33 +355,157 @@ impl<M: Method> Driver<M> {
             if let Some(tt) = self.next_time {
                 t_lim = t_lim.min(tt);
             }
-            self.m.step(sys, &self.hist, t_lim, &mut self.stats)?;
+            self.step_and_locate(sys, t_lim)?;
             steps += 1;
             stepped = true;
-            if let Some(requested) = self.hist.take_underrun() {
-                return Err(OdeError::HistoryUnderrun {
-                    t: self.m.t(),
-                    requested,
-                    oldest: self.hist.oldest(),
-                });
-            }
-            self.m.store(&mut self.hist);
-            let (t0, t1) = (self.m.t_prev(), self.m.t());
-            let m = &self.m;
-            if let Some(te) = self.ev.locate(
-                sys,
-                t0,
-                t1,
-                m.y(),
-                |t, o| m.interpolate(t, o),
-                &mut self.stats,
-            )? {
-                self.pending = Some(te);
-                self.hist.cut_last(te);
-            } else {
-                self.step_end = Some(self.m.t());
+        }
+    }
+
+    /// Block 1 of the loop: an event located in the last step. Returns the output if it lies
+    /// before the event; else takes the state at the event, calls the handlers and restarts.
+    fn handle_pending_event<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        tout: f64,
+        single: bool,
+        yout: &mut Option<&mut [f64]>,
+    ) -> Result<Flow, OdeError> {
+        let Some(te) = self.pending else {
+            return Ok(Flow::Proceed);
+        };
+        if !single && tout < te {
+            self.output(tout, yout);
+            return Ok(Flow::Return(Outcome::Reached { t: tout }));
+        }
+        self.m.interpolate(te, &mut self.y_ev);
+        let mut stop = None;
+        for i in 0..self.ev.len() {
+            if self.ev.triggered[i] {
+                self.stats.events += 1;
+                let ev = Event::State(i);
+                if sys.on_event(te, &mut self.y_ev, ev) == EventAction::Stop && stop.is_none() {
+                    stop = Some(ev);
+                }
             }
         }
+        self.check_event_state(sys, te)?;
+        self.restart(sys, te)?;
+        if let Some(event) = stop {
+            if let Some(y) = yout.as_deref_mut() {
+                y.copy_from_slice(&self.y_ev);
+            }
+            return Ok(Flow::Return(Outcome::Stopped { t: te, event }));
+        }
+        if single {
+            return Ok(Flow::Return(Outcome::Step { t: te }));
+        }
+        Ok(Flow::Next)
+    }
+
+    /// Block 1b of the loop: the system's turn after the last accepted step, outputs inside
+    /// the step first (they belong to the right-hand side the step was taken with). Returns
+    /// the outcome when an output came first.
+    fn after_step_turn<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        tout: f64,
+        single: bool,
+        yout: &mut Option<&mut [f64]>,
+    ) -> Result<Option<Outcome>, OdeError> {
+        if let Some(ts) = self.step_end {
+            if !single && tout < ts {
+                self.output(tout, yout);
+                return Ok(Some(Outcome::Reached { t: tout }));
+            }
+            self.step_end = None;
+            match sys.after_step(ts) {
+                StepAction::Unchanged => {}
+                StepAction::Continue => {
+                    self.stats.step_events += 1;
+                    self.m.rhs_changed(sys, &self.hist, &mut self.stats)?;
+                }
+                StepAction::Restart => {
+                    self.stats.step_events += 1;
+                    self.y_ev.copy_from_slice(self.m.y());
+                    self.restart(sys, ts)?;
+                }
+            }
+        }
+        Ok(None)
+    }
+
+    /// Block 2 of the loop: a scheduled time event the last step (ending at `t_now`) reached.
+    /// Returns the output if it lies before the time event; else calls the handler and
+    /// restarts.
+    fn handle_time_event<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t_now: f64,
+        tout: f64,
+        single: bool,
+        yout: &mut Option<&mut [f64]>,
+    ) -> Result<Flow, OdeError> {
+        let tt = match self.next_time {
+            Some(tt) if t_now >= tt - slack(tt) => tt,
+            _ => return Ok(Flow::Proceed),
+        };
+        if !single && tout < tt {
+            // The output lies before the time event: keep the step's interpolant.
+            self.output(tout, yout);
+            return Ok(Flow::Return(Outcome::Reached { t: tout }));
+        }
+        self.m.interpolate(tt, &mut self.y_ev);
+        self.stats.time_events += 1;
+        let action = sys.on_event(tt, &mut self.y_ev, Event::Time);
+        self.check_event_state(sys, tt)?;
+        self.restart(sys, tt)?;
+        if action == EventAction::Stop {
+            if let Some(y) = yout.as_deref_mut() {
+                y.copy_from_slice(&self.y_ev);
+            }
+            return Ok(Flow::Return(Outcome::Stopped {
+                t: tt,
+                event: Event::Time,
+            }));
+        }
+        if single {
+            return Ok(Flow::Return(Outcome::Step { t: tt }));
+        }
+        Ok(Flow::Next)
+    }
+
+    /// Block 4 of the loop: one step of the method ending at or before `t_lim`, stored in the
+    /// history and searched for events (a located event cuts the step there).
+    fn step_and_locate<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t_lim: f64,
+    ) -> Result<(), OdeError> {
+        self.m.step(sys, &self.hist, t_lim, &mut self.stats)?;
+        if let Some(requested) = self.hist.take_underrun() {
+            return Err(OdeError::HistoryUnderrun {
+                t: self.m.t(),
+                requested,
+                oldest: self.hist.oldest(),
+            });
+        }
+        self.m.store(&mut self.hist);
+        let (t0, t1) = (self.m.t_prev(), self.m.t());
+        let m = &self.m;
+        if let Some(te) = self.ev.locate(
+            sys,
+            t0,
+            t1,
+            m.y(),
+            |t, o| m.interpolate(t, o),
+            &mut self.stats,
+        )? {
+            self.pending = Some(te);
+            self.hist.cut_last(te);
+        } else {
+            self.step_end = Some(self.m.t());
+        }
+        Ok(())
     }
 
     fn output(&self, t: f64, yout: &mut Option<&mut [f64]>) {
