@@ -190,6 +190,148 @@ impl DopriCore {
     }
 }
 
+/// One step of Dormand–Prince 5(4), part by part.
+impl DopriCore {
+    /// The first step after a (re)start: f at the start point, the initial step size (given,
+    /// or Hairer's HINIT) and the step-size controller's memory.
+    fn first_step<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        hist: &History,
+        dist: f64,
+        stats: &mut Stats,
+    ) -> Result<(), OdeError> {
+        let [k1, ..] = &mut self.k;
+        eval_rhs(sys, self.x, &self.y, k1, hist, stats)?;
+        self.h = match self.h_init {
+            Some(h) => h,
+            None => self.hinit(sys, hist, dist, stats)?,
+        };
+        self.facold = 1e-4;
+        self.reject = false;
+        self.start = false;
+        Ok(())
+    }
+
+    /// Stages 2–7 of a step of size `h` ending at `xph`: k2..k6, the fifth-order solution
+    /// `y1` (checked to be finite), and k7 = f(xph, y1).
+    fn stages<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        hist: &History,
+        stats: &mut Stats,
+        h: f64,
+        xph: f64,
+    ) -> Result<(), OdeError> {
+        let n = self.n;
+        let x = self.x;
+        let [k1, k2, k3, k4, k5, k6, k7] = &mut self.k;
+        let (y, ys) = (&self.y, &mut self.ysti);
+        for l in 0..n {
+            ys[l] = y[l] + h * A21 * k1[l];
+        }
+        eval_rhs(sys, x + C2 * h, ys, k2, hist, stats)?;
+        for l in 0..n {
+            ys[l] = y[l] + h * (A31 * k1[l] + A32 * k2[l]);
+        }
+        eval_rhs(sys, x + C3 * h, ys, k3, hist, stats)?;
+        for l in 0..n {
+            ys[l] = y[l] + h * (A41 * k1[l] + A42 * k2[l] + A43 * k3[l]);
+        }
+        eval_rhs(sys, x + C4 * h, ys, k4, hist, stats)?;
+        for l in 0..n {
+            ys[l] = y[l] + h * (A51 * k1[l] + A52 * k2[l] + A53 * k3[l] + A54 * k4[l]);
+        }
+        eval_rhs(sys, x + C5 * h, ys, k5, hist, stats)?;
+        for l in 0..n {
+            ys[l] =
+                y[l] + h * (A61 * k1[l] + A62 * k2[l] + A63 * k3[l] + A64 * k4[l] + A65 * k5[l]);
+        }
+        eval_rhs(sys, xph, ys, k6, hist, stats)?;
+        let y1 = &mut self.y1;
+        for l in 0..n {
+            y1[l] =
+                y[l] + h * (A71 * k1[l] + A73 * k3[l] + A74 * k4[l] + A75 * k5[l] + A76 * k6[l]);
+        }
+        if let Some(i) = first_non_finite(y1) {
+            return Err(OdeError::NonFiniteState {
+                t: xph,
+                component: i,
+                name: component_name(sys, i),
+                value: y1[i],
+            });
+        }
+        eval_rhs(sys, xph, y1, k7, hist, stats)?;
+        Ok(())
+    }
+
+    /// The scaled norm of the embedded error estimate of a step of size `h`; records the
+    /// component with the largest error.
+    fn error_norm(&mut self, h: f64) -> f64 {
+        let n = self.n;
+        let [k1, _, k3, k4, k5, k6, k7] = &self.k;
+        let (y, y1) = (&self.y, &self.y1);
+        let mut s = 0.0;
+        let mut worst = (0.0f64, 0usize);
+        for l in 0..n {
+            let e =
+                h * (E1 * k1[l] + E3 * k3[l] + E4 * k4[l] + E5 * k5[l] + E6 * k6[l] + E7 * k7[l]);
+            let sk = self.atol[l] + self.rtol[l] * y[l].abs().max(y1[l].abs());
+            let r = (e / sk).powi(2);
+            s += r;
+            if r > worst.0 {
+                worst = (r, l);
+            }
+        }
+        self.worst = worst.1;
+        (self.nscale * s).sqrt()
+    }
+
+    /// Accepts the step from `x` to `xph` of size `h` with error `err` (`fac11 = err^EXPO1`):
+    /// Lund stabilisation (PI control) of the next step size, the dense output, FSAL.
+    fn accept(&mut self, h: f64, x: f64, xph: f64, err: f64, fac11: f64, stats: &mut Stats) {
+        let n = self.n;
+        let fac = (fac11 / self.facold.powf(BETA) / SAFE).clamp(FACC2, FACC1);
+        let mut hnew = h / fac;
+        self.facold = err.max(1e-4);
+        let [k1, _, k3, k4, k5, k6, k7] = &mut self.k;
+        let (y, y1) = (&self.y, &self.y1);
+        let (r1, rest) = self.rcont.split_at_mut(n);
+        let (r2, rest) = rest.split_at_mut(n);
+        let (r3, rest) = rest.split_at_mut(n);
+        let (r4, r5) = rest.split_at_mut(n);
+        for l in 0..n {
+            let ydiff = y1[l] - y[l];
+            let bspl = h * k1[l] - ydiff;
+            r1[l] = y[l];
+            r2[l] = ydiff;
+            r3[l] = bspl;
+            r4[l] = ydiff - h * k7[l] - bspl;
+            r5[l] =
+                h * (D1 * k1[l] + D3 * k3[l] + D4 * k4[l] + D5 * k5[l] + D6 * k6[l] + D7 * k7[l]);
+        }
+        std::mem::swap(k1, k7);
+        std::mem::swap(&mut self.y, &mut self.y1);
+        self.xold = x;
+        self.x = xph;
+        self.hlast = h;
+        if self.reject {
+            hnew = hnew.min(h);
+        }
+        self.reject = false;
+        self.h = hnew.min(self.h_max);
+        self.last = StepInfo {
+            t_start: x,
+            t_end: xph,
+            order: 5,
+            error_estimate: err,
+        };
+        stats.steps += 1;
+        stats.order_histogram[4] += 1;
+        self.stepped = true;
+    }
+}
+
 impl Method for DopriCore {
     const HISTORY_COLUMNS: usize = 5;
 
@@ -226,18 +368,9 @@ impl Method for DopriCore {
         t_limit: f64,
         stats: &mut Stats,
     ) -> Result<(), OdeError> {
-        let n = self.n;
         let dist = t_limit - self.x;
         if self.start {
-            let [k1, ..] = &mut self.k;
-            eval_rhs(sys, self.x, &self.y, k1, hist, stats)?;
-            self.h = match self.h_init {
-                Some(h) => h,
-                None => self.hinit(sys, hist, dist, stats)?,
-            };
-            self.facold = 1e-4;
-            self.reject = false;
-            self.start = false;
+            self.first_step(sys, hist, dist, stats)?;
         }
         let mut fails = 0u32;
         loop {
@@ -252,102 +385,12 @@ impl Method for DopriCore {
                 });
             }
             let x = self.x;
-            let [k1, k2, k3, k4, k5, k6, k7] = &mut self.k;
-            let (y, ys) = (&self.y, &mut self.ysti);
-            for l in 0..n {
-                ys[l] = y[l] + h * A21 * k1[l];
-            }
-            eval_rhs(sys, x + C2 * h, ys, k2, hist, stats)?;
-            for l in 0..n {
-                ys[l] = y[l] + h * (A31 * k1[l] + A32 * k2[l]);
-            }
-            eval_rhs(sys, x + C3 * h, ys, k3, hist, stats)?;
-            for l in 0..n {
-                ys[l] = y[l] + h * (A41 * k1[l] + A42 * k2[l] + A43 * k3[l]);
-            }
-            eval_rhs(sys, x + C4 * h, ys, k4, hist, stats)?;
-            for l in 0..n {
-                ys[l] = y[l] + h * (A51 * k1[l] + A52 * k2[l] + A53 * k3[l] + A54 * k4[l]);
-            }
-            eval_rhs(sys, x + C5 * h, ys, k5, hist, stats)?;
-            for l in 0..n {
-                ys[l] = y[l]
-                    + h * (A61 * k1[l] + A62 * k2[l] + A63 * k3[l] + A64 * k4[l] + A65 * k5[l]);
-            }
             let xph = if clipped { t_limit } else { x + h };
-            eval_rhs(sys, xph, ys, k6, hist, stats)?;
-            let y1 = &mut self.y1;
-            for l in 0..n {
-                y1[l] = y[l]
-                    + h * (A71 * k1[l] + A73 * k3[l] + A74 * k4[l] + A75 * k5[l] + A76 * k6[l]);
-            }
-            if let Some(i) = first_non_finite(y1) {
-                return Err(OdeError::NonFiniteState {
-                    t: xph,
-                    component: i,
-                    name: component_name(sys, i),
-                    value: y1[i],
-                });
-            }
-            eval_rhs(sys, xph, y1, k7, hist, stats)?;
-            let mut s = 0.0;
-            let mut worst = (0.0f64, 0usize);
-            for l in 0..n {
-                let e = h
-                    * (E1 * k1[l] + E3 * k3[l] + E4 * k4[l] + E5 * k5[l] + E6 * k6[l] + E7 * k7[l]);
-                let sk = self.atol[l] + self.rtol[l] * y[l].abs().max(y1[l].abs());
-                let r = (e / sk).powi(2);
-                s += r;
-                if r > worst.0 {
-                    worst = (r, l);
-                }
-            }
-            self.worst = worst.1;
-            let err = (self.nscale * s).sqrt();
+            self.stages(sys, hist, stats, h, xph)?;
+            let err = self.error_norm(h);
             let fac11 = err.powf(EXPO1);
             if err <= 1.0 {
-                // Accepted: Lund stabilisation (PI control), dense output, FSAL.
-                let fac = (fac11 / self.facold.powf(BETA) / SAFE).clamp(FACC2, FACC1);
-                let mut hnew = h / fac;
-                self.facold = err.max(1e-4);
-                let (r1, rest) = self.rcont.split_at_mut(n);
-                let (r2, rest) = rest.split_at_mut(n);
-                let (r3, rest) = rest.split_at_mut(n);
-                let (r4, r5) = rest.split_at_mut(n);
-                for l in 0..n {
-                    let ydiff = y1[l] - y[l];
-                    let bspl = h * k1[l] - ydiff;
-                    r1[l] = y[l];
-                    r2[l] = ydiff;
-                    r3[l] = bspl;
-                    r4[l] = ydiff - h * k7[l] - bspl;
-                    r5[l] = h
-                        * (D1 * k1[l]
-                            + D3 * k3[l]
-                            + D4 * k4[l]
-                            + D5 * k5[l]
-                            + D6 * k6[l]
-                            + D7 * k7[l]);
-                }
-                std::mem::swap(k1, k7);
-                std::mem::swap(&mut self.y, &mut self.y1);
-                self.xold = x;
-                self.x = xph;
-                self.hlast = h;
-                if self.reject {
-                    hnew = hnew.min(h);
-                }
-                self.reject = false;
-                self.h = hnew.min(self.h_max);
-                self.last = StepInfo {
-                    t_start: x,
-                    t_end: xph,
-                    order: 5,
-                    error_estimate: err,
-                };
-                stats.steps += 1;
-                stats.order_histogram[4] += 1;
-                self.stepped = true;
+                self.accept(h, x, xph, err, fac11, stats);
                 return Ok(());
             }
             // Rejected.
