@@ -10,7 +10,9 @@
 //! - `dopri.rs`: Dormand–Prince 5(4) with Hairer's continuous extension,
 //! - `events.rs`: sign-change detection and the bracketing (Illinois) root finder,
 //! - `history.rs`: the ring buffer of past interpolants ([`History`]),
-//! - `driver.rs`: the output/event/restart loop shared by both methods.
+//! - `driver.rs`: the output/event/restart loop shared by both methods,
+//! - `options.rs`: [`OdeOptions`] and their validation,
+//! - `error.rs`: [`OdeError`].
 //!
 //! # Usage
 //!
@@ -36,12 +38,16 @@ use std::borrow::Cow;
 mod adams;
 mod dopri;
 mod driver;
+mod error;
 mod events;
 mod history;
+mod options;
 
 pub use adams::Adams;
 pub use dopri::DormandPrince;
+pub use error::OdeError;
 pub use history::History;
+pub use options::{ErrorNorm, OdeOptions, Tolerance};
 
 /// Highest order of the Adams method (S&G 1975: orders 1–12).
 pub const MAX_ORDER: usize = 12;
@@ -221,164 +227,6 @@ pub trait OdeSystem {
     }
 }
 
-/// A tolerance: one value for all components or one per component.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Tolerance {
-    /// The same value for every component.
-    Scalar(f64),
-    /// One value per component (length = dimension).
-    PerComponent(Vec<f64>),
-}
-
-impl Tolerance {
-    fn expand(&self, dim: usize, what: &'static str) -> Result<Vec<f64>, OdeError> {
-        let v = match self {
-            Tolerance::Scalar(x) => vec![*x; dim],
-            Tolerance::PerComponent(v) => {
-                if v.len() != dim {
-                    return Err(OdeError::InvalidOptions(what));
-                }
-                v.clone()
-            }
-        };
-        if v.iter().any(|x| !x.is_finite() || *x < 0.0) {
-            return Err(OdeError::InvalidOptions(what));
-        }
-        Ok(v)
-    }
-}
-
-/// Norm in which the weighted local error estimate is measured.
-///
-/// Each component's error is divided by its weight `rtol_i·|y_i| + atol_i` and the step is
-/// accepted when the norm of these ratios is at most 1.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum ErrorNorm {
-    /// Euclidean norm, as in S&G's STEP (and therefore as in the paper's integration). Strict for
-    /// large systems: a uniform error ε in all n components measures √n·ε.
-    #[default]
-    Euclidean,
-    /// Root mean square (Euclidean / √n), as in Hairer's codes; independent of the dimension.
-    Rms,
-}
-
-impl ErrorNorm {
-    /// Factor applied to the sum of squares before the square root.
-    pub(crate) fn sum_scale(self, dim: usize) -> f64 {
-        match self {
-            ErrorNorm::Euclidean => 1.0,
-            ErrorNorm::Rms => 1.0 / dim as f64,
-        }
-    }
-}
-
-/// Integrator options. The defaults are the paper's settings except for the maximum step.
-#[derive(Clone, Debug, PartialEq)]
-pub struct OdeOptions {
-    /// Relative tolerance (default 1e-6).
-    pub rtol: Tolerance,
-    /// Absolute tolerance (default 1e-6); must be positive in every component.
-    pub atol: Tolerance,
-    /// Maximum step size (default ∞; the paper uses 1 ms).
-    pub h_max: f64,
-    /// Initial step size; `None` lets the method choose (S&G: from the norm of the derivative).
-    pub h_init: Option<f64>,
-    /// Maximum number of steps per call of [`Integrator::advance`] (default 100 000).
-    pub max_steps: u64,
-    /// Time tolerance of event location in s (default 1e-10): the bracket around a root is
-    /// shrunk below this width; the event is placed at its late end.
-    pub event_tol: f64,
-    /// Number of sub-intervals of every step on which event functions are sampled (default 1:
-    /// only the step's endpoints). Values > 1 catch pairs of crossings inside one step.
-    pub event_samples: usize,
-    /// Iteration cap of the root finder (default 200; bisection guarantees convergence well
-    /// before that for any step/tolerance ratio up to 2^50).
-    pub max_root_iterations: usize,
-    /// Capacity of the history of past steps, in steps (default 0 = no history). Delayed reads
-    /// need `history_steps ≥ δ_max / h_min`; memory is `history_steps · dim · 14` floats for
-    /// Adams, `· 5` for Dormand–Prince.
-    pub history_steps: usize,
-    /// Norm of the weighted error estimate (default Euclidean, as in S&G).
-    pub norm: ErrorNorm,
-}
-
-impl Default for OdeOptions {
-    fn default() -> Self {
-        OdeOptions {
-            rtol: Tolerance::Scalar(1e-6),
-            atol: Tolerance::Scalar(1e-6),
-            h_max: f64::INFINITY,
-            h_init: None,
-            max_steps: 100_000,
-            event_tol: 1e-10,
-            event_samples: 1,
-            max_root_iterations: 200,
-            history_steps: 0,
-            norm: ErrorNorm::Euclidean,
-        }
-    }
-}
-
-impl OdeOptions {
-    /// Defaults with scalar tolerances.
-    #[must_use]
-    pub fn with_tol(rtol: f64, atol: f64) -> Self {
-        OdeOptions {
-            rtol: Tolerance::Scalar(rtol),
-            atol: Tolerance::Scalar(atol),
-            ..OdeOptions::default()
-        }
-    }
-
-    /// The paper's settings: rtol = atol = 1e-6, maximum step 1 ms.
-    #[must_use]
-    pub fn paper() -> Self {
-        OdeOptions {
-            h_max: 1e-3,
-            ..OdeOptions::with_tol(1e-6, 1e-6)
-        }
-    }
-
-    /// Check the options and expand the tolerances to `dim` components.
-    pub(crate) fn validate(&self, dim: usize) -> Result<(Vec<f64>, Vec<f64>), OdeError> {
-        if dim == 0 {
-            return Err(OdeError::InvalidOptions("dimension must be positive"));
-        }
-        let rtol = self
-            .rtol
-            .expand(dim, "rtol must be finite, >= 0, one per component")?;
-        let atol = self
-            .atol
-            .expand(dim, "atol must be finite, >= 0, one per component")?;
-        if atol.iter().any(|a| *a <= 0.0) {
-            return Err(OdeError::InvalidOptions(
-                "atol must be positive in every component",
-            ));
-        }
-        if self.h_max.is_nan() || self.h_max <= 0.0 {
-            return Err(OdeError::InvalidOptions("h_max must be positive"));
-        }
-        if let Some(h) = self.h_init
-            && !(h > 0.0 && h.is_finite())
-        {
-            return Err(OdeError::InvalidOptions(
-                "h_init must be positive and finite",
-            ));
-        }
-        if !(self.event_tol > 0.0 && self.event_tol.is_finite()) {
-            return Err(OdeError::InvalidOptions(
-                "event_tol must be positive and finite",
-            ));
-        }
-        if self.event_samples == 0 || self.max_root_iterations == 0 || self.max_steps == 0 {
-            return Err(OdeError::InvalidOptions(
-                "event_samples, max_root_iterations and max_steps must be positive",
-            ));
-        }
-        Ok((rtol, atol))
-    }
-}
-
 /// Counters of an integration (since construction or [`Integrator::reset_stats`]).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Stats {
@@ -420,133 +268,6 @@ pub struct StepInfo {
     /// accepted step). For Adams it is S&G's `err/eps`, the estimate of the order-k formula
     /// (the result is the locally extrapolated order k+1 value).
     pub error_estimate: f64,
-}
-
-/// Errors of the integrators, returned as values; the integrator must be re-initialised with
-/// [`Integrator::init`] after any of them.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum OdeError {
-    /// The step size needed to meet the tolerance fell below 4·eps·|t| (S&G STEP, block 3).
-    #[error(
-        "step size underflow at t = {t}: h = {h:e}; the error is dominated by component {component}{}",
-        name_suffix(.name)
-    )]
-    StepSizeUnderflow {
-        /// Time of the last accepted point.
-        t: f64,
-        /// The rejected step size.
-        h: f64,
-        /// Component with the largest weighted error in the last attempt.
-        component: usize,
-        /// Its name, if the system provides names.
-        name: Option<String>,
-    },
-    /// More than the allowed number of steps in one call.
-    #[error(
-        "too many steps ({max_steps}) before reaching the output time, at t = {t}; the step is limited by component {component}{}{}",
-        name_suffix(.name),
-        if *.stiff { " (the problem appears stiff)" } else { "" }
-    )]
-    TooManySteps {
-        /// Time reached.
-        t: f64,
-        /// The limit.
-        max_steps: u64,
-        /// Component with the largest weighted error in the last step.
-        component: usize,
-        /// Its name, if the system provides names.
-        name: Option<String>,
-        /// Whether DE's stiffness test fired during the call.
-        stiff: bool,
-    },
-    /// The state became NaN or infinite.
-    #[error("non-finite state at t = {t}: component {component}{} = {value}", name_suffix(.name))]
-    NonFiniteState {
-        /// Time of the state.
-        t: f64,
-        /// First non-finite component.
-        component: usize,
-        /// Its name, if the system provides names.
-        name: Option<String>,
-        /// The offending value.
-        value: f64,
-    },
-    /// The right-hand side returned NaN or infinity.
-    #[error(
-        "non-finite derivative at t = {t}: component {component}{} = {value}",
-        name_suffix(.name)
-    )]
-    NonFiniteDerivative {
-        /// Time of the evaluation.
-        t: f64,
-        /// First non-finite component of the derivative.
-        component: usize,
-        /// Its name, if the system provides names.
-        name: Option<String>,
-        /// The offending value.
-        value: f64,
-    },
-    /// An event function returned NaN or infinity.
-    #[error("non-finite event function {index} at t = {t}")]
-    NonFiniteEvent {
-        /// Time of the evaluation.
-        t: f64,
-        /// Index of the event function.
-        index: usize,
-    },
-    /// The tolerances are too small for the machine precision (S&G STEP, block 0).
-    #[error(
-        "tolerances too small for machine precision at t = {t}; multiply them by at least {factor:.3}"
-    )]
-    ToleranceTooSmall {
-        /// Time of the attempt.
-        t: f64,
-        /// Factor by which the tolerances must grow.
-        factor: f64,
-    },
-    /// A delayed read went further back than the history holds.
-    #[error(
-        "history too short at t = {t}: y({requested}) was read, the history starts at {oldest}"
-    )]
-    HistoryUnderrun {
-        /// Time of the right-hand-side evaluation.
-        t: f64,
-        /// The time that was read.
-        requested: f64,
-        /// Oldest time available (NaN if the history is disabled).
-        oldest: f64,
-    },
-    /// [`OdeSystem::next_time_event`] returned a time not after the current one.
-    #[error("time event at {next} requested at t = {t}: time events must lie strictly ahead")]
-    InvalidTimeEvent {
-        /// Current time.
-        t: f64,
-        /// The returned time.
-        next: f64,
-    },
-    /// The output time lies before the range the integrator can still interpolate.
-    #[error("output time {tout} is before the current step [{t_lo}, {t_hi}]")]
-    OutputTimeOutOfRange {
-        /// Requested time.
-        tout: f64,
-        /// Start of the interpolation range.
-        t_lo: f64,
-        /// End of the interpolation range.
-        t_hi: f64,
-    },
-    /// Invalid options or arguments.
-    #[error("invalid input: {0}")]
-    InvalidOptions(&'static str),
-    /// [`Integrator::init`] has not been called (or an error occurred since).
-    #[error("integrator not initialised")]
-    NotInitialized,
-}
-
-fn name_suffix(name: &Option<String>) -> String {
-    match name {
-        Some(n) => format!(" ({n})"),
-        None => String::new(),
-    }
 }
 
 /// Name of component `i` as an owned string, for error values (cold path).
