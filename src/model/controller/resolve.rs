@@ -1,0 +1,257 @@
+//! The `[controller]` section resolved for a layout: the runtime [`ControllerConfig`] and the
+//! movement concepts, with the squat's COM shift sampled from the body.
+
+use crate::control::concepts::{
+    SquatComShift, SquatConcept, SquatPlan, TipConcept, TipConvention, TipLeg, TrajectoryConcept,
+};
+use crate::control::{
+    ControlError, ControlLayout, ControllerConfig, JointStiffness, MovementConcept, PidGains,
+    SeeCeRatio, TorqueToAngle,
+};
+
+use super::{
+    ComSetpointSpec, ConceptName, ControllerSpec, JointStiffnessSpec, PidSpec, SeeCeRatioSpec,
+    TipConventionSpec, TorqueToAngleSpec,
+};
+
+impl ControllerSpec {
+    /// Resolves the section for a layout: per-DoF gains by name, per-MTU values from the
+    /// defaults, the 1/l_CEopt rule and the overrides. `l_ce_opt` \[m\] and `d_sde` \[–\] are the
+    /// layout's MTUs' values.
+    ///
+    /// # Errors
+    /// [`ControlError::Config`] for a DoF of the layout without an entry, a name the layout
+    /// does not have, or a resolved value out of range.
+    pub fn resolve(
+        &self,
+        layout: &ControlLayout,
+        l_ce_opt: &[f64],
+        d_sde: &[f64],
+    ) -> Result<ControllerConfig, ControlError> {
+        let (n, m) = (layout.n_dof(), layout.n_mtu());
+        if l_ce_opt.len() != m || d_sde.len() != m {
+            return Err(ControlError::Config(format!(
+                "{m} MTUs but {} l_CEopt and {} D_SDE values",
+                l_ce_opt.len(),
+                d_sde.len()
+            )));
+        }
+        let mut cfg = ControllerConfig::new(n, l_ce_opt);
+        cfg.see_ce_ratio = match self.see_ce_ratio {
+            SeeCeRatioSpec::QuasiStatic => SeeCeRatio::QuasiStatic,
+            SeeCeRatioSpec::SdeCorrected => SeeCeRatio::SdeCorrected,
+        };
+        cfg.joint_stiffness = match self.joint_stiffness {
+            JointStiffnessSpec::ConstantMomentArms => JointStiffness::ConstantMomentArms,
+            JointStiffnessSpec::Full => JointStiffness::Full,
+        };
+        cfg.torque_to_angle = match self.torque_to_angle {
+            TorqueToAngleSpec::Servo => TorqueToAngle::Servo,
+            TorqueToAngleSpec::Literal => TorqueToAngle::Literal,
+        };
+        cfg.tau_derivative_time_constant = self.tau_derivative_time_constant;
+        cfg.rank_tolerance = self.rank_tolerance;
+        cfg.d_sde = d_sde.to_vec();
+        let mut seen = vec![false; n];
+        for d in &self.dof {
+            let j = layout.dof_index(&d.name).ok_or_else(|| {
+                ControlError::Config(format!(
+                    "controller.dof `{}` is not a muscle-actuated DoF",
+                    d.name
+                ))
+            })?;
+            seen[j] = true;
+            let set = |g: &mut PidGains, s: &PidSpec| {
+                g.p[j] = s.p;
+                g.i[j] = s.i;
+                g.d[j] = s.d;
+                g.integral_limit[j] = s.integral_limit.unwrap_or(f64::INFINITY);
+            };
+            set(&mut cfg.theta_lambda, &d.theta_lambda);
+            set(&mut cfg.theta, &d.theta);
+            if let Some(t) = &d.tau {
+                set(&mut cfg.tau, t);
+            }
+            cfg.zeta_theta[j] = d.zeta_theta;
+            cfg.delays.theta[j] = d.delay_theta;
+            cfg.delays.tau[j] = d.delay_tau;
+        }
+        if let Some(j) = seen.iter().position(|s| !s) {
+            return Err(ControlError::Config(format!(
+                "no [[controller.dof]] entry for DoF `{}`",
+                layout.dof_names[j]
+            )));
+        }
+        cfg.zeta_u.fill(self.zeta_u);
+        cfg.d_lambda.fill(self.d_lambda);
+        cfg.delays.lambda.fill(self.delay_lambda);
+        for (p, l) in cfg.p_lambda.iter_mut().zip(l_ce_opt) {
+            *p = self.p_lambda_times_l_ce_opt / l;
+        }
+        for o in &self.mtu {
+            let k = layout.mtu_index(&o.name).ok_or_else(|| {
+                ControlError::Config(format!(
+                    "controller.mtu `{}` is not an MTU of the model",
+                    o.name
+                ))
+            })?;
+            if let Some(x) = o.zeta_u {
+                cfg.zeta_u[k] = x;
+            }
+            if let Some(x) = o.p_lambda {
+                cfg.p_lambda[k] = x;
+            }
+            if let Some(x) = o.d_lambda {
+                cfg.d_lambda[k] = x;
+            }
+            if let Some(x) = o.delay_lambda {
+                cfg.delays.lambda[k] = x;
+            }
+        }
+        cfg.check(n, m)?;
+        Ok(cfg)
+    }
+
+    /// The movement concepts of `concepts` for a layout. `x_com0_model` \[m\] is the model's COM
+    /// offset ahead of the mean ankle position at the nominal posture, used when
+    /// `[controller.tip]` has no `x_com0`. `com_offset` evaluates the body's COM offset ahead
+    /// of the mean ankle position \[m\] with the given DoFs (controller indices) at the given
+    /// angles \[rad\] and every other DoF as in the initial posture; the squat with
+    /// `com_setpoint = "nominal"` needs it for its [`SquatComShift`] (sampled at
+    /// [`SQUAT_COM_SAMPLES`] ramp values).
+    ///
+    /// # Errors
+    /// [`ControlError::Config`] for an unknown DoF name, a missing table, no x_COM,0 at all, an
+    /// infeasible squat or trajectory, or a nominal COM set-point without `com_offset`.
+    pub fn concepts(
+        &self,
+        layout: &ControlLayout,
+        x_com0_model: Option<f64>,
+        mut com_offset: Option<&mut ComOffsetFn<'_>>,
+    ) -> Result<Vec<Box<dyn MovementConcept>>, ControlError> {
+        let dof = |name: &str| {
+            layout.dof_index(name).ok_or_else(|| {
+                ControlError::Config(format!("concept DoF `{name}` is not a muscle-actuated DoF"))
+            })
+        };
+        let missing = |t: &str| ControlError::Config(format!("no [controller.{t}] table"));
+        let tip = || -> Result<TipConcept, ControlError> {
+            let t = self.tip.as_ref().ok_or_else(|| missing("tip"))?;
+            let x_com0 = t.x_com0.or(x_com0_model).ok_or_else(|| {
+                ControlError::Config(
+                    "x_COM,0: neither [controller.tip] x_com0 nor the model's value".into(),
+                )
+            })?;
+            let legs = t
+                .leg
+                .iter()
+                .map(|l| {
+                    Ok(TipLeg {
+                        dofs: [dof(&l.dofs[0])?, dof(&l.dofs[1])?, dof(&l.dofs[2])?],
+                        k: l.k,
+                        nominal: l.nominal_deg.map(f64::to_radians),
+                    })
+                })
+                .collect::<Result<Vec<_>, ControlError>>()?;
+            let convention = match t.convention {
+                TipConventionSpec::Restoring => TipConvention::Restoring,
+                TipConventionSpec::Literal => TipConvention::Literal,
+            };
+            Ok(TipConcept::new(legs, t.g_hp, x_com0, convention))
+        };
+        let mut out: Vec<Box<dyn MovementConcept>> = Vec::new();
+        for c in &self.concepts {
+            match c {
+                ConceptName::Tip => out.push(Box::new(tip()?)),
+                ConceptName::Squat => {
+                    let s = self.squat.as_ref().ok_or_else(|| missing("squat"))?;
+                    let plan = SquatPlan {
+                        t_start: s.t_start,
+                        phase_duration: s.phase_duration,
+                        ankle_amplitude: s.ankle_amplitude_deg.to_radians(),
+                        shank_thigh_ratio: s.shank_length / s.thigh_length,
+                        k_factor: s.k_factor,
+                    };
+                    let tip = tip()?;
+                    let shift = match s.com_setpoint {
+                        ComSetpointSpec::Fixed => None,
+                        ComSetpointSpec::Nominal => {
+                            let f = com_offset.as_deref_mut().ok_or_else(|| {
+                                ControlError::Config(
+                                    "[controller.squat] com_setpoint = \"nominal\" needs the \
+                                     body's COM ahead of its ankle joints An_FE_l and An_FE_r \
+                                     (use \"fixed\" for a body without them)"
+                                        .into(),
+                                )
+                            })?;
+                            Some(squat_com_shift(&tip, &plan, f)?)
+                        }
+                    };
+                    out.push(Box::new(SquatConcept::new(tip, plan, shift)?));
+                }
+                ConceptName::Trajectory => {
+                    let t = self
+                        .trajectory
+                        .as_ref()
+                        .ok_or_else(|| missing("trajectory"))?;
+                    let dofs = t
+                        .dofs
+                        .iter()
+                        .map(|n| dof(n))
+                        .collect::<Result<Vec<_>, _>>()?;
+                    let rows: Vec<Vec<f64>> = t
+                        .angles_deg
+                        .iter()
+                        .map(|r| r.iter().map(|a| a.to_radians()).collect())
+                        .collect();
+                    out.push(Box::new(TrajectoryConcept::new(
+                        dofs,
+                        t.times.clone(),
+                        &rows,
+                    )?));
+                }
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// The body's COM offset ahead of the mean ankle position \[m\] with the given DoFs
+/// (controller indices) at the given angles \[rad\], the others as in the initial posture
+/// ([`ControllerSpec::concepts`]).
+pub type ComOffsetFn<'a> = dyn FnMut(&[(usize, f64)]) -> f64 + 'a;
+
+/// The number of ramp values at which the squat's COM shift is sampled (0, 1/100, …, 1).
+pub const SQUAT_COM_SAMPLES: usize = 101;
+
+/// Δ(s) of the squat plan on `tip`'s legs: the COM offset of the nominal posture at ramp s
+/// less its value at s = 0, from the body's `com_offset`.
+fn squat_com_shift(
+    tip: &TipConcept,
+    plan: &SquatPlan,
+    com_offset: &mut ComOffsetFn<'_>,
+) -> Result<SquatComShift, ControlError> {
+    let n = SQUAT_COM_SAMPLES;
+    // The ramp reaches s at t = t* + s Δt.
+    let posture = |s: f64| -> Vec<(usize, f64)> {
+        let t = plan.t_start + s * plan.phase_duration;
+        tip.legs()
+            .iter()
+            .flat_map(|leg| {
+                let nom = plan.nominal(t, leg.nominal[2]);
+                (0..3).map(move |a| (leg.dofs[a], nom[a]))
+            })
+            .collect()
+    };
+    let c0 = com_offset(&posture(0.0));
+    let samples = (0..n)
+        .map(|i| {
+            if i == 0 {
+                0.0
+            } else {
+                com_offset(&posture(i as f64 / (n - 1) as f64)) - c0
+            }
+        })
+        .collect();
+    SquatComShift::new(samples)
+}
