@@ -50,17 +50,17 @@
 //! longer do (ARCHITECTURE.md, "The DHM's 36 paths"); do not use generated bodies for large
 //! joint excursions without moving their via points.
 
+mod chains;
+
 use std::collections::BTreeMap;
 
-use super::contact::ContactSection;
-use super::controller::{ConceptName, DofControlSpec, PidSpec, TrajectorySpec};
+use super::controller::{ConceptName, ControllerSpec, DofControlSpec, PidSpec, TrajectorySpec};
 use super::file::{ModelFile, ModelInfo};
-use super::muscles::MtuSpec;
-use super::paths::PathPointSpec;
 use super::skeleton::{BodySection, DofSection, WORLD};
 use super::{ModelError, ModelSource};
 use crate::plant::assembly::{Plant, PlantError};
 use crate::plant::skeleton::JointKind;
+use chains::Parts;
 
 /// What can go wrong generating a body.
 #[derive(Debug, thiserror::Error)]
@@ -322,30 +322,6 @@ pub struct ChainBodyCounts {
     pub contacts: usize,
 }
 
-/// One chain as laid out: its name, the body it hangs from, its first joint centre, its
-/// direction (unit z, ±1), segment length and mass.
-struct Chain {
-    name: String,
-    parent: String,
-    start: [f64; 3],
-    dir: f64,
-    seg_len: f64,
-    seg_mass: f64,
-    is_leg: bool,
-}
-
-fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-
-fn scaled(v: [f64; 3], s: f64) -> [f64; 3] {
-    [v[0] * s, v[1] * s, v[2] * s]
-}
-
-fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-}
-
 /// Generates the body of `params`, with the shared laws taken from `base` (normally the default
 /// model, [`ModelFile::default_dhm`]), its tendon slack lengths fitted.
 ///
@@ -373,224 +349,21 @@ pub fn generate(params: &ChainBodyParams, base: &ModelFile) -> Result<ModelFile,
     let pelvis_com = [0.0, 0.0, z_hip + p.pelvis_height];
     let pelvis_top = [0.0, 0.0, z_hip + 2.0 * p.pelvis_height];
 
-    let mut chains = Vec::new();
-    let side = [("l", 1.0), ("r", -1.0)];
-    for pair in 0..p.leg_pairs {
-        for (s, sign) in side {
-            chains.push(Chain {
-                name: format!("leg{}_{s}", pair + 1),
-                parent: "pelvis".into(),
-                start: [
-                    -(pair as f64) * p.pair_spacing,
-                    sign * p.hip_half_width,
-                    z_hip,
-                ],
-                dir: -1.0,
-                seg_len: p.leg_length / n as f64,
-                seg_mass: p.leg_mass / n as f64,
-                is_leg: true,
-            });
-        }
-    }
-    let (arm_root, shoulder_z) = if p.trunk {
-        chains.push(Chain {
-            name: "trunk".into(),
-            parent: "pelvis".into(),
-            start: pelvis_top,
-            dir: 1.0,
-            seg_len: p.trunk_length / n as f64,
-            seg_mass: p.trunk_mass / n as f64,
-            is_leg: false,
-        });
-        (format!("trunk_{n}"), pelvis_top[2] + p.trunk_length)
-    } else {
-        ("pelvis".to_string(), pelvis_top[2])
+    let chains = chains::lay_out(p, pelvis_top);
+    let mut parts = Parts {
+        bodies: vec![pelvis(p, pelvis_com)],
+        ..Parts::default()
     };
-    for pair in 0..p.arm_pairs {
-        for (s, sign) in side {
-            chains.push(Chain {
-                name: format!("arm{}_{s}", pair + 1),
-                parent: arm_root.clone(),
-                start: [
-                    -(pair as f64) * p.pair_spacing,
-                    sign * p.shoulder_half_width,
-                    shoulder_z,
-                ],
-                dir: -1.0,
-                seg_len: p.arm_length / n as f64,
-                seg_mass: p.arm_mass / n as f64,
-                is_leg: false,
-            });
-        }
-    }
-
-    let dof = |name: String, axis: [f64; 3], limit: f64| DofSection {
-        name,
-        kind: JointKind::Revolute,
-        axis,
-        actuated: Some(true),
-        limit_lower: Some(-limit),
-        limit_upper: Some(limit),
-    };
-    let base_dofs = [
-        ("base_x", JointKind::Prismatic, [1.0, 0.0, 0.0]),
-        ("base_y", JointKind::Prismatic, [0.0, 1.0, 0.0]),
-        ("base_z", JointKind::Prismatic, [0.0, 0.0, 1.0]),
-        ("base_rz", JointKind::Revolute, [0.0, 0.0, 1.0]),
-        ("base_ry", JointKind::Revolute, [0.0, 1.0, 0.0]),
-        ("base_rx", JointKind::Revolute, [1.0, 0.0, 0.0]),
-    ]
-    .map(|(name, kind, axis)| DofSection {
-        name: name.into(),
-        kind,
-        axis,
-        actuated: None,
-        limit_lower: None,
-        limit_upper: None,
-    });
-    let mut bodies = vec![BodySection {
-        name: "pelvis".into(),
-        parent: WORLD.into(),
-        joint_centre: pelvis_com,
-        origin: None,
-        mass: p.pelvis_mass,
-        com: pelvis_com,
-        inertia: p.pelvis_inertia,
-        inertia_products: None,
-        dof: base_dofs.to_vec(),
-    }];
-    let mut contacts = Vec::new();
-    let mut mtus = Vec::new();
-    let mut dof_names = Vec::new();
-    let (r, rb) = (p.moment_arm, p.bi_articular_moment_arm);
     for ch in &chains {
-        let u = [0.0, 0.0, ch.dir];
-        let up = scaled(u, -1.0);
-        let l = ch.seg_len;
-        let a = p.attachment_fraction * l;
-        let d = p.via_offset.min(0.5 * a);
-        let joint = |k: usize| add(ch.start, scaled(u, (k - 1) as f64 * l));
-        let body = |k: usize| {
-            if k == 0 {
-                ch.parent.clone()
-            } else {
-                format!("{}_{k}", ch.name)
-            }
-        };
-        let (ixx, izz) = (
-            ch.seg_mass * (l * l / 12.0 + p.segment_radius.powi(2) / 4.0),
-            ch.seg_mass * p.segment_radius.powi(2) / 2.0,
-        );
-        for k in 1..=n {
-            let j = joint(k);
-            let mut dofs = Vec::new();
-            if p.two_dof_joints {
-                dofs.push(dof(
-                    format!("{}_{k}_AA", ch.name),
-                    [1.0, 0.0, 0.0],
-                    p.aa_limit_deg,
-                ));
-            }
-            dofs.push(dof(
-                format!("{}_{k}_FE", ch.name),
-                [0.0, 1.0, 0.0],
-                p.fe_limit_deg,
-            ));
-            bodies.push(BodySection {
-                name: body(k),
-                parent: body(k - 1),
-                joint_centre: j,
-                origin: None,
-                mass: ch.seg_mass,
-                com: add(j, scaled(u, 0.5 * l)),
-                inertia: [ixx, ixx, izz],
-                inertia_products: None,
-                dof: dofs.clone(),
-            });
-            // Mono-articular pairs: FE on ±x, AA on ±y.
-            for ds in &dofs {
-                let (axis_n, names) = if ds.axis[0] == 1.0 {
-                    ([0.0, 1.0, 0.0], ["left", "right"])
-                } else {
-                    ([1.0, 0.0, 0.0], ["front", "back"])
-                };
-                for (suffix, sgn) in names.into_iter().zip([1.0, -1.0]) {
-                    let off = scaled(axis_n, sgn * r);
-                    let pt = |b: String, x: [f64; 3]| PathPointSpec {
-                        body: b,
-                        at: add(x, off),
-                        ellipse: None,
-                    };
-                    let path = vec![
-                        pt(body(k - 1), add(j, scaled(up, a))),
-                        pt(body(k - 1), add(j, scaled(up, d))),
-                        pt(body(k), add(j, scaled(u, d))),
-                        pt(body(k), add(j, scaled(u, a))),
-                    ];
-                    mtus.push(mtu(format!("{}_{suffix}", ds.name), path, p));
-                }
-            }
-            dof_names.extend(dofs.into_iter().map(|d| d.name));
-            // Bi-articular pair over joints k − 1 and k.
-            if p.bi_articular && k >= 2 {
-                let ja = joint(k - 1);
-                for (suffix, sgn) in [("front", 1.0), ("back", -1.0)] {
-                    let off = [sgn * rb, 0.0, 0.0];
-                    let pt = |b: String, x: [f64; 3]| PathPointSpec {
-                        body: b,
-                        at: add(x, off),
-                        ellipse: None,
-                    };
-                    let path = vec![
-                        pt(body(k - 2), add(ja, scaled(up, a))),
-                        pt(body(k - 2), add(ja, scaled(up, d))),
-                        pt(body(k - 1), add(ja, scaled(u, d))),
-                        pt(body(k - 1), add(j, scaled(up, d))),
-                        pt(body(k), add(j, scaled(u, d))),
-                        pt(body(k), add(j, scaled(u, a))),
-                    ];
-                    mtus.push(mtu(format!("{}_{}_{k}_{suffix}", ch.name, k - 1), path, p));
-                }
-            }
-        }
-        if ch.is_leg {
-            // Four points around the sole, in the last segment's frame (origin at its joint).
-            for (i, (sx, sy)) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)]
-                .into_iter()
-                .enumerate()
-            {
-                contacts.push(ContactSection {
-                    name: format!("{}_sole_{}", ch.name, i + 1),
-                    body: body(n),
-                    point: [sx * p.foot_half_length, sy * p.foot_half_width, -l],
-                });
-            }
-        }
+        chains::add_chain(ch, p, &mut parts);
     }
-
-    let mut controller = base_ctrl.clone();
-    controller.zeta_u = p.u_ref;
-    controller.concepts = vec![ConceptName::Trajectory];
-    controller.mtu.clear();
-    controller.tip = None;
-    controller.squat = None;
-    controller.dof = dof_names
-        .iter()
-        .map(|name| DofControlSpec {
-            name: name.clone(),
-            theta_lambda: p.theta_lambda,
-            theta: p.theta,
-            tau: None,
-            zeta_theta: p.zeta_theta,
-            delay_theta: 0.0,
-            delay_tau: 0.0,
-        })
-        .collect();
-    controller.trajectory = Some(TrajectorySpec {
-        angles_deg: vec![vec![0.0; dof_names.len()]],
-        dofs: dof_names,
-        times: vec![0.0],
-    });
+    let Parts {
+        bodies,
+        contacts,
+        mtus,
+        dof_names,
+    } = parts;
+    let controller = controller_of(base_ctrl, p, dof_names);
 
     let counts = p.counts();
     let mut file = ModelFile {
@@ -626,23 +399,69 @@ pub fn generate(params: &ChainBodyParams, base: &ModelFile) -> Result<ModelFile,
     Ok(file)
 }
 
-/// An MTU over `path` with l_CEopt from its neutral length and a provisional tendon slack
-/// length (replaced by the fitted one).
-fn mtu(name: String, path: Vec<PathPointSpec>, p: &ChainBodyParams) -> MtuSpec {
-    let len: f64 = path.windows(2).map(|w| dist(w[0].at, w[1].at)).sum();
-    let l_ce_opt = p.ce_fraction * len;
-    MtuSpec {
-        name,
-        f_max: p.f_max,
-        l_ce_opt,
-        l_see0: len - l_ce_opt,
-        path,
-        fit_l_ce_rel: None,
-        l_pee0: None,
-        f_pee: None,
-        nu_pee: None,
-        identified: None,
+/// The pelvis: the floating base (three translations, then rotations about z, y, x), its
+/// centre of mass at `pelvis_com`.
+fn pelvis(p: &ChainBodyParams, pelvis_com: [f64; 3]) -> BodySection {
+    let base_dofs = [
+        ("base_x", JointKind::Prismatic, [1.0, 0.0, 0.0]),
+        ("base_y", JointKind::Prismatic, [0.0, 1.0, 0.0]),
+        ("base_z", JointKind::Prismatic, [0.0, 0.0, 1.0]),
+        ("base_rz", JointKind::Revolute, [0.0, 0.0, 1.0]),
+        ("base_ry", JointKind::Revolute, [0.0, 1.0, 0.0]),
+        ("base_rx", JointKind::Revolute, [1.0, 0.0, 0.0]),
+    ]
+    .map(|(name, kind, axis)| DofSection {
+        name: name.into(),
+        kind,
+        axis,
+        actuated: None,
+        limit_lower: None,
+        limit_upper: None,
+    });
+    BodySection {
+        name: "pelvis".into(),
+        parent: WORLD.into(),
+        joint_centre: pelvis_com,
+        origin: None,
+        mass: p.pelvis_mass,
+        com: pelvis_com,
+        inertia: p.pelvis_inertia,
+        inertia_products: None,
+        dof: base_dofs.to_vec(),
     }
+}
+
+/// The generated body's `[controller]`: `base`'s global settings, the trajectory concept
+/// holding every DoF of `dof_names` at neutral, θλ- and θ-PID of `p` per DoF.
+fn controller_of(
+    base: &ControllerSpec,
+    p: &ChainBodyParams,
+    dof_names: Vec<String>,
+) -> ControllerSpec {
+    let mut controller = base.clone();
+    controller.zeta_u = p.u_ref;
+    controller.concepts = vec![ConceptName::Trajectory];
+    controller.mtu.clear();
+    controller.tip = None;
+    controller.squat = None;
+    controller.dof = dof_names
+        .iter()
+        .map(|name| DofControlSpec {
+            name: name.clone(),
+            theta_lambda: p.theta_lambda,
+            theta: p.theta,
+            tau: None,
+            zeta_theta: p.zeta_theta,
+            delay_theta: 0.0,
+            delay_tau: 0.0,
+        })
+        .collect();
+    controller.trajectory = Some(TrajectorySpec {
+        angles_deg: vec![vec![0.0; dof_names.len()]],
+        dofs: dof_names,
+        times: vec![0.0],
+    });
+    controller
 }
 
 /// The model file as TOML text, with a comment saying how it was made.
