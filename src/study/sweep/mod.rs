@@ -58,68 +58,29 @@ use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 use rayon::prelude::*;
-use serde::Deserialize;
-use toml::{Table, Value};
+use toml::Value;
 
 use super::claims::{Claim, Limits, claims, claims_of};
-use super::paper::{FIGURE_SCENARIOS, figure_scenarios, reproduce};
+// The tests read the figures' scenarios through `use super::*`.
+#[cfg(test)]
+use super::paper::figure_scenarios;
+use super::paper::reproduce;
 use crate::model::{FieldPath, ModelError, ModelSource, Validator};
 use crate::sim::interrupt;
 use crate::sim::metrics::Metrics;
-use crate::sim::scenario::{BUILT_IN, Scenario, check_key};
+use crate::sim::scenario::{Scenario, check_key};
 use crate::sim::summary::{Ending, RunSummary, SUMMARY_RECORD};
 use crate::sim::{SetupError, SimError};
 
+mod file;
 mod shard;
 mod table;
 #[cfg(test)]
 mod tests;
 
+use file::{GridFile, check_head, check_params, scenario_and_model};
 pub use shard::Shard;
 pub use table::{CSV_COLUMNS, csv_record};
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct GridFile {
-    sweep: Head,
-    #[serde(default)]
-    set: Table,
-    #[serde(default)]
-    param: Vec<ParamSection>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Head {
-    #[serde(default)]
-    scenario: Option<String>,
-    #[serde(default)]
-    figure: Option<String>,
-    #[serde(default)]
-    duration: Option<f64>,
-    #[serde(default)]
-    model: Option<PathBuf>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ParamSection {
-    #[serde(default)]
-    key: Option<String>,
-    #[serde(default)]
-    keys: Option<Vec<String>>,
-    values: Vec<Value>,
-}
-
-impl ParamSection {
-    fn keys(&self) -> Vec<&str> {
-        match (&self.key, &self.keys) {
-            (Some(k), None) => vec![k.as_str()],
-            (None, Some(ks)) => ks.iter().map(String::as_str).collect(),
-            _ => Vec::new(),
-        }
-    }
-}
 
 /// One swept parameter: one `--set` key, or several set to the same value together (the left
 /// and right copies of a muscle, say), and its values.
@@ -283,76 +244,13 @@ impl Grid {
         let file: GridFile = src.parse()?;
         let mut v = Validator::new();
         let head = FieldPath::root().key("sweep");
-        match (&file.sweep.scenario, &file.sweep.figure) {
-            (Some(_), Some(_)) => v.error(
-                head.key("figure"),
-                "give `scenario` (one run per point) or `figure` (a figure's runs per point), \
-                 not both",
-            ),
-            (None, None) => v.error(
-                head.key("scenario"),
-                "name a built-in scenario or a scenario file (or a figure: `figure = \"fig7\"`)",
-            ),
-            (Some(sc), None) => {
-                v.check(!sc.trim().is_empty(), head.key("scenario"), || {
-                    "name a built-in scenario or a scenario file".into()
-                });
-            }
-            (None, Some(f)) => {
-                v.check(figure_scenarios(f).is_some(), head.key("figure"), || {
-                    let names: Vec<&str> = FIGURE_SCENARIOS.iter().map(|(n, _)| *n).collect();
-                    format!("`{f}` is not a figure ({})", names.join(", "))
-                });
-                v.check(file.sweep.model.is_none(), head.key("model"), || {
-                    "a figure sweep runs the built-in scenarios: give model changes as `[set]` \
-                     keys or parameters"
-                        .into()
-                });
-            }
-        }
-        if let Some(d) = file.sweep.duration {
-            v.non_negative(d, head.key("duration"), "the duration");
-        }
+        check_head(&file.sweep, &head, &mut v);
         for (k, _) in &file.set {
             if let Err(m) = check_key(k) {
                 v.error(FieldPath::root().key("set").key(k), m);
             }
         }
-        for (i, p) in file.param.iter().enumerate() {
-            let at = FieldPath::root().key("param").index(i);
-            let field = if p.keys.is_some() { "keys" } else { "key" };
-            match (&p.key, &p.keys) {
-                (Some(_), Some(_)) => v.error(
-                    at.key("keys"),
-                    "give `key` or `keys` (several keys set to the same value), not both",
-                ),
-                (None, None) => v.error(at.key("key"), "missing field `key` (or `keys`)"),
-                (None, Some(ks)) if ks.is_empty() => {
-                    v.error(at.key("keys"), "list at least one key");
-                }
-                _ => {}
-            }
-            let keys = p.keys();
-            for (n, &key) in keys.iter().enumerate() {
-                let earlier = file.param[..i]
-                    .iter()
-                    .position(|q| q.keys().contains(&key))
-                    .or_else(|| keys[..n].contains(&key).then_some(i));
-                if key.trim().is_empty() {
-                    v.error(at.key(field), "the key must not be empty");
-                } else if let Err(m) = check_key(key) {
-                    v.error(at.key(field), m);
-                } else if let Some(j) = earlier {
-                    v.error(
-                        at.key(field),
-                        format!("`{key}` is swept already by param[{j}]"),
-                    );
-                }
-            }
-            v.check(!p.values.is_empty(), at.key("values"), || {
-                "list at least one value".into()
-            });
-        }
+        check_params(&file.param, &mut v);
         let runs = file
             .param
             .iter()
@@ -361,40 +259,7 @@ impl Grid {
             "the grid has more points than can be counted".into()
         });
 
-        let resolve = |p: &Path| match dir {
-            Some(d) if p.is_relative() => d.join(p),
-            _ => p.to_path_buf(),
-        };
-        let s = file
-            .sweep
-            .scenario
-            .clone()
-            .or_else(|| file.sweep.figure.clone())
-            .unwrap_or_default();
-        let s = &s;
-        let scenario = if file.sweep.figure.is_some() || BUILT_IN.iter().any(|(n, _)| n == s) {
-            s.clone()
-        } else {
-            let p = resolve(Path::new(s));
-            if !s.trim().is_empty() && !p.is_file() {
-                let names: Vec<&str> = BUILT_IN.iter().map(|(n, _)| *n).collect();
-                v.error(
-                    head.key("scenario"),
-                    format!(
-                        "`{s}` is neither a built-in scenario ({}) nor a file ({} does not exist)",
-                        names.join(", "),
-                        p.display()
-                    ),
-                );
-            }
-            p.display().to_string()
-        };
-        let model = file.sweep.model.as_deref().map(resolve);
-        if let Some(m) = &model {
-            v.check(m.is_file(), head.key("model"), || {
-                format!("the model file {} does not exist", m.display())
-            });
-        }
+        let (scenario, model) = scenario_and_model(&file.sweep, dir, &head, &mut v);
         src.finish(v)?;
 
         Ok(Self {
