@@ -63,6 +63,21 @@ pub fn validate_path(
         );
         return;
     }
+    let Some(idx) = point_bodies(path, base, body_names, v) else {
+        return;
+    };
+    check_segments(path, base, v);
+    check_route(&idx, base, body_names, body_parent, v);
+}
+
+/// The body index of every point of `path`, each point's coordinates and via-ellipse checked
+/// on the way; `None` (reported) at the first point on an unknown body.
+fn point_bodies(
+    path: &[PathPointSpec],
+    base: &FieldPath,
+    body_names: &[&str],
+    v: &mut Validator,
+) -> Option<Vec<usize>> {
     let mut idx = Vec::with_capacity(path.len());
     for (i, p) in path.iter().enumerate() {
         let pp = base.index(i);
@@ -70,39 +85,50 @@ pub fn validate_path(
             Some(b) => idx.push(b),
             None => {
                 v.error(pp.key("body"), format!("unknown body `{}`", p.body));
-                return;
+                return None;
             }
         }
         if !p.at.iter().all(|x| x.is_finite()) {
             v.error(pp.key("at"), "coordinates must be finite");
         }
         if let Some(e) = &p.ellipse {
-            let ep = pp.key("ellipse");
-            let finite = e.a.iter().chain(&e.b).all(|x| x.is_finite());
-            let cross = [
-                e.a[1] * e.b[2] - e.a[2] * e.b[1],
-                e.a[2] * e.b[0] - e.a[0] * e.b[2],
-                e.a[0] * e.b[1] - e.a[1] * e.b[0],
-            ];
-            let norm = |x: &[f64; 3]| (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
-            let area = norm(&cross);
-            let scale = norm(&e.a) * norm(&e.b);
-            v.check(
-                finite && scale >= MIN_SEGMENT_LENGTH.powi(2) && area > 1e-6 * scale,
-                ep,
-                || {
-                    "a via-ellipse needs finite, non-zero semi-axes a and b that are not parallel"
-                        .to_string()
-                },
-            );
-            if i == 0 || i + 1 == path.len() {
-                v.error(
-                    pp.key("ellipse"),
-                    "a path must start and end at a plain point, not a via-ellipse",
-                );
-            }
+            check_ellipse(e, i, path.len(), &pp, v);
         }
     }
+    Some(idx)
+}
+
+/// Checks the via-ellipse `e` of point `i` (at `pp`) of a path of `n` points: finite,
+/// non-parallel semi-axes, and neither the origin nor the insertion.
+fn check_ellipse(e: &EllipseSpec, i: usize, n: usize, pp: &FieldPath, v: &mut Validator) {
+    let ep = pp.key("ellipse");
+    let finite = e.a.iter().chain(&e.b).all(|x| x.is_finite());
+    let cross = [
+        e.a[1] * e.b[2] - e.a[2] * e.b[1],
+        e.a[2] * e.b[0] - e.a[0] * e.b[2],
+        e.a[0] * e.b[1] - e.a[1] * e.b[0],
+    ];
+    let norm = |x: &[f64; 3]| (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
+    let area = norm(&cross);
+    let scale = norm(&e.a) * norm(&e.b);
+    v.check(
+        finite && scale >= MIN_SEGMENT_LENGTH.powi(2) && area > 1e-6 * scale,
+        ep,
+        || {
+            "a via-ellipse needs finite, non-zero semi-axes a and b that are not parallel"
+                .to_string()
+        },
+    );
+    if i == 0 || i + 1 == n {
+        v.error(
+            pp.key("ellipse"),
+            "a path must start and end at a plain point, not a via-ellipse",
+        );
+    }
+}
+
+/// Checks the number of via-ellipses and every segment's length.
+fn check_segments(path: &[PathPointSpec], base: &FieldPath, v: &mut Validator) {
     let n_rings = path.iter().filter(|p| p.ellipse.is_some()).count();
     v.check(
         n_rings <= crate::plant::routing::MAX_RINGS,
@@ -124,6 +150,17 @@ pub fn validate_path(
             )
         });
     }
+}
+
+/// Checks that the points' bodies `idx` run along the tree path from the origin's body to the
+/// insertion's, never back.
+fn check_route(
+    idx: &[usize],
+    base: &FieldPath,
+    body_names: &[&str],
+    body_parent: &[Option<usize>],
+    v: &mut Validator,
+) {
     // The tree path between origin and insertion bodies.
     // Bounded by the number of bodies, so a cyclic tree (reported elsewhere) cannot hang.
     let chain = |mut b: usize| {
