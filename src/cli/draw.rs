@@ -5,8 +5,8 @@ use synmove::plant::kinematics::{body_pose_at, forward_kinematics, place_base};
 use synmove::plant::{Data, JointKind};
 use synmove::report::{draw, write_atomic};
 
+use super::args::DrawArgs;
 use super::model::load;
-use crate::DrawArgs;
 
 /// `synmove draw`: the posture given by `--angle`, standing on `--stand-on`, as an SVG.
 pub fn draw_cmd(args: &DrawArgs) -> Result<()> {

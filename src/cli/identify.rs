@@ -64,7 +64,7 @@ pub fn identify(req: &IdentifyRequest<'_>) -> Result<()> {
     .with_context(|| format!("identify {}", req.config.display()))?;
     bar.finish_and_clear();
     let cp = &outcome.checkpoint;
-    crate::check_stopped(|| {
+    super::interrupt::check_stopped(|| {
         format!(
             "identify {}: {} generations kept in {}; `--resume` continues",
             cfg.name,

@@ -12,7 +12,8 @@ use synmove::plant::kinematics::{
 use synmove::plant::{Data, DofRole, JointKind, Skeleton};
 use synmove::report::{urdf, write_atomic};
 
-use crate::PAPER_TOML;
+/// The paper's reference numbers.
+const PAPER_TOML: &str = include_str!("../../golden/paper.toml");
 
 /// The model file at `path` (the built-in one without) and its skeleton.
 pub fn load(path: Option<&Path>) -> Result<(ModelFile, Skeleton)> {

@@ -6,7 +6,8 @@ use anyhow::{Context, Result, bail};
 use serde_json::json;
 use synmove::report::{ensure_writable_dir, write_atomic};
 
-use crate::{RunArgs, check_stopped, install_interrupt};
+use super::args::RunArgs;
+use super::interrupt::{check_stopped, install_interrupt};
 
 /// `synmove run`: loads the scenario, simulates it and writes its outputs atomically.
 pub fn cmd_run(args: &RunArgs) -> Result<()> {

@@ -119,7 +119,7 @@ pub fn sweep(req: &SweepRequest<'_>) -> Result<()> {
         return Err(e);
     }
     write(&all)?;
-    crate::check_stopped(|| {
+    super::interrupt::check_stopped(|| {
         format!(
             "{} of {} run(s) finished, in {}; `--resume` runs the rest",
             all.len(),
