@@ -5,8 +5,12 @@ use std::path::Path;
 
 use anyhow::{Context, Result, anyhow};
 use serde_json::json;
-use synmove::model::strength::fit::{DirectionScore, apply_fits, fit_all, joint_curves};
-use synmove::model::strength::{AndersonRow, AndersonTable, Subject};
+use synmove::model::strength::fit::{
+    DirectionScore, JointCurves, apply_fits, fit_all, joint_curves,
+};
+use synmove::model::strength::{
+    AndersonRow, AndersonTable, StrengthJointSpec, StrengthSpec, Subject,
+};
 use synmove::model::{ModelFile, ModelSource};
 use synmove::plant::assembly::Plant;
 use synmove::report::figures::{Panel, Series, render};
@@ -166,106 +170,10 @@ pub fn strength(path: Option<&Path>, as_json: bool, svg: Option<&Path>) -> Resul
         for j in &spec.joint {
             let (c, ext, flex, perr) =
                 joint_curves(&plant, spec, subject, &mean, j, side).map_err(|e| anyhow!("{e}"))?;
-            for (dir, mtu, model, data, score, pas_sign) in [
-                (
-                    "extension",
-                    &j.extensor,
-                    &c.model_active_ext,
-                    &c.data_active_ext,
-                    ext,
-                    1.0,
-                ),
-                (
-                    "flexion",
-                    &j.flexor,
-                    &c.model_active_flex,
-                    &c.data_active_flex,
-                    flex,
-                    -1.0,
-                ),
-            ] {
-                let ok = within(&score, perr);
-                all_within &= ok;
-                directions.push(json!({
-                    "joint": j.joint,
-                    "direction": dir,
-                    "side": side,
-                    "mtu": format!("{mtu}_{side}"),
-                    "angles_deg": c.angles_deg,
-                    "model_active_nm": model,
-                    "model_passive_nm": c.model_passive.iter().map(|v| pas_sign * v).collect::<Vec<_>>(),
-                    "data_active_nm": data,
-                    "data_passive_nm": c.data_passive.iter().map(|v| pas_sign * v).collect::<Vec<_>>(),
-                    "peak_angle_deg_model": score.peak_angle_deg_model,
-                    "peak_angle_deg_data": score.peak_angle_deg_data,
-                    "rms_rel": score.rms_rel,
-                    "passive_err_rel": perr,
-                    "within_targets": ok,
-                }));
-                if !as_json {
-                    println!(
-                        "{:<6} {:<9} {:<2} {:<8}  peak {:>4.0}° (data {:>4.0}°)  RMS {:>5.1} % of peak  passive err {:>4.2} of tol  {}",
-                        j.joint,
-                        dir,
-                        side,
-                        format!("{mtu}_{side}"),
-                        score.peak_angle_deg_model,
-                        score.peak_angle_deg_data,
-                        100.0 * score.rms_rel,
-                        perr,
-                        if ok {
-                            "within targets"
-                        } else {
-                            "OUTSIDE targets"
-                        }
-                    );
-                }
-            }
+            all_within &=
+                joint_directions(j, side, &c, [ext, flex], perr, as_json, &mut directions);
             if si == 0 {
-                let er = mean
-                    .row(&j.joint, "extension", &spec.sex, &spec.age)
-                    .map_err(|e| anyhow!("{e}"))?;
-                let fr = mean
-                    .row(&j.joint, "flexion", &spec.sex, &spec.age)
-                    .map_err(|e| anyhow!("{e}"))?;
-                let es = sd
-                    .row(&j.joint, "extension", &spec.sex, &spec.age)
-                    .map_err(|e| anyhow!("{e}"))?;
-                let fs = sd
-                    .row(&j.joint, "flexion", &spec.sex, &spec.age)
-                    .map_err(|e| anyhow!("{e}"))?;
-                let x = c.angles_deg.clone();
-                let (elo, ehi) = band(er, es, &subject, &x, false);
-                let (flo, fhi) = band(fr, fs, &subject, &x, false);
-                let (plo, phi) = band(er, es, &subject, &x, true);
-                let neg = |v: &[f64]| v.iter().map(|x| -x).collect::<Vec<_>>();
-                let clip = |v: Vec<f64>| {
-                    v.into_iter()
-                        .map(|x| x.clamp(-400.0, 400.0))
-                        .collect::<Vec<_>>()
-                };
-                panels.push(Panel::Lines {
-                    title: format!(
-                        "{} (side {side}): extension > 0, flexion < 0; data mean and ±1 SD (Anderson et al. 2007)",
-                        j.joint
-                    ),
-                    x_label: "angle [deg] (flexion / dorsiflexion > 0)".into(),
-                    y_label: "torque [N m]".into(),
-                    series: vec![
-                        Series::new("model active, extension", x.clone(), c.model_active_ext.clone()),
-                        Series::new("model active, flexion", x.clone(), neg(&c.model_active_flex)),
-                        Series::new("model passive", x.clone(), c.model_passive.clone()),
-                        Series::dashed("data active, extension", x.clone(), c.data_active_ext.clone()),
-                        Series::dashed("data ext −1 SD", x.clone(), elo),
-                        Series::dashed("data ext +1 SD", x.clone(), ehi),
-                        Series::dashed("data active, flexion", x.clone(), neg(&c.data_active_flex)),
-                        Series::dashed("data flex −1 SD", x.clone(), neg(&flo)),
-                        Series::dashed("data flex +1 SD", x.clone(), neg(&fhi)),
-                        Series::dashed("data passive", x.clone(), clip(c.data_passive.clone())),
-                        Series::dashed("data passive −1 SD", x.clone(), clip(plo)),
-                        Series::dashed("data passive +1 SD", x.clone(), clip(phi)),
-                    ],
-                });
+                panels.push(joint_panel(spec, &subject, &mean, &sd, j, side, &c)?);
             }
         }
     }
@@ -304,4 +212,144 @@ pub fn strength(path: Option<&Path>, as_json: bool, svg: Option<&Path>) -> Resul
         eprintln!("wrote {}", out.display());
     }
     Ok(())
+}
+
+/// The extension and flexion of joint `j` on `side`: one JSON object each pushed to
+/// `directions`, and unless `as_json` one table line each; `true` when both are within the
+/// targets.
+fn joint_directions(
+    j: &StrengthJointSpec,
+    side: &str,
+    c: &JointCurves,
+    [ext, flex]: [DirectionScore; 2],
+    perr: f64,
+    as_json: bool,
+    directions: &mut Vec<serde_json::Value>,
+) -> bool {
+    let mut all_within = true;
+    for (dir, mtu, model, data, score, pas_sign) in [
+        (
+            "extension",
+            &j.extensor,
+            &c.model_active_ext,
+            &c.data_active_ext,
+            ext,
+            1.0,
+        ),
+        (
+            "flexion",
+            &j.flexor,
+            &c.model_active_flex,
+            &c.data_active_flex,
+            flex,
+            -1.0,
+        ),
+    ] {
+        let ok = within(&score, perr);
+        all_within &= ok;
+        directions.push(json!({
+            "joint": j.joint,
+            "direction": dir,
+            "side": side,
+            "mtu": format!("{mtu}_{side}"),
+            "angles_deg": c.angles_deg,
+            "model_active_nm": model,
+            "model_passive_nm": c.model_passive.iter().map(|v| pas_sign * v).collect::<Vec<_>>(),
+            "data_active_nm": data,
+            "data_passive_nm": c.data_passive.iter().map(|v| pas_sign * v).collect::<Vec<_>>(),
+            "peak_angle_deg_model": score.peak_angle_deg_model,
+            "peak_angle_deg_data": score.peak_angle_deg_data,
+            "rms_rel": score.rms_rel,
+            "passive_err_rel": perr,
+            "within_targets": ok,
+        }));
+        if !as_json {
+            println!(
+                "{:<6} {:<9} {:<2} {:<8}  peak {:>4.0}° (data {:>4.0}°)  RMS {:>5.1} % of peak  passive err {:>4.2} of tol  {}",
+                j.joint,
+                dir,
+                side,
+                format!("{mtu}_{side}"),
+                score.peak_angle_deg_model,
+                score.peak_angle_deg_data,
+                100.0 * score.rms_rel,
+                perr,
+                if ok {
+                    "within targets"
+                } else {
+                    "OUTSIDE targets"
+                }
+            );
+        }
+    }
+    all_within
+}
+
+/// The panel of joint `j` on `side`: the model's active and passive curves beside the data's
+/// mean and its ±1 SD envelope.
+fn joint_panel(
+    spec: &StrengthSpec,
+    subject: &Subject,
+    mean: &AndersonTable,
+    sd: &AndersonTable,
+    j: &StrengthJointSpec,
+    side: &str,
+    c: &JointCurves,
+) -> Result<Panel> {
+    let er = mean
+        .row(&j.joint, "extension", &spec.sex, &spec.age)
+        .map_err(|e| anyhow!("{e}"))?;
+    let fr = mean
+        .row(&j.joint, "flexion", &spec.sex, &spec.age)
+        .map_err(|e| anyhow!("{e}"))?;
+    let es = sd
+        .row(&j.joint, "extension", &spec.sex, &spec.age)
+        .map_err(|e| anyhow!("{e}"))?;
+    let fs = sd
+        .row(&j.joint, "flexion", &spec.sex, &spec.age)
+        .map_err(|e| anyhow!("{e}"))?;
+    let x = c.angles_deg.clone();
+    let (elo, ehi) = band(er, es, subject, &x, false);
+    let (flo, fhi) = band(fr, fs, subject, &x, false);
+    let (plo, phi) = band(er, es, subject, &x, true);
+    let neg = |v: &[f64]| v.iter().map(|x| -x).collect::<Vec<_>>();
+    let clip = |v: Vec<f64>| {
+        v.into_iter()
+            .map(|x| x.clamp(-400.0, 400.0))
+            .collect::<Vec<_>>()
+    };
+    Ok(Panel::Lines {
+        title: format!(
+            "{} (side {side}): extension > 0, flexion < 0; data mean and ±1 SD (Anderson et al. 2007)",
+            j.joint
+        ),
+        x_label: "angle [deg] (flexion / dorsiflexion > 0)".into(),
+        y_label: "torque [N m]".into(),
+        series: vec![
+            Series::new(
+                "model active, extension",
+                x.clone(),
+                c.model_active_ext.clone(),
+            ),
+            Series::new(
+                "model active, flexion",
+                x.clone(),
+                neg(&c.model_active_flex),
+            ),
+            Series::new("model passive", x.clone(), c.model_passive.clone()),
+            Series::dashed(
+                "data active, extension",
+                x.clone(),
+                c.data_active_ext.clone(),
+            ),
+            Series::dashed("data ext −1 SD", x.clone(), elo),
+            Series::dashed("data ext +1 SD", x.clone(), ehi),
+            Series::dashed("data active, flexion", x.clone(), neg(&c.data_active_flex)),
+            Series::dashed("data flex −1 SD", x.clone(), neg(&flo)),
+            Series::dashed("data flex +1 SD", x.clone(), neg(&fhi)),
+            Series::dashed("data passive", x.clone(), clip(c.data_passive.clone())),
+            Series::dashed("data passive −1 SD", x.clone(), clip(plo)),
+            Series::dashed("data passive +1 SD", x.clone(), clip(phi)),
+        ],
+    })
 }
