@@ -3,9 +3,10 @@
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
-use synmove::ode::{Adams, Integrator, OdeSystem, OutputMode};
+use nalgebra::DMatrix;
+use synmove::ode::{Adams, History, Integrator, OdeSystem, OutputMode};
 use synmove::plant::muscle::Branch;
-use synmove::sim::stability::{BranchHold, linearise_closed_loop, modes, modes_scaled};
+use synmove::sim::stability::{BranchHold, Mode, linearise_closed_loop, modes, modes_scaled};
 use synmove::sim::{ClosedLoop, Scenario};
 
 /// Prints the `count` fastest-growing modes of the scenario's closed loop at t = 0 (contacts in
@@ -29,69 +30,14 @@ pub fn stability(
     if !(t >= 0.0 && t.is_finite()) {
         bail!("--at must be a finite time ≥ 0 (got {t})");
     }
-    let mut opts = sc.run.ode.clone();
-    opts.history_steps = opts.history_steps.max(sys.history_steps_needed(opts.h_max));
-    let mut ode = Adams::new(y0.len(), opts)?;
-    ode.init(&mut sys, 0.0, &y0)
-        .context("evaluating the initial state")?;
-    let mut y = y0.clone();
-    if t > 0.0 {
-        // Output interval by output interval, as a run advances: the step budget `max_steps`
-        // is per call, and the scenario's is sized for one output interval.
-        let rate = sc.run.rate_hz;
-        if !(rate > 0.0 && rate.is_finite()) {
-            bail!("output.rate_hz must be finite and > 0 (got {rate})");
-        }
-        let dt = 1.0 / rate;
-        let n = (t / dt).ceil().max(1.0) as u64;
-        for i in 1..=n {
-            let ti = if i == n { t } else { i as f64 * dt };
-            if let Err(e) = ode.advance(&mut sys, ti, OutputMode::Interpolate, &mut y) {
-                let err = sys
-                    .take_fault()
-                    .map_or_else(|| e.to_string(), |f| f.to_string());
-                bail!("the run did not reach t = {t} s: {err}");
-            }
-        }
-    }
+    let (ode, y) = integrate_to(&sc, &mut sys, &y0, t)?;
     sys.observe(t, &y, ode.history())
         .context("evaluating the state at --at")?;
-    // MTUs whose stimulation the controller drives past [0, 1]: clipped, they pass no feedback
-    // at this state, so the linearised loop runs without them.
-    let (mut at_zero, mut at_one) = (Vec::new(), Vec::new());
-    for (k, &u) in sys.controller.signals().u_unclipped.iter().enumerate() {
-        let name = sys
-            .plant
-            .muscles
-            .mtus
-            .get(k)
-            .map_or("?", |m| m.name.as_str());
-        if u <= 0.0 {
-            at_zero.push(name.to_string());
-        } else if u >= 1.0 {
-            at_one.push(name.to_string());
-        }
-    }
+    let (at_zero, at_one) = clipped_stimulations(&sys);
     // The torque concepts' demand against what the muscles can make at this state (read
     // before the linearisation evaluates the loop at perturbed states).
     let reach_table = reach_table(&sys, &y)?;
-    // Each MTU held on one force–velocity branch (`BranchHold`): l̇_CE is not differentiable
-    // where it changes sign, and near rest a difference quotient straddling that kink shows
-    // modes neither branch has. The fastest growth under each hold tells whether the verdict
-    // depends on the branch.
-    let mut sigma_max = Vec::new();
-    let mut chosen = None;
-    for h in BranchHold::ALL {
-        let (jh, held) = linearise_closed_loop(&mut sys, t, &y, ode.history(), 1e-7, h)?;
-        let top = modes(&jh, 1)?.first().map_or(f64::NAN, |m| m.growth_rate);
-        sigma_max.push((h, top));
-        if h == hold {
-            chosen = Some((jh, held));
-        }
-    }
-    let Some((j, held)) = chosen else {
-        bail!("no linearisation for the branch hold {}", hold.name());
-    };
+    let (sigma_max, j, held) = linearise_held(&mut sys, t, &y, ode.history(), hold)?;
     let v_min = sys
         .l_ce_dot()
         .iter()
@@ -108,22 +54,7 @@ pub fn stability(
         sc.name,
         y0.len()
     );
-    if at_zero.is_empty() && at_one.is_empty() {
-        println!("no stimulation clipped at this state");
-    } else {
-        let list = |v: &[String], limit: &str| {
-            if v.is_empty() {
-                String::new()
-            } else {
-                format!(" at {limit}: {}", v.join(", "))
-            }
-        };
-        println!(
-            "stimulation clipped (no feedback through these MTUs in the linearisation){}{}",
-            list(&at_zero, "u = 0"),
-            list(&at_one, "u = 1")
-        );
-    }
+    print_clipped(&at_zero, &at_one);
     print!("{reach_table}");
     let eccentric = held.iter().filter(|b| **b == Branch::Eccentric).count();
     println!(
@@ -137,6 +68,116 @@ pub fn stability(
             .collect::<Vec<_>>()
             .join(", ")
     );
+    print_modes(&sys, &m, count, raw);
+    Ok(())
+}
+
+/// The loop's integrator started at `y0`, and the state at `t` (`y0` for t = 0), reached
+/// output interval by output interval as a run advances.
+fn integrate_to(
+    sc: &Scenario,
+    sys: &mut ClosedLoop,
+    y0: &[f64],
+    t: f64,
+) -> Result<(Adams, Vec<f64>)> {
+    let mut opts = sc.run.ode.clone();
+    opts.history_steps = opts.history_steps.max(sys.history_steps_needed(opts.h_max));
+    let mut ode = Adams::new(y0.len(), opts)?;
+    ode.init(sys, 0.0, y0)
+        .context("evaluating the initial state")?;
+    let mut y = y0.to_vec();
+    if t > 0.0 {
+        // Output interval by output interval, as a run advances: the step budget `max_steps`
+        // is per call, and the scenario's is sized for one output interval.
+        let rate = sc.run.rate_hz;
+        if !(rate > 0.0 && rate.is_finite()) {
+            bail!("output.rate_hz must be finite and > 0 (got {rate})");
+        }
+        let dt = 1.0 / rate;
+        let n = (t / dt).ceil().max(1.0) as u64;
+        for i in 1..=n {
+            let ti = if i == n { t } else { i as f64 * dt };
+            if let Err(e) = ode.advance(sys, ti, OutputMode::Interpolate, &mut y) {
+                let err = sys
+                    .take_fault()
+                    .map_or_else(|| e.to_string(), |f| f.to_string());
+                bail!("the run did not reach t = {t} s: {err}");
+            }
+        }
+    }
+    Ok((ode, y))
+}
+
+/// The MTUs whose stimulation the controller drives past [0, 1] (at 0, at 1): clipped, they
+/// pass no feedback at this state, so the linearised loop runs without them.
+fn clipped_stimulations(sys: &ClosedLoop) -> (Vec<String>, Vec<String>) {
+    let (mut at_zero, mut at_one) = (Vec::new(), Vec::new());
+    for (k, &u) in sys.controller.signals().u_unclipped.iter().enumerate() {
+        let name = sys
+            .plant
+            .muscles
+            .mtus
+            .get(k)
+            .map_or("?", |m| m.name.as_str());
+        if u <= 0.0 {
+            at_zero.push(name.to_string());
+        } else if u >= 1.0 {
+            at_one.push(name.to_string());
+        }
+    }
+    (at_zero, at_one)
+}
+
+/// The loop linearised with each MTU held on one force–velocity branch ([`BranchHold`]):
+/// l̇_CE is not differentiable where it changes sign, and near rest a difference quotient
+/// straddling that kink shows modes neither branch has. The fastest growth under each hold
+/// tells whether the verdict depends on the branch; returned with the Jacobian under `hold`
+/// and the branches it held.
+fn linearise_held(
+    sys: &mut ClosedLoop,
+    t: f64,
+    y: &[f64],
+    history: &History,
+    hold: BranchHold,
+) -> Result<(Vec<(BranchHold, f64)>, DMatrix<f64>, Vec<Branch>)> {
+    let mut sigma_max = Vec::new();
+    let mut chosen = None;
+    for h in BranchHold::ALL {
+        let (jh, held) = linearise_closed_loop(sys, t, y, history, 1e-7, h)?;
+        let top = modes(&jh, 1)?.first().map_or(f64::NAN, |m| m.growth_rate);
+        sigma_max.push((h, top));
+        if h == hold {
+            chosen = Some((jh, held));
+        }
+    }
+    let Some((j, held)) = chosen else {
+        bail!("no linearisation for the branch hold {}", hold.name());
+    };
+    Ok((sigma_max, j, held))
+}
+
+/// The line naming the MTUs whose stimulation is clipped, or that none is.
+fn print_clipped(at_zero: &[String], at_one: &[String]) {
+    if at_zero.is_empty() && at_one.is_empty() {
+        println!("no stimulation clipped at this state");
+    } else {
+        let list = |v: &[String], limit: &str| {
+            if v.is_empty() {
+                String::new()
+            } else {
+                format!(" at {limit}: {}", v.join(", "))
+            }
+        };
+        println!(
+            "stimulation clipped (no feedback through these MTUs in the linearisation){}{}",
+            list(at_zero, "u = 0"),
+            list(at_one, "u = 1")
+        );
+    }
+}
+
+/// The table of the first `count` modes: growth rate, frequency and dominant states.
+fn print_modes(sys: &ClosedLoop, m: &[Mode], count: usize, raw: bool) {
     println!(
         "{:>10} {:>10} {:>9}  dominant states (relative weight{})",
         "σ [1/s]",
@@ -167,7 +208,6 @@ pub fn stability(
             names.join(", ")
         );
     }
-    Ok(())
 }
 
 /// The torque-controlled DoFs' τ^des and τ_MTU against the muscles' isometric reach
