@@ -128,15 +128,7 @@ pub fn bench_scaling(args: &BenchScaling<'_>) -> Result<()> {
     }
     let base = ModelFile::default_dhm().context("the default model")?;
     let batch_seconds = args.batch_ms * 1e-3;
-    // The default model's closed loop, as the reference point.
-    let (mut dhm, y0) = ClosedLoop::new(&base, None).context("the default model's closed loop")?;
-    let mut ode = Adams::new(y0.len(), OdeOptions::paper())?;
-    ode.init(&mut dhm, 0.0, &y0)?;
-    let mut dydt = vec![0.0; y0.len()];
-    let dhm_us = time_per_call(batch_seconds, args.batches, || {
-        dhm.derivative(0.0, black_box(&y0), &mut dydt, ode.history())
-    })?;
-    let dhm_size = (dhm.plant.skeleton.nv(), dhm.plant.muscles.len());
+    let (dhm_us, dhm_size) = time_default_model(&base, batch_seconds, args.batches)?;
     println!(
         "default model: {} DoFs, {} MTUs: closed loop {dhm_us:.2} µs",
         dhm_size.0, dhm_size.1
@@ -160,83 +152,11 @@ pub fn bench_scaling(args: &BenchScaling<'_>) -> Result<()> {
         synmove::report::ensure_writable_dir(dir)
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
-    let points = measure(&base, &opts, |p| {
-        println!(
-            "{:>5} {:>5} {:>5} {:>6} {:>10.2} {:>12.2} {:>14}",
-            p.segments,
-            p.counts.dofs,
-            p.counts.mtus,
-            p.nnz,
-            p.plant_us,
-            p.closed_loop_us,
-            p.cocontraction_us
-                .map_or_else(|| "-".to_string(), |v| format!("{v:.2}"))
-        );
-    })?;
+    let points = measure(&base, &opts, print_point)?;
     write_atomic(&csv_path, to_csv(&points).as_bytes())
         .with_context(|| format!("cannot write {}", csv_path.display()))?;
 
-    let series = |size: &dyn Fn(&ScalingPoint) -> usize| {
-        let mut v = vec![
-            ScalingSeries {
-                label: "plant only".into(),
-                size: points.iter().map(|p| size(p) as f64).collect(),
-                micros: points.iter().map(|p| p.plant_us).collect(),
-            },
-            ScalingSeries {
-                label: "closed loop (ζ^θ = 0)".into(),
-                size: points.iter().map(|p| size(p) as f64).collect(),
-                micros: points.iter().map(|p| p.closed_loop_us).collect(),
-            },
-        ];
-        if points.iter().all(|p| p.cocontraction_us.is_some()) {
-            v.push(ScalingSeries {
-                label: "closed loop, ζ^θ ≠ 0 on every DoF".into(),
-                size: points.iter().map(|p| size(p) as f64).collect(),
-                micros: points
-                    .iter()
-                    .map(|p| p.cocontraction_us.unwrap_or(f64::NAN))
-                    .collect(),
-            });
-        }
-        v
-    };
-    // Fit the growth over the larger half of the family (the asymptotic range).
-    let fit_from = |size: &dyn Fn(&ScalingPoint) -> usize| {
-        let mut s: Vec<usize> = points.iter().map(size).collect();
-        s.sort_unstable();
-        s.get(s.len() / 2).copied().unwrap_or(1) as f64
-    };
-    let dofs = |p: &ScalingPoint| p.counts.dofs;
-    let mtus = |p: &ScalingPoint| p.counts.mtus;
-    let panels = [
-        (
-            ScalingPanel {
-                title: "against the DoFs n_q".into(),
-                x_label: "DoFs (6 base + actuated)".into(),
-                series: series(&dofs),
-                reference: Some((
-                    "default model (closed loop)".into(),
-                    dhm_size.0 as f64,
-                    dhm_us,
-                )),
-            },
-            fit_from(&dofs),
-        ),
-        (
-            ScalingPanel {
-                title: "against the MTUs".into(),
-                x_label: "MTUs".into(),
-                series: series(&mtus),
-                reference: Some((
-                    "default model (closed loop)".into(),
-                    dhm_size.1 as f64,
-                    dhm_us,
-                )),
-            },
-            fit_from(&mtus),
-        ),
-    ];
+    let panels = scaling_panels(&points, dhm_size, dhm_us);
     let svg = render(
         "Right-hand side cost of the generated chain bodies (log–log; dashed: power-law fits)",
         &panels,
@@ -256,4 +176,115 @@ pub fn bench_scaling(args: &BenchScaling<'_>) -> Result<()> {
     }
     println!("wrote {} and {}", args.out.display(), csv_path.display());
     Ok(())
+}
+
+/// The default model's closed loop, as the reference point: µs per right-hand side at its
+/// initial state, and its (DoFs, MTUs).
+fn time_default_model(
+    base: &ModelFile,
+    batch_seconds: f64,
+    batches: usize,
+) -> Result<(f64, (usize, usize))> {
+    let (mut dhm, y0) = ClosedLoop::new(base, None).context("the default model's closed loop")?;
+    let mut ode = Adams::new(y0.len(), OdeOptions::paper())?;
+    ode.init(&mut dhm, 0.0, &y0)?;
+    let mut dydt = vec![0.0; y0.len()];
+    let dhm_us = time_per_call(batch_seconds, batches, || {
+        dhm.derivative(0.0, black_box(&y0), &mut dydt, ode.history())
+    })?;
+    let dhm_size = (dhm.plant.skeleton.nv(), dhm.plant.muscles.len());
+    Ok((dhm_us, dhm_size))
+}
+
+/// One line of the table: a measured body of the family.
+fn print_point(p: &ScalingPoint) {
+    println!(
+        "{:>5} {:>5} {:>5} {:>6} {:>10.2} {:>12.2} {:>14}",
+        p.segments,
+        p.counts.dofs,
+        p.counts.mtus,
+        p.nnz,
+        p.plant_us,
+        p.closed_loop_us,
+        p.cocontraction_us
+            .map_or_else(|| "-".to_string(), |v| format!("{v:.2}"))
+    );
+}
+
+/// The plant-only, closed-loop and (when every point has it) co-contraction series against
+/// `size`.
+fn scaling_series(
+    points: &[ScalingPoint],
+    size: &dyn Fn(&ScalingPoint) -> usize,
+) -> Vec<ScalingSeries> {
+    let mut v = vec![
+        ScalingSeries {
+            label: "plant only".into(),
+            size: points.iter().map(|p| size(p) as f64).collect(),
+            micros: points.iter().map(|p| p.plant_us).collect(),
+        },
+        ScalingSeries {
+            label: "closed loop (ζ^θ = 0)".into(),
+            size: points.iter().map(|p| size(p) as f64).collect(),
+            micros: points.iter().map(|p| p.closed_loop_us).collect(),
+        },
+    ];
+    if points.iter().all(|p| p.cocontraction_us.is_some()) {
+        v.push(ScalingSeries {
+            label: "closed loop, ζ^θ ≠ 0 on every DoF".into(),
+            size: points.iter().map(|p| size(p) as f64).collect(),
+            micros: points
+                .iter()
+                .map(|p| p.cocontraction_us.unwrap_or(f64::NAN))
+                .collect(),
+        });
+    }
+    v
+}
+
+/// Where the growth is fitted from: the median `size`, so that the fit covers the larger half
+/// of the family (the asymptotic range).
+fn fit_from(points: &[ScalingPoint], size: &dyn Fn(&ScalingPoint) -> usize) -> f64 {
+    let mut s: Vec<usize> = points.iter().map(size).collect();
+    s.sort_unstable();
+    s.get(s.len() / 2).copied().unwrap_or(1) as f64
+}
+
+/// The two panels (against the DoFs, against the MTUs), each with the size its fit starts
+/// from and the default model as the reference point.
+fn scaling_panels(
+    points: &[ScalingPoint],
+    dhm_size: (usize, usize),
+    dhm_us: f64,
+) -> [(ScalingPanel, f64); 2] {
+    let dofs = |p: &ScalingPoint| p.counts.dofs;
+    let mtus = |p: &ScalingPoint| p.counts.mtus;
+    [
+        (
+            ScalingPanel {
+                title: "against the DoFs n_q".into(),
+                x_label: "DoFs (6 base + actuated)".into(),
+                series: scaling_series(points, &dofs),
+                reference: Some((
+                    "default model (closed loop)".into(),
+                    dhm_size.0 as f64,
+                    dhm_us,
+                )),
+            },
+            fit_from(points, &dofs),
+        ),
+        (
+            ScalingPanel {
+                title: "against the MTUs".into(),
+                x_label: "MTUs".into(),
+                series: scaling_series(points, &mtus),
+                reference: Some((
+                    "default model (closed loop)".into(),
+                    dhm_size.1 as f64,
+                    dhm_us,
+                )),
+            },
+            fit_from(points, &mtus),
+        ),
+    ]
 }
