@@ -5,6 +5,7 @@
 //! from them without redoing one.
 
 use std::collections::BTreeMap;
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -54,21 +55,12 @@ pub fn sweep(req: &SweepRequest<'_>) -> Result<()> {
     synmove::report::ensure_writable_dir(parent)
         .with_context(|| format!("cannot write {}", out.display()))?;
     let runs = shard.runs(grid.len());
-    let kept: BTreeMap<usize, String> = if req.resume && out.exists() {
-        let text = std::fs::read_to_string(&out)
-            .with_context(|| format!("cannot read {} to resume", out.display()))?;
-        grid.finished_rows(&out.display().to_string(), &text, &runs)
-            .map_err(anyhow::Error::msg)
-            .context("cannot resume")?
-    } else {
-        BTreeMap::new()
-    };
+    let kept = kept_rows(req.resume, &grid, &out, &runs)?;
     let todo: Vec<usize> = runs.clone().filter(|r| !kept.contains_key(r)).collect();
-    let n = todo.len();
     eprintln!(
         "{}: {} run(s) of {} ({} … {} of {}, shard {}/{}{}) on {threads} thread(s)",
         grid.origin,
-        n,
+        todo.len(),
         grid.scenario,
         runs.start,
         runs.end.saturating_sub(1),
@@ -81,44 +73,7 @@ pub fn sweep(req: &SweepRequest<'_>) -> Result<()> {
             format!("; {} finished already", kept.len())
         },
     );
-    let header = csv_record(&grid.csv_header()).context("writing the CSV")?;
-    let written = Mutex::new((kept, None::<anyhow::Error>));
-    // The CSV of every row finished so far, in run order (under the lock: one writer at a time).
-    let write = |rows: &BTreeMap<usize, String>| -> Result<()> {
-        let mut csv = header.clone();
-        for line in rows.values() {
-            csv.push_str(line);
-        }
-        write_atomic(&out, csv.as_bytes())
-            .with_context(|| format!("cannot write {}", out.display()))
-    };
-    let finished = AtomicUsize::new(0);
-    let start = std::time::Instant::now();
-    let done = |row: &SweepRow| {
-        let k = finished.fetch_add(1, Ordering::Relaxed) + 1;
-        eprintln!("  [{k}/{n}] run {}: {}", row.run, row.status());
-        let line = csv_record(&grid.csv_fields(row)).map_err(anyhow::Error::from);
-        let mut guard = written
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner);
-        let (rows, error) = &mut *guard;
-        let r = line.and_then(|line| {
-            rows.insert(row.run, line);
-            write(rows)
-        });
-        if let (Err(e), None) = (r, &error) {
-            *error = Some(e);
-        }
-    };
-    let rows = grid.run_all(&todo, threads, &done)?;
-    let wall = start.elapsed().as_secs_f64();
-    let (all, error) = written
-        .into_inner()
-        .unwrap_or_else(std::sync::PoisonError::into_inner);
-    if let Some(e) = error {
-        return Err(e);
-    }
-    write(&all)?;
+    let (rows, all, wall) = run_writing(&grid, &todo, threads, kept, &out)?;
     super::interrupt::check_stopped(|| {
         format!(
             "{} of {} run(s) finished, in {}; `--resume` runs the rest",
@@ -127,6 +82,85 @@ pub fn sweep(req: &SweepRequest<'_>) -> Result<()> {
             out.display()
         )
     })?;
+    report_rows(&rows, &all, &out, wall);
+    Ok(())
+}
+
+/// With `resume` and a CSV at `out`, the rows of `runs` it holds (each run's CSV line);
+/// otherwise none.
+fn kept_rows(
+    resume: bool,
+    grid: &Grid,
+    out: &Path,
+    runs: &Range<usize>,
+) -> Result<BTreeMap<usize, String>> {
+    Ok(if resume && out.exists() {
+        let text = std::fs::read_to_string(out)
+            .with_context(|| format!("cannot read {} to resume", out.display()))?;
+        grid.finished_rows(&out.display().to_string(), &text, runs)
+            .map_err(anyhow::Error::msg)
+            .context("cannot resume")?
+    } else {
+        BTreeMap::new()
+    })
+}
+
+/// Writes the CSV of every row finished so far (`rows`, by run), in run order, to `out`.
+fn write_csv(out: &Path, header: &str, rows: &BTreeMap<usize, String>) -> Result<()> {
+    let mut csv = header.to_string();
+    for line in rows.values() {
+        csv.push_str(line);
+    }
+    write_atomic(out, csv.as_bytes()).with_context(|| format!("cannot write {}", out.display()))
+}
+
+/// Runs `todo` on `threads` threads, rewriting the CSV at `out` after every finished row (the
+/// `kept` rows and those finished); returns the rows run, every row written (by run) and the
+/// wall-clock seconds the runs took.
+fn run_writing(
+    grid: &Grid,
+    todo: &[usize],
+    threads: usize,
+    kept: BTreeMap<usize, String>,
+    out: &Path,
+) -> Result<(Vec<SweepRow>, BTreeMap<usize, String>, f64)> {
+    let n = todo.len();
+    let header = csv_record(&grid.csv_header()).context("writing the CSV")?;
+    let written = Mutex::new((kept, None::<anyhow::Error>));
+    let finished = AtomicUsize::new(0);
+    let done = |row: &SweepRow| {
+        let k = finished.fetch_add(1, Ordering::Relaxed) + 1;
+        eprintln!("  [{k}/{n}] run {}: {}", row.run, row.status());
+        let line = csv_record(&grid.csv_fields(row)).map_err(anyhow::Error::from);
+        // Under the lock: one writer at a time.
+        let mut guard = written
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let (rows, error) = &mut *guard;
+        let r = line.and_then(|line| {
+            rows.insert(row.run, line);
+            write_csv(out, &header, rows)
+        });
+        if let (Err(e), None) = (r, &error) {
+            *error = Some(e);
+        }
+    };
+    let start = std::time::Instant::now();
+    let rows = grid.run_all(todo, threads, &done)?;
+    let wall = start.elapsed().as_secs_f64();
+    let (all, error) = written
+        .into_inner()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some(e) = error {
+        return Err(e);
+    }
+    write_csv(out, &header, &all)?;
+    Ok((rows, all, wall))
+}
+
+/// The closing lines: what was written, the figure point where most claims hold, and the
+/// runs that did not start.
+fn report_rows(rows: &[SweepRow], all: &BTreeMap<usize, String>, out: &Path, wall: f64) {
     let completed = rows.iter().filter(|r| r.completed()).count();
     eprintln!(
         "wrote {} ({} row(s); {completed} of the {} run(s) done now completed) in {wall:.1} s",
@@ -157,7 +191,6 @@ pub fn sweep(req: &SweepRequest<'_>) -> Result<()> {
             r.run,
         );
     }
-    Ok(())
 }
 
 fn default_out(grid: &Path, shard: Option<Shard>) -> PathBuf {
