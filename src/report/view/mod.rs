@@ -23,6 +23,7 @@
 
 use std::fmt::Write as _;
 
+use nalgebra::Vector3;
 use serde_json::json;
 
 use crate::model::ModelFile;
@@ -132,125 +133,29 @@ pub fn motion_html(
     spec: &ViewSpec<'_>,
 ) -> Result<String, ViewError> {
     let plant = Plant::from_model(model).map_err(|e| ViewError::Model(e.to_string()))?;
-    let skel = &plant.skeleton;
     if trace.is_empty() {
         return Err(ViewError::Trace("the trace has no samples".into()));
     }
-    let q_cols: Vec<usize> = skel
-        .joints()
-        .iter()
-        .map(|j| {
-            trace.index(&format!("q.{}", j.name)).ok_or_else(|| {
-                ViewError::Trace(format!(
-                    "the trace has no column `q.{}`: the viewer needs every coordinate \
-                     (record `q.*`)",
-                    j.name
-                ))
-            })
-        })
-        .collect::<Result<_, _>>()?;
-    let optional = |name: String| trace.index(&name);
+    let cols = Columns::find(&plant, trace, spec)?;
     let nm = plant.routing.n_mtu();
-    let a_cols: Vec<Option<usize>> = plant
-        .muscles
-        .mtus
-        .iter()
-        .map(|m| optional(format!("a.{}", m.name)))
-        .collect();
     let nc = plant.contacts.len();
-    let state_cols: Vec<Option<usize>> = plant
-        .contacts
-        .iter()
-        .map(|c| optional(format!("contact.{}.state", c.name)))
-        .collect();
-    let force_cols: Vec<[Option<usize>; 3]> = plant
-        .contacts
-        .iter()
-        .map(|c| ["fx", "fy", "fz"].map(|a| optional(format!("contact.{}.{a}", c.name))))
-        .collect();
-    let mut plot = Vec::new();
-    for p in spec.plot {
-        let hits: Vec<usize> = (0..trace.columns.len())
-            .filter(|&i| glob(p, &trace.columns[i].name))
-            .collect();
-        if hits.is_empty() {
-            return Err(ViewError::Trace(format!(
-                "plot channel `{p}` matches no column of the trace (e.g. `q.Kn_FE_l`, `a.*_l`)"
-            )));
-        }
-        for i in hits {
-            if !plot.contains(&i) {
-                plot.push(i);
-            }
-        }
-    }
+    let Columns {
+        a: a_cols,
+        state: state_cols,
+        force: force_cols,
+        plot,
+        ..
+    } = &cols;
 
     let layout = Layout::new(&plant);
     let rows = frame_rows(&trace.time);
     let np = layout.recipes.len();
     let width = 3 * np + nm + nc + 3 * nc;
-    let ncol = trace.columns.len();
-    let at = |r: usize, c: usize| trace.values[r * ncol + c];
-    let mut pd = plant.data();
-    let mut q = vec![0.0; skel.nv()];
-    let mut prev = vec![0_i64; width];
-    let mut cur = vec![0_i64; width];
-    let mut data = String::with_capacity(rows.len() * width * 3);
-    data.push('[');
-    let mut first_points = Vec::new();
-    let mut ankles: Vec<f64> = Vec::new();
-    for (f, &r) in rows.iter().enumerate() {
-        for (qi, &c) in q.iter_mut().zip(&q_cols) {
-            *qi = at(r, c);
-        }
-        if q.iter().any(|x| !x.is_finite()) {
-            return Err(ViewError::Trace(format!(
-                "the trace's coordinates at t = {} s are not finite",
-                trace.time[r]
-            )));
-        }
-        plant
-            .place_path_points(&mut pd, &q)
-            .map_err(|e| ViewError::Model(e.to_string()))?;
-        let pts = layout.place(&plant, &pd);
-        if f == 0 {
-            first_points.clone_from(&pts);
-            ankles = ["An_FE_l", "An_FE_r"]
-                .iter()
-                .filter_map(|n| skel.dof_index(n))
-                .map(|i| pd.skel.o_m_i[i].pos.x)
-                .collect();
-        }
-        let mut k = 0;
-        for p in &pts {
-            for x in [p.x, p.y, p.z] {
-                cur[k] = (x * 1000.0).round() as i64;
-                k += 1;
-            }
-        }
-        for c in &a_cols {
-            cur[k] = c.map_or(-1, |c| (at(r, c) * 1000.0).round() as i64);
-            k += 1;
-        }
-        for c in &state_cols {
-            cur[k] = c.map_or(-1, |c| at(r, c).round() as i64);
-            k += 1;
-        }
-        for cs in &force_cols {
-            for c in cs {
-                cur[k] = c.map_or(0, |c| at(r, c).round() as i64);
-                k += 1;
-            }
-        }
-        for (i, (c, p)) in cur.iter().zip(prev.iter_mut()).enumerate() {
-            if f > 0 || i > 0 {
-                data.push(',');
-            }
-            let _ = write!(data, "{}", c - *p);
-            *p = *c;
-        }
-    }
-    data.push(']');
+    let Frames {
+        data,
+        first_points,
+        ankles,
+    } = encode_frames(&plant, &layout, trace, &cols, &rows, width)?;
 
     // The views are centred as `synmove draw` centres them, at the first frame, and stay put.
     let com0 = first_points[layout.whole_com];
@@ -260,26 +165,7 @@ pub fn motion_html(
         ankles.iter().sum::<f64>() / ankles.len() as f64 + 0.05
     };
 
-    let plot_json: Vec<serde_json::Value> = plot
-        .iter()
-        .map(|&i| {
-            let col = &trace.columns[i];
-            let rad = col.unit == "rad";
-            let values: Vec<f64> = rows
-                .iter()
-                .map(|&r| {
-                    let v = at(r, i);
-                    let v = if rad { v.to_degrees() } else { v };
-                    round_sig(v)
-                })
-                .collect();
-            json!({
-                "name": col.name,
-                "unit": if rad { "deg" } else { col.unit.as_str() },
-                "values": values,
-            })
-        })
-        .collect();
+    let plot_json = plot_json(trace, plot, &rows);
     let times: Vec<f64> = rows
         .iter()
         .map(|&r| (trace.time[r] * 1e6).round() / 1e6)
@@ -327,6 +213,204 @@ pub fn motion_html(
     Ok(TEMPLATE
         .replace("__TITLE__", &title)
         .replace("__DATA__", &payload))
+}
+
+/// The trace's columns the viewer reads, by index.
+struct Columns {
+    /// `q.<DoF>` of each DoF.
+    q: Vec<usize>,
+    /// `a.<MTU>` of each MTU, where recorded.
+    a: Vec<Option<usize>>,
+    /// `contact.<name>.state` of each contact, where recorded.
+    state: Vec<Option<usize>>,
+    /// `contact.<name>.fx`, `.fy`, `.fz` of each contact, where recorded.
+    force: Vec<[Option<usize>; 3]>,
+    /// The columns of the time plot, each once, in the order the patterns first match them.
+    plot: Vec<usize>,
+}
+
+impl Columns {
+    /// The columns of `trace` for `plant` and the plot patterns of `spec`.
+    ///
+    /// # Errors
+    /// [`ViewError::Trace`] for a missing coordinate or a plot pattern that matches nothing.
+    fn find(plant: &Plant, trace: &Trace, spec: &ViewSpec<'_>) -> Result<Self, ViewError> {
+        let skel = &plant.skeleton;
+        let q_cols: Vec<usize> = skel
+            .joints()
+            .iter()
+            .map(|j| {
+                trace.index(&format!("q.{}", j.name)).ok_or_else(|| {
+                    ViewError::Trace(format!(
+                        "the trace has no column `q.{}`: the viewer needs every coordinate \
+                         (record `q.*`)",
+                        j.name
+                    ))
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        let optional = |name: String| trace.index(&name);
+        let a_cols: Vec<Option<usize>> = plant
+            .muscles
+            .mtus
+            .iter()
+            .map(|m| optional(format!("a.{}", m.name)))
+            .collect();
+        let state_cols: Vec<Option<usize>> = plant
+            .contacts
+            .iter()
+            .map(|c| optional(format!("contact.{}.state", c.name)))
+            .collect();
+        let force_cols: Vec<[Option<usize>; 3]> = plant
+            .contacts
+            .iter()
+            .map(|c| ["fx", "fy", "fz"].map(|a| optional(format!("contact.{}.{a}", c.name))))
+            .collect();
+        let mut plot = Vec::new();
+        for p in spec.plot {
+            let hits: Vec<usize> = (0..trace.columns.len())
+                .filter(|&i| glob(p, &trace.columns[i].name))
+                .collect();
+            if hits.is_empty() {
+                return Err(ViewError::Trace(format!(
+                    "plot channel `{p}` matches no column of the trace (e.g. `q.Kn_FE_l`, `a.*_l`)"
+                )));
+            }
+            for i in hits {
+                if !plot.contains(&i) {
+                    plot.push(i);
+                }
+            }
+        }
+        Ok(Self {
+            q: q_cols,
+            a: a_cols,
+            state: state_cols,
+            force: force_cols,
+            plot,
+        })
+    }
+}
+
+/// The frames, encoded for the page, and what the views are centred on.
+struct Frames {
+    /// The JSON array of every frame's `width` integers, each as its difference from the
+    /// frame before.
+    data: String,
+    /// The points of the first frame.
+    first_points: Vec<Vector3<f64>>,
+    /// The x of the ankle joint centres at the first frame (those the model has).
+    ankles: Vec<f64>,
+}
+
+/// Encodes the trace rows `rows`: at each, the points of `layout` placed by the model's
+/// kinematics (mm), the activations (thousandths), the contact phases and forces (N).
+///
+/// # Errors
+/// [`ViewError::Trace`] for coordinates that are not finite, [`ViewError::Model`] when the
+/// path points cannot be placed.
+fn encode_frames(
+    plant: &Plant,
+    layout: &Layout,
+    trace: &Trace,
+    cols: &Columns,
+    rows: &[usize],
+    width: usize,
+) -> Result<Frames, ViewError> {
+    let skel = &plant.skeleton;
+    let ncol = trace.columns.len();
+    let at = |r: usize, c: usize| trace.values[r * ncol + c];
+    let mut pd = plant.data();
+    let mut q = vec![0.0; skel.nv()];
+    let mut prev = vec![0_i64; width];
+    let mut cur = vec![0_i64; width];
+    let mut data = String::with_capacity(rows.len() * width * 3);
+    data.push('[');
+    let mut first_points = Vec::new();
+    let mut ankles: Vec<f64> = Vec::new();
+    for (f, &r) in rows.iter().enumerate() {
+        for (qi, &c) in q.iter_mut().zip(&cols.q) {
+            *qi = at(r, c);
+        }
+        if q.iter().any(|x| !x.is_finite()) {
+            return Err(ViewError::Trace(format!(
+                "the trace's coordinates at t = {} s are not finite",
+                trace.time[r]
+            )));
+        }
+        plant
+            .place_path_points(&mut pd, &q)
+            .map_err(|e| ViewError::Model(e.to_string()))?;
+        let pts = layout.place(plant, &pd);
+        if f == 0 {
+            first_points.clone_from(&pts);
+            ankles = ["An_FE_l", "An_FE_r"]
+                .iter()
+                .filter_map(|n| skel.dof_index(n))
+                .map(|i| pd.skel.o_m_i[i].pos.x)
+                .collect();
+        }
+        let mut k = 0;
+        for p in &pts {
+            for x in [p.x, p.y, p.z] {
+                cur[k] = (x * 1000.0).round() as i64;
+                k += 1;
+            }
+        }
+        for c in &cols.a {
+            cur[k] = c.map_or(-1, |c| (at(r, c) * 1000.0).round() as i64);
+            k += 1;
+        }
+        for c in &cols.state {
+            cur[k] = c.map_or(-1, |c| at(r, c).round() as i64);
+            k += 1;
+        }
+        for cs in &cols.force {
+            for c in cs {
+                cur[k] = c.map_or(0, |c| at(r, c).round() as i64);
+                k += 1;
+            }
+        }
+        for (i, (c, p)) in cur.iter().zip(prev.iter_mut()).enumerate() {
+            if f > 0 || i > 0 {
+                data.push(',');
+            }
+            let _ = write!(data, "{}", c - *p);
+            *p = *c;
+        }
+    }
+    data.push(']');
+    Ok(Frames {
+        data,
+        first_points,
+        ankles,
+    })
+}
+
+/// The time plot's channels at the frames `rows`: angles in degrees, each value to four
+/// significant digits.
+fn plot_json(trace: &Trace, plot: &[usize], rows: &[usize]) -> Vec<serde_json::Value> {
+    let ncol = trace.columns.len();
+    let at = |r: usize, c: usize| trace.values[r * ncol + c];
+    plot.iter()
+        .map(|&i| {
+            let col = &trace.columns[i];
+            let rad = col.unit == "rad";
+            let values: Vec<f64> = rows
+                .iter()
+                .map(|&r| {
+                    let v = at(r, i);
+                    let v = if rad { v.to_degrees() } else { v };
+                    round_sig(v)
+                })
+                .collect();
+            json!({
+                "name": col.name,
+                "unit": if rad { "deg" } else { col.unit.as_str() },
+                "values": values,
+            })
+        })
+        .collect()
 }
 
 /// A number to four significant digits (enough for a plot), in its shortest form.
