@@ -255,6 +255,11 @@ pub fn to_osim(file: &ModelFile, name: &str) -> Result<String, OsimError> {
     Ok(s)
 }
 
+/// A coordinate of a joint's spatial transform: its DoF's name and axis.
+type TransformCoordinate = (String, Vector3<f64>);
+
+/// Writes body `b`'s `CustomJoint`: from its parent body (or the ground), its chain's DoFs as
+/// the coordinates, the two offset frames and the spatial transform.
 fn write_joint(s: &mut String, skel: &Skeleton, b: usize, body: &str) -> Result<(), OsimError> {
     let joints = chain(skel, b);
     let Some(&first) = joints.first() else {
@@ -274,6 +279,58 @@ fn write_joint(s: &mut String, skel: &Skeleton, b: usize, body: &str) -> Result<
     // — if the chain starts below a massless frame of the parent's, that frame is the
     // parent body's frame only when it is the body's joint frame, which `chain` guarantees.
     let placement = skel.joint(first).placement;
+    let (rotations, translations) = transform_coordinates(skel, &joints, body)?;
+    let parent_frame = parent.clone().unwrap_or_else(|| "/ground".to_string());
+    let parent_body = parent.map_or("ground".to_string(), |p| {
+        p.trim_start_matches("/bodyset/").to_string()
+    });
+    let jname = format!("{body}_joint");
+    let _ = writeln!(s, "        <CustomJoint name=\"{}\">", xml_escape(&jname));
+    let _ = writeln!(
+        s,
+        "          <socket_parent_frame>{}_offset</socket_parent_frame>",
+        xml_escape(&parent_body)
+    );
+    let _ = writeln!(
+        s,
+        "          <socket_child_frame>{}_offset</socket_child_frame>",
+        xml_escape(body)
+    );
+    write_coordinates(s, skel, &joints);
+    let _ = writeln!(s, "          <frames>");
+    let [a, bb, c] = xyz_body_fixed(&placement.rot);
+    let _ = writeln!(
+        s,
+        "            <PhysicalOffsetFrame name=\"{}_offset\">\n              <socket_parent>{}</socket_parent>\n              <translation>{}</translation>\n              <orientation>{} {} {}</orientation>\n            </PhysicalOffsetFrame>",
+        xml_escape(&parent_body),
+        xml_escape(&parent_frame),
+        v3(&placement.pos),
+        num(a),
+        num(bb),
+        num(c)
+    );
+    let _ = writeln!(
+        s,
+        "            <PhysicalOffsetFrame name=\"{}_offset\">\n              <socket_parent>/bodyset/{}</socket_parent>\n              <translation>0 0 0</translation>\n              <orientation>0 0 0</orientation>\n            </PhysicalOffsetFrame>",
+        xml_escape(body),
+        xml_escape(body)
+    );
+    let _ = writeln!(s, "          </frames>");
+    write_spatial_transform(s, &rotations, &translations);
+    let _ = writeln!(s, "        </CustomJoint>");
+    Ok(())
+}
+
+/// The rotations and the translations of the chain `joints` of `body`, in chain order.
+///
+/// # Errors
+/// [`OsimError::Model`] for a chain one `CustomJoint` cannot hold: a placement inside it, a
+/// translation after a rotation, more than three rotations or translations.
+fn transform_coordinates(
+    skel: &Skeleton,
+    joints: &[usize],
+    body: &str,
+) -> Result<(Vec<TransformCoordinate>, Vec<TransformCoordinate>), OsimError> {
     let mut rotations = Vec::new();
     let mut translations = Vec::new();
     for (i, &j) in joints.iter().enumerate() {
@@ -303,25 +360,14 @@ fn write_joint(s: &mut String, skel: &Skeleton, b: usize, body: &str) -> Result<
             "body `{body}`: more than three rotations or translations in its chain"
         )));
     }
-    let parent_frame = parent.clone().unwrap_or_else(|| "/ground".to_string());
-    let parent_body = parent.map_or("ground".to_string(), |p| {
-        p.trim_start_matches("/bodyset/").to_string()
-    });
-    let jname = format!("{body}_joint");
-    let _ = writeln!(s, "        <CustomJoint name=\"{}\">", xml_escape(&jname));
-    let _ = writeln!(
-        s,
-        "          <socket_parent_frame>{}_offset</socket_parent_frame>",
-        xml_escape(&parent_body)
-    );
-    let _ = writeln!(
-        s,
-        "          <socket_child_frame>{}_offset</socket_child_frame>",
-        xml_escape(body)
-    );
+    Ok((rotations, translations))
+}
+
+/// Writes the `<coordinates>` of the chain `joints`: each DoF with its range.
+fn write_coordinates(s: &mut String, skel: &Skeleton, joints: &[usize]) {
     let _ = writeln!(s, "          <coordinates>");
     // In chain order, so that the model's coordinates are synmove's DoFs in synmove's order.
-    for &j in &joints {
+    for &j in joints {
         let jd = skel.joint(j);
         let free = match jd.kind {
             JointKind::Revolute => FREE_ROTATION,
@@ -342,31 +388,21 @@ fn write_joint(s: &mut String, skel: &Skeleton, b: usize, body: &str) -> Result<
         );
     }
     let _ = writeln!(s, "          </coordinates>");
-    let _ = writeln!(s, "          <frames>");
-    let [a, bb, c] = xyz_body_fixed(&placement.rot);
-    let _ = writeln!(
-        s,
-        "            <PhysicalOffsetFrame name=\"{}_offset\">\n              <socket_parent>{}</socket_parent>\n              <translation>{}</translation>\n              <orientation>{} {} {}</orientation>\n            </PhysicalOffsetFrame>",
-        xml_escape(&parent_body),
-        xml_escape(&parent_frame),
-        v3(&placement.pos),
-        num(a),
-        num(bb),
-        num(c)
-    );
-    let _ = writeln!(
-        s,
-        "            <PhysicalOffsetFrame name=\"{}_offset\">\n              <socket_parent>/bodyset/{}</socket_parent>\n              <translation>0 0 0</translation>\n              <orientation>0 0 0</orientation>\n            </PhysicalOffsetFrame>",
-        xml_escape(body),
-        xml_escape(body)
-    );
-    let _ = writeln!(s, "          </frames>");
+}
+
+/// Writes the `<SpatialTransform>`: three rotation and three translation axes, those of the
+/// coordinates driven by them, the others completed and held at 0.
+fn write_spatial_transform(
+    s: &mut String,
+    rotations: &[TransformCoordinate],
+    translations: &[TransformCoordinate],
+) {
     let _ = writeln!(s, "          <SpatialTransform>");
     let rot_axes = complete_axes(&rotations.iter().map(|r| r.1).collect::<Vec<_>>());
     let tr_axes = complete_axes(&translations.iter().map(|r| r.1).collect::<Vec<_>>());
     for (kind, list, axes) in [
-        ("rotation", &rotations, &rot_axes),
-        ("translation", &translations, &tr_axes),
+        ("rotation", rotations, &rot_axes),
+        ("translation", translations, &tr_axes),
     ] {
         for (i, axis) in axes.iter().enumerate() {
             let (coord, function) = match list.get(i) {
@@ -388,8 +424,6 @@ fn write_joint(s: &mut String, skel: &Skeleton, b: usize, body: &str) -> Result<
         }
     }
     let _ = writeln!(s, "          </SpatialTransform>");
-    let _ = writeln!(s, "        </CustomJoint>");
-    Ok(())
 }
 
 /// The header of an OpenSim storage file.
