@@ -38,7 +38,7 @@ use std::fmt::Write as _;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::model::ModelFile;
-use crate::plant::assembly::Plant;
+use crate::plant::assembly::{Plant, PlantData};
 use crate::plant::skeleton::{JointKind, Skeleton};
 use crate::sim::trace::Trace;
 
@@ -164,6 +164,21 @@ pub fn to_osim(file: &ModelFile, name: &str) -> Result<String, OsimError> {
     let _ = writeln!(s, "    <gravity>{}</gravity>", v3(&skel.gravity()));
     let _ = writeln!(s, "    <Ground name=\"ground\" />");
 
+    write_bodies(&mut s, skel);
+
+    let _ = writeln!(s, "    <JointSet name=\"jointset\">\n      <objects>");
+    for (b, body) in skel.bodies().iter().enumerate() {
+        write_joint(&mut s, skel, b, &body.name)?;
+    }
+    let _ = writeln!(s, "      </objects>\n      <groups />\n    </JointSet>");
+
+    write_muscles(&mut s, file, &plant, &neutral);
+    let _ = writeln!(s, "  </Model>\n</OpenSimDocument>");
+    Ok(s)
+}
+
+/// Writes the `<BodySet>`: each body's mass, centre of mass and inertia about it.
+fn write_bodies(s: &mut String, skel: &Skeleton) {
     let _ = writeln!(s, "    <BodySet name=\"bodyset\">\n      <objects>");
     for body in skel.bodies() {
         let m = &skel.joint(body.joint).inertia;
@@ -184,13 +199,12 @@ pub fn to_osim(file: &ModelFile, name: &str) -> Result<String, OsimError> {
         let _ = writeln!(s, "        </Body>");
     }
     let _ = writeln!(s, "      </objects>\n      <groups />\n    </BodySet>");
+}
 
-    let _ = writeln!(s, "    <JointSet name=\"jointset\">\n      <objects>");
-    for (b, body) in skel.bodies().iter().enumerate() {
-        write_joint(&mut s, skel, b, &body.name)?;
-    }
-    let _ = writeln!(s, "      </objects>\n      <groups />\n    </JointSet>");
-
+/// Writes the `<ForceSet>`: each MTU as a Millard muscle along its path points (a
+/// via-ellipse as the point the path passes at neutral, from `neutral`).
+fn write_muscles(s: &mut String, file: &ModelFile, plant: &Plant, neutral: &PlantData) {
+    let skel = &plant.skeleton;
     let _ = writeln!(s, "    <ForceSet name=\"forceset\">\n      <objects>");
     for (m, spec) in file.mtu.iter().enumerate() {
         let _ = writeln!(
@@ -251,8 +265,6 @@ pub fn to_osim(file: &ModelFile, name: &str) -> Result<String, OsimError> {
         let _ = writeln!(s, "        </Millard2012EquilibriumMuscle>");
     }
     let _ = writeln!(s, "      </objects>\n      <groups />\n    </ForceSet>");
-    let _ = writeln!(s, "  </Model>\n</OpenSimDocument>");
-    Ok(s)
 }
 
 /// A coordinate of a joint's spatial transform: its DoF's name and axis.
