@@ -156,171 +156,199 @@ fn finite_range(it: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     (lo <= hi).then_some((lo, hi))
 }
 
+/// Draws one panel into its cell of the grid.
 fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     panel: &Panel,
 ) -> Result<(), String> {
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     match panel {
-        Panel::Note { title, text } => {
-            area.draw(&Text::new(
-                title.clone(),
-                (20, 10),
-                ("sans-serif", 16).into_font(),
-            ))
-            .map_err(err)?;
-            area.draw(&Text::new(
-                text.clone(),
-                (20, 120),
-                ("sans-serif", 14).into_font().color(&RED),
-            ))
-            .map_err(err)?;
-            Ok(())
-        }
+        Panel::Note { title, text } => draw_note(area, title, text),
         Panel::Lines {
             title,
             x_label,
             y_label,
             series,
-        } => {
-            let xr =
-                finite_range(series.iter().flat_map(|s| s.x.iter().copied())).unwrap_or((0.0, 1.0));
-            let (mut y0, mut y1) = finite_range(series.iter().flat_map(|s| s.y.iter().copied()))
-                .unwrap_or((-1.0, 1.0));
-            let pad = ((y1 - y0) * 0.08).max(1e-9 + 1e-6 * y1.abs().max(y0.abs()));
-            y0 -= pad;
-            y1 += pad;
-            let x1 = if xr.1 > xr.0 { xr.1 } else { xr.0 + 1.0 };
-            let mut chart = ChartBuilder::on(area)
-                .caption(title, ("sans-serif", 16))
-                .margin(8)
-                .x_label_area_size(35)
-                .y_label_area_size(60)
-                .build_cartesian_2d(xr.0..x1, y0..y1)
-                .map_err(err)?;
-            chart
-                .configure_mesh()
-                .x_desc(x_label.as_str())
-                .y_desc(y_label.as_str())
-                .x_labels(6)
-                .y_labels(5)
-                .y_label_formatter(&|v| format!("{v:.*}", tick_decimals(y0, y1)))
-                .label_style(("sans-serif", 12))
-                .axis_desc_style(("sans-serif", 13))
-                .draw()
-                .map_err(err)?;
-            for (i, s) in series.iter().enumerate() {
-                let color = COLORS[i % COLORS.len()];
-                let pts: Vec<(f64, f64)> =
-                    s.x.iter()
-                        .zip(&s.y)
-                        .filter(|(x, y)| x.is_finite() && y.is_finite())
-                        .map(|(x, y)| (*x, *y))
-                        .collect();
-                let style = color.stroke_width(if s.dashed { 1 } else { 2 });
-                let anno = if s.dashed {
-                    chart
-                        .draw_series(DashedLineSeries::new(pts, 6, 4, style))
-                        .map_err(err)?
-                } else {
-                    chart
-                        .draw_series(LineSeries::new(pts, style))
-                        .map_err(err)?
-                };
-                anno.label(s.label.clone()).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
-                });
-            }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK.mix(0.3))
-                .label_font(("sans-serif", 11))
-                .position(SeriesLabelPosition::UpperRight)
-                .draw()
-                .map_err(err)?;
-            Ok(())
-        }
+        } => draw_lines(area, title, x_label, y_label, series),
         Panel::Heat {
             title,
             rows,
             cols,
             values,
             range,
-        } => {
-            let (nr, nc) = (rows.len(), cols.len());
-            let r = if *range > 0.0 {
-                *range
-            } else {
-                finite_range(values.iter().map(|v| v.abs()))
-                    .map_or(1.0, |(_, hi)| hi)
-                    .max(1e-12)
-            };
-            let (plot, bar) = area.split_horizontally(area.dim_in_pixel().0 - 70);
-            let mut chart = ChartBuilder::on(&plot)
-                .caption(title, ("sans-serif", 16))
-                .margin(8)
-                .x_label_area_size(40)
-                .y_label_area_size(90)
-                .build_cartesian_2d(0.0..nc as f64, 0.0..nr as f64)
-                .map_err(err)?;
-            let rl = rows.clone();
-            let cl = cols.clone();
-            chart
-                .configure_mesh()
-                .disable_mesh()
-                .x_labels(nc)
-                .y_labels(nr)
-                .x_label_formatter(&|v| {
-                    let i = v.floor() as usize;
-                    cl.get(i).cloned().unwrap_or_default()
-                })
-                .y_label_formatter(&|v| {
-                    let i = v.floor() as usize;
-                    nr.checked_sub(i + 1)
-                        .and_then(|j| rl.get(j))
-                        .cloned()
-                        .unwrap_or_default()
-                })
-                .label_style(("sans-serif", 10))
-                .draw()
-                .map_err(err)?;
-            let cells = (0..nr)
-                .flat_map(|i| (0..nc).map(move |j| (i, j)))
-                .map(|(i, j)| {
-                    let v = values[i * nc + j];
-                    let y = (nr - 1 - i) as f64;
-                    Rectangle::new(
-                        [(j as f64, y), (j as f64 + 1.0, y + 1.0)],
-                        diverging(v / r).filled(),
-                    )
-                });
-            chart.draw_series(cells).map_err(err)?;
-            // Colour bar by hand: 40 steps from −r to +r.
-            let mut cb = ChartBuilder::on(&bar)
-                .margin_top(40)
-                .margin_bottom(40)
-                .y_label_area_size(45)
-                .build_cartesian_2d(0.0..1.0, -r..r)
-                .map_err(err)?;
-            cb.configure_mesh()
-                .disable_mesh()
-                .disable_x_axis()
-                .y_labels(5)
-                .y_label_formatter(&|v| format!("{v:.*}", tick_decimals(-r, r)))
-                .label_style(("sans-serif", 10))
-                .draw()
-                .map_err(err)?;
-            let n = 40;
-            cb.draw_series((0..n).map(|k| {
-                let a = -r + 2.0 * r * k as f64 / n as f64;
-                let b = -r + 2.0 * r * (k + 1) as f64 / n as f64;
-                Rectangle::new([(0.0, a), (1.0, b)], diverging(0.5 * (a + b) / r).filled())
-            }))
-            .map_err(err)?;
-            Ok(())
-        }
+        } => draw_heat(area, title, rows, cols, values, *range),
     }
+}
+
+/// Draws a [`Panel::Note`]: its title and its message.
+fn draw_note<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    text: &str,
+) -> Result<(), String> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    area.draw(&Text::new(
+        title.to_string(),
+        (20, 10),
+        ("sans-serif", 16).into_font(),
+    ))
+    .map_err(err)?;
+    area.draw(&Text::new(
+        text.to_string(),
+        (20, 120),
+        ("sans-serif", 14).into_font().color(&RED),
+    ))
+    .map_err(err)?;
+    Ok(())
+}
+
+/// Draws a [`Panel::Lines`]: the curves on axes fitted to their finite values, with a legend.
+fn draw_lines<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+) -> Result<(), String> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let xr = finite_range(series.iter().flat_map(|s| s.x.iter().copied())).unwrap_or((0.0, 1.0));
+    let (mut y0, mut y1) =
+        finite_range(series.iter().flat_map(|s| s.y.iter().copied())).unwrap_or((-1.0, 1.0));
+    let pad = ((y1 - y0) * 0.08).max(1e-9 + 1e-6 * y1.abs().max(y0.abs()));
+    y0 -= pad;
+    y1 += pad;
+    let x1 = if xr.1 > xr.0 { xr.1 } else { xr.0 + 1.0 };
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 16))
+        .margin(8)
+        .x_label_area_size(35)
+        .y_label_area_size(60)
+        .build_cartesian_2d(xr.0..x1, y0..y1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .x_labels(6)
+        .y_labels(5)
+        .y_label_formatter(&|v| format!("{v:.*}", tick_decimals(y0, y1)))
+        .label_style(("sans-serif", 12))
+        .axis_desc_style(("sans-serif", 13))
+        .draw()
+        .map_err(err)?;
+    for (i, s) in series.iter().enumerate() {
+        let color = COLORS[i % COLORS.len()];
+        let pts: Vec<(f64, f64)> =
+            s.x.iter()
+                .zip(&s.y)
+                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .map(|(x, y)| (*x, *y))
+                .collect();
+        let style = color.stroke_width(if s.dashed { 1 } else { 2 });
+        let anno = if s.dashed {
+            chart
+                .draw_series(DashedLineSeries::new(pts, 6, 4, style))
+                .map_err(err)?
+        } else {
+            chart
+                .draw_series(LineSeries::new(pts, style))
+                .map_err(err)?
+        };
+        anno.label(s.label.clone()).legend(move |(x, y)| {
+            PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
+        });
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK.mix(0.3))
+        .label_font(("sans-serif", 11))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(err)?;
+    Ok(())
+}
+
+/// Draws a [`Panel::Heat`]: the matrix as coloured cells and, beside it, the colour bar.
+fn draw_heat<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    rows: &[String],
+    cols: &[String],
+    values: &[f64],
+    range: f64,
+) -> Result<(), String> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let (nr, nc) = (rows.len(), cols.len());
+    let r = if range > 0.0 {
+        range
+    } else {
+        finite_range(values.iter().map(|v| v.abs()))
+            .map_or(1.0, |(_, hi)| hi)
+            .max(1e-12)
+    };
+    let (plot, bar) = area.split_horizontally(area.dim_in_pixel().0 - 70);
+    let mut chart = ChartBuilder::on(&plot)
+        .caption(title, ("sans-serif", 16))
+        .margin(8)
+        .x_label_area_size(40)
+        .y_label_area_size(90)
+        .build_cartesian_2d(0.0..nc as f64, 0.0..nr as f64)
+        .map_err(err)?;
+    let rl = rows;
+    let cl = cols;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_labels(nc)
+        .y_labels(nr)
+        .x_label_formatter(&|v| {
+            let i = v.floor() as usize;
+            cl.get(i).cloned().unwrap_or_default()
+        })
+        .y_label_formatter(&|v| {
+            let i = v.floor() as usize;
+            nr.checked_sub(i + 1)
+                .and_then(|j| rl.get(j))
+                .cloned()
+                .unwrap_or_default()
+        })
+        .label_style(("sans-serif", 10))
+        .draw()
+        .map_err(err)?;
+    let cells = (0..nr)
+        .flat_map(|i| (0..nc).map(move |j| (i, j)))
+        .map(|(i, j)| {
+            let v = values[i * nc + j];
+            let y = (nr - 1 - i) as f64;
+            Rectangle::new(
+                [(j as f64, y), (j as f64 + 1.0, y + 1.0)],
+                diverging(v / r).filled(),
+            )
+        });
+    chart.draw_series(cells).map_err(err)?;
+    // Colour bar by hand: 40 steps from −r to +r.
+    let mut cb = ChartBuilder::on(&bar)
+        .margin_top(40)
+        .margin_bottom(40)
+        .y_label_area_size(45)
+        .build_cartesian_2d(0.0..1.0, -r..r)
+        .map_err(err)?;
+    cb.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_labels(5)
+        .y_label_formatter(&|v| format!("{v:.*}", tick_decimals(-r, r)))
+        .label_style(("sans-serif", 10))
+        .draw()
+        .map_err(err)?;
+    let n = 40;
+    cb.draw_series((0..n).map(|k| {
+        let a = -r + 2.0 * r * k as f64 / n as f64;
+        let b = -r + 2.0 * r * (k + 1) as f64 / n as f64;
+        Rectangle::new([(0.0, a), (1.0, b)], diverging(0.5 * (a + b) / r).filled())
+    }))
+    .map_err(err)?;
+    Ok(())
 }
 
 /// Blue (−1) – white (0) – red (+1).
