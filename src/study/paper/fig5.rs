@@ -8,6 +8,33 @@ pub fn fig5(stance: &ScenarioRun) -> Figure {
     let r = stance;
     let t = r.result.trace.time.clone();
     let w = span(r, 10.0, 30.0);
+    let trace = data_trace(&t, stance_columns(r));
+    let mut panels = stance_panels(&t, &trace, w);
+    note_if_short(&mut panels, r, 30.0);
+    let mut m = Metrics::default();
+    put_common(&mut m, r, "");
+    put_window_metrics(&mut m, &trace, w);
+    let title = format!(
+        "Fig. 5 — quiet stance, {:.0}–{:.1} s ({})",
+        w.0,
+        w.1,
+        ending(r)
+    );
+    Figure {
+        name: "fig5".into(),
+        svg: render_with(&title, subtitle(&[r]).as_deref(), &panels, 2).unwrap_or_default(),
+        identification: identification(&[r]),
+        data: trace,
+        metrics: m,
+        endings: vec![ending(r)],
+        provenance: vec![r.scenario.provenance()],
+    }
+}
+
+/// The figure's data columns (name, unit, values) from the run `r`: the COM error in cm, the
+/// FE angles in degrees, the left torque errors, and the left ankle's CE length, λ^θ,
+/// stimulations and forces.
+fn stance_columns(r: &ScenarioRun) -> Vec<(String, &'static str, Vec<f64>)> {
     let mut data = Vec::new();
     data.push((
         "com_err".to_string(),
@@ -40,13 +67,17 @@ pub fn fig5(stance: &ScenarioRun) -> Figure {
         data.push((format!("u.{m}"), "-", col(r, &format!("u.{m}"))));
         data.push((format!("f_mtu.{m}"), "N", col(r, &format!("f_mtu.{m}"))));
     }
-    let trace = data_trace(&t, data);
+    data
+}
+
+/// The six panels of the data `trace` (on the times `t`) cut to the window `w`.
+fn stance_panels(t: &[f64], trace: &Trace, w: (f64, f64)) -> Vec<Panel> {
     let get = |n: &str| trace.column(n).unwrap_or_default();
     let s = |label: &str, n: &str| {
-        let (x, y) = cut(&t, &get(n), w);
+        let (x, y) = cut(t, &get(n), w);
         Series::new(label, x, y)
     };
-    let mut panels = vec![
+    vec![
         lines(
             "COM error x_COM − x_COM^des",
             "cm",
@@ -77,7 +108,7 @@ pub fn fig5(stance: &ScenarioRun) -> Figure {
             "An Ex: l_CE and λ^θ",
             "m",
             vec![s("l_CE", "l_ce.An_Ex_l"), {
-                let (x, y) = cut(&t, &get("lambda_theta.An_Ex_l"), w);
+                let (x, y) = cut(t, &get("lambda_theta.An_Ex_l"), w);
                 Series::dashed("λ^θ", x, y)
             }],
         ),
@@ -91,11 +122,13 @@ pub fn fig5(stance: &ScenarioRun) -> Figure {
             "N",
             vec![s("An Ex", "f_mtu.An_Ex_l"), s("An Fx", "f_mtu.An_Fx_l")],
         ),
-    ];
-    note_if_short(&mut panels, r, 30.0);
-    let mut m = Metrics::default();
-    put_common(&mut m, r, "");
-    let wv = |n: &str| window(&trace, n, w.0, w.1);
+    ]
+}
+
+/// The metrics over the window `w` of the data `trace`: COM error, sway, main frequency,
+/// torque errors, the ankle forces and the joints' correlations.
+fn put_window_metrics(m: &mut Metrics, trace: &Trace, w: (f64, f64)) {
+    let wv = |n: &str| window(trace, n, w.0, w.1);
     let (tt, hp) = wv("Hp_FE_l");
     let (_, kn) = wv("Kn_FE_l");
     let (_, an) = wv("An_FE_l");
@@ -115,19 +148,4 @@ pub fn fig5(stance: &ScenarioRun) -> Figure {
     m.put("an_fx_force_p2p_n", peak_to_peak(&fx));
     m.put("corr_kn_an", correlation(&kn, &an));
     m.put("corr_hp_an", correlation(&hp, &an));
-    let title = format!(
-        "Fig. 5 — quiet stance, {:.0}–{:.1} s ({})",
-        w.0,
-        w.1,
-        ending(r)
-    );
-    Figure {
-        name: "fig5".into(),
-        svg: render_with(&title, subtitle(&[r]).as_deref(), &panels, 2).unwrap_or_default(),
-        identification: identification(&[r]),
-        data: trace,
-        metrics: m,
-        endings: vec![ending(r)],
-        provenance: vec![r.scenario.provenance()],
-    }
 }
