@@ -128,6 +128,9 @@ fn clipped_stimulations(sys: &ClosedLoop) -> (Vec<String>, Vec<String>) {
     (at_zero, at_one)
 }
 
+/// The fastest growth rate σ of the loop under each branch hold.
+type SigmaByHold = Vec<(BranchHold, f64)>;
+
 /// The loop linearised with each MTU held on one force–velocity branch ([`BranchHold`]):
 /// l̇_CE is not differentiable where it changes sign, and near rest a difference quotient
 /// straddling that kink shows modes neither branch has. The fastest growth under each hold
@@ -139,7 +142,7 @@ fn linearise_held(
     y: &[f64],
     history: &History,
     hold: BranchHold,
-) -> Result<(Vec<(BranchHold, f64)>, DMatrix<f64>, Vec<Branch>)> {
+) -> Result<(SigmaByHold, DMatrix<f64>, Vec<Branch>)> {
     let mut sigma_max = Vec::new();
     let mut chosen = None;
     for h in BranchHold::ALL {
