@@ -221,32 +221,30 @@ pub struct TrajectorySpec {
 impl DofControlSpec {
     /// Records the problems of one `[[controller.dof]]` entry (at `p`).
     pub(super) fn validate(&self, p: &FieldPath, v: &mut Validator) {
-        let d = self;
-        d.theta_lambda.validate(&p.key("theta_lambda"), v);
-        d.theta.validate(&p.key("theta"), v);
-        if let Some(t) = &d.tau {
+        self.theta_lambda.validate(&p.key("theta_lambda"), v);
+        self.theta.validate(&p.key("theta"), v);
+        if let Some(t) = &self.tau {
             t.validate(&p.key("tau"), v);
         }
-        v.finite(d.zeta_theta, p.key("zeta_theta"), "zeta_theta");
-        v.non_negative(d.delay_theta, p.key("delay_theta"), "delay_theta");
-        v.non_negative(d.delay_tau, p.key("delay_tau"), "delay_tau");
+        v.finite(self.zeta_theta, p.key("zeta_theta"), "zeta_theta");
+        v.non_negative(self.delay_theta, p.key("delay_theta"), "delay_theta");
+        v.non_negative(self.delay_tau, p.key("delay_tau"), "delay_tau");
     }
 }
 
 impl MtuControlSpec {
     /// Records the problems of one `[[controller.mtu]]` override (at `p`).
     pub(super) fn validate(&self, p: &FieldPath, v: &mut Validator) {
-        let m = self;
-        if let Some(x) = m.zeta_u {
+        if let Some(x) = self.zeta_u {
             v.finite(x, p.key("zeta_u"), "zeta_u");
         }
-        if let Some(x) = m.p_lambda {
+        if let Some(x) = self.p_lambda {
             v.positive(x, p.key("p_lambda"), "p_lambda");
         }
-        if let Some(x) = m.d_lambda {
+        if let Some(x) = self.d_lambda {
             v.finite(x, p.key("d_lambda"), "d_lambda");
         }
-        if let Some(x) = m.delay_lambda {
+        if let Some(x) = self.delay_lambda {
             v.non_negative(x, p.key("delay_lambda"), "delay_lambda");
         }
     }
@@ -255,15 +253,14 @@ impl MtuControlSpec {
 impl TipSpec {
     /// Records the problems of `[controller.tip]` (at `p`).
     pub(super) fn validate(&self, p: &FieldPath, v: &mut Validator) {
-        let t = self;
-        v.finite(t.g_hp, p.key("g_hp"), "g_hp");
-        if let Some(x) = t.x_com0 {
+        v.finite(self.g_hp, p.key("g_hp"), "g_hp");
+        if let Some(x) = self.x_com0 {
             v.finite(x, p.key("x_com0"), "x_com0");
         }
-        v.check(!t.leg.is_empty(), p.key("leg"), || {
+        v.check(!self.leg.is_empty(), p.key("leg"), || {
             "at least one leg".into()
         });
-        for (i, l) in t.leg.iter().enumerate() {
+        for (i, l) in self.leg.iter().enumerate() {
             let q = p.key("leg").index(i);
             for a in 0..3 {
                 v.finite(l.k[a], q.key("k").index(a), "k");
@@ -280,44 +277,46 @@ impl TipSpec {
 impl SquatSpec {
     /// Records the problems of `[controller.squat]` (at `p`).
     pub(super) fn validate(&self, p: &FieldPath, v: &mut Validator) {
-        let s = self;
-        v.finite(s.t_start, p.key("t_start"), "t_start");
-        v.positive(s.phase_duration, p.key("phase_duration"), "phase_duration");
+        v.finite(self.t_start, p.key("t_start"), "t_start");
+        v.positive(
+            self.phase_duration,
+            p.key("phase_duration"),
+            "phase_duration",
+        );
         v.finite(
-            s.ankle_amplitude_deg,
+            self.ankle_amplitude_deg,
             p.key("ankle_amplitude_deg"),
             "ankle_amplitude_deg",
         );
-        v.finite(s.k_factor, p.key("k_factor"), "k_factor");
-        v.positive(s.shank_length, p.key("shank_length"), "shank_length");
-        v.positive(s.thigh_length, p.key("thigh_length"), "thigh_length");
+        v.finite(self.k_factor, p.key("k_factor"), "k_factor");
+        v.positive(self.shank_length, p.key("shank_length"), "shank_length");
+        v.positive(self.thigh_length, p.key("thigh_length"), "thigh_length");
     }
 }
 
 impl TrajectorySpec {
     /// Records the problems of `[controller.trajectory]` (at `p`).
     pub(super) fn validate(&self, p: &FieldPath, v: &mut Validator) {
-        let t = self;
         v.check(
-            t.times.len() == t.angles_deg.len() && !t.times.is_empty(),
+            self.times.len() == self.angles_deg.len() && !self.times.is_empty(),
             p.key("angles_deg"),
             || {
                 format!(
                     "{} times need as many rows of angles (got {})",
-                    t.times.len(),
-                    t.angles_deg.len()
+                    self.times.len(),
+                    self.angles_deg.len()
                 )
             },
         );
-        for (i, row) in t.angles_deg.iter().enumerate() {
+        for (i, row) in self.angles_deg.iter().enumerate() {
             v.check(
-                row.len() == t.dofs.len(),
+                row.len() == self.dofs.len(),
                 p.key("angles_deg").index(i),
-                || format!("a row needs {} angles (got {})", t.dofs.len(), row.len()),
+                || format!("a row needs {} angles (got {})", self.dofs.len(), row.len()),
             );
         }
         v.check(
-            t.times.iter().all(|x| x.is_finite()) && t.times.windows(2).all(|w| w[1] > w[0]),
+            self.times.iter().all(|x| x.is_finite()) && self.times.windows(2).all(|w| w[1] > w[0]),
             p.key("times"),
             || "times must be finite and strictly increasing".into(),
         );

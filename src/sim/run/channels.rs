@@ -63,8 +63,6 @@ pub(super) type Channel = (String, &'static str, Source);
 pub(super) fn catalog(sys: &ClosedLoop) -> Vec<(String, &'static str, Source)> {
     let mut out = Vec::new();
     let l = sys.layout();
-    let x_com0 = sys.x_com0();
-    let _ = x_com0;
     joint_channels(sys, l, &mut out);
     let mtus: Vec<String> = sys
         .plant

@@ -234,15 +234,14 @@ impl NoiseSection {
     /// # Errors
     /// A [`SimError::Scenario`] naming the field that is out of range or ambiguous.
     pub(super) fn spec(&self, errors: &FieldErrors<'_>) -> Result<NoiseSpec, SimError> {
-        let n = self;
         let bad_at = |field: &str, m: String| errors.at(field, m);
-        if !(n.amplitude >= 0.0 && n.amplitude < 1.0) {
+        if !(self.amplitude >= 0.0 && self.amplitude < 1.0) {
             return Err(bad_at(
                 "noise.amplitude",
-                format!("must lie in [0, 1) (got {})", n.amplitude),
+                format!("must lie in [0, 1) (got {})", self.amplitude),
             ));
         }
-        let kind = match (n.redraw, n.period, n.every_steps) {
+        let kind = match (self.redraw, self.period, self.every_steps) {
             (Some(k), _, _) => k,
             (None, Some(_), Some(_)) => {
                 return Err(bad_at(
@@ -257,27 +256,27 @@ impl NoiseSection {
         };
         let redraw = match kind {
             RedrawKind::Period => {
-                let p = n.period.unwrap_or(DEFAULT_NOISE_PERIOD);
+                let p = self.period.unwrap_or(DEFAULT_NOISE_PERIOD);
                 if !(p > 0.0 && p.is_finite()) {
                     return Err(bad_at("noise.period", format!("must be > 0 (got {p})")));
                 }
                 NoiseRedraw::Period(p)
             }
             RedrawKind::Steps => {
-                let k = n.every_steps.unwrap_or(DEFAULT_NOISE_EVERY_STEPS);
+                let k = self.every_steps.unwrap_or(DEFAULT_NOISE_EVERY_STEPS);
                 if k == 0 {
                     return Err(bad_at("noise.every_steps", "must be ≥ 1 (got 0)".into()));
                 }
                 NoiseRedraw::Steps {
                     every: k,
-                    restart: n.restart_at_redraw,
+                    restart: self.restart_at_redraw,
                 }
             }
         };
         Ok(NoiseSpec {
-            amplitude: n.amplitude,
+            amplitude: self.amplitude,
             redraw,
-            seed: n.seed,
+            seed: self.seed,
         })
     }
 }
@@ -292,13 +291,12 @@ impl OutputSection {
         run: &mut RunOptions,
         errors: &FieldErrors<'_>,
     ) -> Result<(), SimError> {
-        let o = self;
-        run.rate_hz = o.rate_hz;
-        if let Some(r) = &o.record {
+        run.rate_hz = self.rate_hz;
+        if let Some(r) = &self.record {
             run.record.clone_from(r);
         }
-        run.snapshots.clone_from(&o.snapshots);
-        if let Some(m) = o.max_trace_mib {
+        run.snapshots.clone_from(&self.snapshots);
+        if let Some(m) = self.max_trace_mib {
             if m.is_nan() || m <= 0.0 {
                 return Err(errors.at("output.max_trace_mib", format!("must be > 0 (got {m})")));
             }
@@ -318,33 +316,32 @@ impl SolverSection {
         run: &mut RunOptions,
         errors: &FieldErrors<'_>,
     ) -> Result<(), SimError> {
-        let s = self;
         let bad_at = |field: &str, m: String| errors.at(field, m);
-        run.method = match s.method {
+        run.method = match self.method {
             Some(MethodName::DormandPrince) => Method::DormandPrince,
             _ => Method::Adams,
         };
         let mut o = run.ode.clone();
-        for (field, x) in [("solver.rtol", s.rtol), ("solver.atol", s.atol)] {
+        for (field, x) in [("solver.rtol", self.rtol), ("solver.atol", self.atol)] {
             if let Some(x) = x
                 && !(x >= 0.0 && x.is_finite())
             {
                 return Err(bad_at(field, format!("must be finite and ≥ 0 (got {x})")));
             }
         }
-        if let Some(x) = s.rtol {
+        if let Some(x) = self.rtol {
             o.rtol = crate::ode::Tolerance::Scalar(x);
         }
-        if let Some(x) = s.atol {
+        if let Some(x) = self.atol {
             o.atol = crate::ode::Tolerance::Scalar(x);
         }
-        if let Some(x) = s.h_max {
+        if let Some(x) = self.h_max {
             if x.is_nan() || x <= 0.0 {
                 return Err(bad_at("solver.h_max", format!("must be > 0 (got {x})")));
             }
             o.h_max = x;
         }
-        if let Some(x) = s.max_steps {
+        if let Some(x) = self.max_steps {
             if x == 0 {
                 return Err(bad_at("solver.max_steps", "must be ≥ 1 (got 0)".into()));
             }
