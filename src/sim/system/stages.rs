@@ -186,14 +186,14 @@ impl ClosedLoop {
             sensed.theta[j] = read(delays.theta[j], l.q.start + qi, q[qi]);
             sensed.theta_dot[j] = read(delays.theta[j], l.qd.start + qi, qd[qi]);
             sensed.theta_tau[j] = read(delays.tau[j], l.q.start + qi, q[qi]);
-            sensed.tau_mtu[j] = ws.tau_mtu[j];
         }
+        sensed.tau_mtu.copy_from_slice(&ws.tau_mtu);
         let mtu_dof = &self.controller.layout().mtu_dof;
         for k in 0..l_ce.len() {
             sensed.l_ce[k] = read(delays.lambda[k], l.l_ce.start + k, l_ce[k]);
             sensed.l_ce_theta[k] = read(delays.theta[mtu_dof[k]], l.l_ce.start + k, l_ce[k]);
-            sensed.l_ce_dot[k] = ws.mtu.l_ce_dot[k];
         }
+        sensed.l_ce_dot.copy_from_slice(&ws.mtu.l_ce_dot);
         let plant = &self.plant;
         for &d in &dw.distinct {
             history.eval(t - d, &mut dw.y);
@@ -216,14 +216,16 @@ impl ClosedLoop {
             )
             .map_err(|e| e.at(t - d, plant))?;
             generalised_forces_at(plant, &dw.data, &dw.f_mtu, &mut dw.tau_mtu_q);
-            for k in 0..l_ce.len() {
-                if delays.lambda[k] == d {
-                    sensed.l_ce_dot[k] = dw.l_ce_dot[k];
+            let lambda = delays.lambda.iter().zip(&dw.l_ce_dot);
+            for (sensed, (&dk, &v)) in sensed.l_ce_dot.iter_mut().zip(lambda) {
+                if dk == d {
+                    *sensed = v;
                 }
             }
-            for (j, &qi) in self.actuated.iter().enumerate() {
-                if delays.tau[j] == d {
-                    sensed.tau_mtu[j] = dw.tau_mtu_q[qi];
+            let tau = delays.tau.iter().zip(&self.actuated);
+            for (sensed, (&dj, &qi)) in sensed.tau_mtu.iter_mut().zip(tau) {
+                if dj == d {
+                    *sensed = dw.tau_mtu_q[qi];
                 }
             }
         }
