@@ -5,7 +5,6 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use synmove::model::muscles::MuscleSections;
-use synmove::plant::muscle::SeeCeRatio;
 
 fn bench_muscle(c: &mut Criterion) {
     let set = MuscleSections::load_default().expect("default muscles");
@@ -37,7 +36,7 @@ fn bench_muscle(c: &mut Criterion) {
                         0.2,
                     )
                     .expect("valid");
-                (e, e.quasi_static.dl_ce_dl_mtu(SeeCeRatio::QuasiStatic))
+                (e, e.quasi_static.dl_ce_dl_mtu())
             });
         },
     );

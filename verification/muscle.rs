@@ -19,7 +19,7 @@
 use proptest::prelude::*;
 use synmove::plant::activation::{ActivationParams, j_u_lambda};
 use synmove::plant::muscle::{
-    Branch, MtuError, MtuParams, MuscleParameterSet, SdeHill, SeeCeRatio, l_see0_for_length,
+    Branch, MtuError, MtuParams, MuscleParameterSet, SdeHill, l_see0_for_length,
 };
 
 const F_MAX: f64 = 3000.0;
@@ -181,12 +181,12 @@ proptest! {
         prop_assume!((solved - l).abs() < 1e-9 * L_OPT);
         let h = 1e-6 * L_OPT;
         let eq = |lm: f64| m.static_equilibrium(&act, lm, gamma).expect("equilibrium");
-        let dl_ce_dl_mtu = qs.dl_ce_dl_mtu(SeeCeRatio::QuasiStatic).expect("regular");
+        let dl_ce_dl_mtu = qs.dl_ce_dl_mtu().expect("regular");
         let c = fd_check(eq, l_mtu, h, dl_ce_dl_mtu, 1.0);
         assert_check(c, "dl_CE/dl_MTU at static equilibrium")?;
-        let ratio = qs.dl_see_dl_ce(SeeCeRatio::QuasiStatic).expect("taut tendon");
+        let ratio = qs.dl_see_dl_ce().expect("taut tendon");
         prop_assert!((1.0 / (1.0 + ratio) - dl_ce_dl_mtu).abs() <= 1e-12 * (1.0 + ratio.abs()));
-        let corrected = qs.dl_see_dl_ce(SeeCeRatio::SdeCorrected).expect("taut tendon");
+        let corrected = qs.dl_see_dl_ce_sde_corrected().expect("taut tendon");
         prop_assert!((corrected - (1.0 - m.set().d_sde) * ratio).abs() <= 1e-15 * ratio.abs());
     }
 
@@ -666,11 +666,8 @@ fn degenerate_states_are_errors_or_documented_values() {
         .evaluate(&act, L_OPT, l_mtu, 0.0, 0.5)
         .expect("valid")
         .quasi_static;
-    assert_eq!(
-        qs.dl_see_dl_ce(SeeCeRatio::QuasiStatic),
-        Err(MtuError::SlackTendon)
-    );
-    assert_eq!(qs.dl_ce_dl_mtu(SeeCeRatio::QuasiStatic), Ok(0.0));
+    assert_eq!(qs.dl_see_dl_ce(), Err(MtuError::SlackTendon));
+    assert_eq!(qs.dl_ce_dl_mtu(), Ok(0.0));
     // Zero activity and zero isometric force with a lengthening MTU: the passive branch.
     let c = m
         .contraction(0.9 * L_OPT, 0.9 * L_OPT + 1.01 * L_SEE0, 0.0, 0.0)

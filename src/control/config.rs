@@ -6,7 +6,8 @@
 use super::*;
 
 /// Which form of ∂l_SEE/∂l_CE enters J^λθ (18).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum SeeCeRatio {
     /// The quasi-static ratio (74), the paper's choice.
     #[default]
@@ -16,7 +17,8 @@ pub enum SeeCeRatio {
 }
 
 /// Which joint stiffness enters J^θτ = K_θ⁻¹.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum JointStiffness {
     /// (86): moment arms taken as constant, K_θ = −Rᵀ ∂f/∂l_CE J^λθ (the paper's choice).
     #[default]
@@ -36,7 +38,8 @@ pub enum JointStiffness {
 /// feedback of the τ-integral that no gain of Table 1 survives (docs/results.md, "Deviations").
 /// [`TorqueToAngle::Servo`] uses the stiffness the servo presents, −K_θ, so that (42)
 /// becomes θ^des_τ = θ + K_θ⁻¹ τ^PID and the τ-loop drives τ_MTU to τ^des.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum TorqueToAngle {
     /// θ^des_τ = θ + K_θ⁻¹ τ^PID: the servo's stiffness (the default, see the type's docs).
     #[default]

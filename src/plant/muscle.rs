@@ -110,7 +110,7 @@ mod parameters;
 #[cfg(test)]
 mod tests;
 
-pub use contraction::{CeForce, Contraction, MtuEval, QuasiStatic, SeeCeRatio};
+pub use contraction::{CeForce, Contraction, MtuEval, QuasiStatic};
 pub use equilibrium::l_see0_for_length;
 pub use error::MtuError;
 pub use parameters::{InvalidParameter, MuscleParameterSet, SdeHill};

@@ -139,24 +139,24 @@ pub enum SetupError {
         owned: String,
     },
     /// An MTU has no static equilibrium in the initial posture.
-    #[error("MTU {mtu}: {message}")]
+    #[error("MTU {mtu}: {error}")]
     Equilibrium {
         /// The MTU.
         mtu: String,
-        /// The muscle model's message.
-        message: String,
+        /// What the muscle model says.
+        error: crate::plant::muscle::MtuError,
     },
     /// `fit_tendons = true` cannot place an MTU's CE at its optimum.
     #[error(
-        "field `mtu[{index}].l_ce_opt` (MTU `{mtu}`): l_SEE0 by `fit_tendons = true`: {message}"
+        "field `mtu[{index}].l_ce_opt` (MTU `{mtu}`): l_SEE0 by `fit_tendons = true`: {error}"
     )]
     Tendon {
         /// The MTU's index in the file.
         index: usize,
         /// The MTU.
         mtu: String,
-        /// The muscle model's message.
-        message: String,
+        /// What the muscle model says.
+        error: crate::plant::muscle::MtuError,
     },
     /// A vector of the wrong length handed to a closed-loop query.
     #[error("{what}: {got} entries, want {want}")]

@@ -33,7 +33,8 @@ pub struct TipLeg {
 }
 
 /// The sign convention of (43) (see the module docs).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum TipConvention {
     /// τ^des = −(43): positive k restores (the default).
     #[default]

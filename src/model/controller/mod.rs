@@ -67,12 +67,14 @@ mod spec;
 
 use serde::{Deserialize, Serialize};
 
+/// The forms the section selects are the controller's own types, read by serde.
+pub use crate::control::concepts::TipConvention;
+pub use crate::control::{JointStiffness, SeeCeRatio, TorqueToAngle};
 use crate::model::{FieldPath, ModelError, ModelSource, Validator};
 pub use resolve::{ComOffsetFn, SQUAT_COM_SAMPLES};
 pub use spec::{
-    ActuationSpec, ComSetpointSpec, ConceptName, DofControlSpec, JointStiffnessSpec,
-    MtuControlSpec, PidSpec, SeeCeRatioSpec, SquatSpec, TipConventionSpec, TipLegSpec, TipSpec,
-    TorqueToAngleSpec, TrajectorySpec,
+    ActuationSpec, ComSetpointSpec, ConceptName, DofControlSpec, MtuControlSpec, PidSpec,
+    SquatSpec, TipLegSpec, TipSpec, TrajectorySpec,
 };
 
 fn default_zeta_u() -> f64 {
@@ -97,13 +99,13 @@ fn default_concepts() -> Vec<ConceptName> {
 pub struct ControllerSpec {
     /// The form of ∂l_SEE/∂l_CE.
     #[serde(default)]
-    pub see_ce_ratio: SeeCeRatioSpec,
+    pub see_ce_ratio: SeeCeRatio,
     /// The form of K_θ.
     #[serde(default)]
-    pub joint_stiffness: JointStiffnessSpec,
+    pub joint_stiffness: JointStiffness,
     /// The sign of (42).
     #[serde(default)]
-    pub torque_to_angle: TorqueToAngleSpec,
+    pub torque_to_angle: TorqueToAngle,
     /// What moves the torque concepts' DoFs (a diagnostic alternative to the muscles).
     #[serde(default)]
     pub actuation: ActuationSpec,

@@ -2,17 +2,11 @@
 //! movement concepts, with the squat's COM shift sampled from the body.
 
 use crate::control::concepts::{
-    SquatComShift, SquatConcept, SquatPlan, TipConcept, TipConvention, TipLeg, TrajectoryConcept,
+    SquatComShift, SquatConcept, SquatPlan, TipConcept, TipLeg, TrajectoryConcept,
 };
-use crate::control::{
-    ControlError, ControlLayout, ControllerConfig, JointStiffness, MovementConcept, PidGains,
-    SeeCeRatio, TorqueToAngle,
-};
+use crate::control::{ControlError, ControlLayout, ControllerConfig, MovementConcept, PidGains};
 
-use super::{
-    ComSetpointSpec, ConceptName, ControllerSpec, JointStiffnessSpec, PidSpec, SeeCeRatioSpec,
-    TipConventionSpec, TorqueToAngleSpec,
-};
+use super::{ComSetpointSpec, ConceptName, ControllerSpec, PidSpec};
 
 impl ControllerSpec {
     /// Resolves the section for a layout: per-DoF gains by name, per-MTU values from the
@@ -37,18 +31,9 @@ impl ControllerSpec {
             )));
         }
         let mut cfg = ControllerConfig::new(n, l_ce_opt);
-        cfg.see_ce_ratio = match self.see_ce_ratio {
-            SeeCeRatioSpec::QuasiStatic => SeeCeRatio::QuasiStatic,
-            SeeCeRatioSpec::SdeCorrected => SeeCeRatio::SdeCorrected,
-        };
-        cfg.joint_stiffness = match self.joint_stiffness {
-            JointStiffnessSpec::ConstantMomentArms => JointStiffness::ConstantMomentArms,
-            JointStiffnessSpec::Full => JointStiffness::Full,
-        };
-        cfg.torque_to_angle = match self.torque_to_angle {
-            TorqueToAngleSpec::Servo => TorqueToAngle::Servo,
-            TorqueToAngleSpec::Literal => TorqueToAngle::Literal,
-        };
+        cfg.see_ce_ratio = self.see_ce_ratio;
+        cfg.joint_stiffness = self.joint_stiffness;
+        cfg.torque_to_angle = self.torque_to_angle;
         cfg.tau_derivative_time_constant = self.tau_derivative_time_constant;
         cfg.rank_tolerance = self.rank_tolerance;
         cfg.d_sde = d_sde.to_vec();
@@ -153,11 +138,7 @@ impl ControllerSpec {
                     })
                 })
                 .collect::<Result<Vec<_>, ControlError>>()?;
-            let convention = match t.convention {
-                TipConventionSpec::Restoring => TipConvention::Restoring,
-                TipConventionSpec::Literal => TipConvention::Literal,
-            };
-            Ok(TipConcept::new(legs, t.g_hp, x_com0, convention))
+            Ok(TipConcept::new(legs, t.g_hp, x_com0, t.convention))
         };
         let mut out: Vec<Box<dyn MovementConcept>> = Vec::new();
         for c in &self.concepts {

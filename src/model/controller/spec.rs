@@ -3,40 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::control::concepts::TipConvention;
 use crate::model::{FieldPath, Validator};
-
-/// `see_ce_ratio`: the form of ∂l_SEE/∂l_CE in J^λθ.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum SeeCeRatioSpec {
-    /// (74), the paper's.
-    #[default]
-    QuasiStatic,
-    /// (76).
-    SdeCorrected,
-}
-
-/// `joint_stiffness`: the form of K_θ in J^θτ.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum JointStiffnessSpec {
-    /// (86), the paper's.
-    #[default]
-    ConstantMomentArms,
-    /// (85).
-    Full,
-}
-
-/// `torque_to_angle`: the sign of (42) ([`TorqueToAngle`](crate::control::TorqueToAngle)).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum TorqueToAngleSpec {
-    /// θ^des = θ + K_θ⁻¹ τ^PID, the servo's stiffness.
-    #[default]
-    Servo,
-    /// θ^des = θ − K_θ⁻¹ τ^PID, (42) as printed.
-    Literal,
-}
 
 /// `actuation`: what moves the DoFs that a torque concept owns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
@@ -50,17 +18,6 @@ pub enum ActuationSpec {
     /// and all of the controller and the muscles, run as before. It separates what a concept
     /// does on the skeleton from what the muscle layer makes of it.
     IdealTorques,
-}
-
-/// `[controller.tip] convention`: the sign of (43) ([`TipConvention`](crate::control::concepts::TipConvention)).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum TipConventionSpec {
-    /// τ^des = −(43): positive k restores.
-    #[default]
-    Restoring,
-    /// τ^des = (43) as printed.
-    Literal,
 }
 
 /// `[controller.squat] com_setpoint`: whether (43)'s x_COM,0 follows the squat's nominal
@@ -175,7 +132,7 @@ pub struct TipLegSpec {
 pub struct TipSpec {
     /// The sign convention of (43).
     #[serde(default)]
-    pub convention: TipConventionSpec,
+    pub convention: TipConvention,
     /// g_Hp \[N\].
     pub g_hp: f64,
     /// x_COM,0 \[m\]; absent: the model's COM offset at the nominal posture.

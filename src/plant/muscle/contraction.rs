@@ -32,16 +32,6 @@ pub struct CeForce {
     pub branch: Branch,
 }
 
-/// Which form of ∂l_SEE/∂l_CE to use.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum SeeCeRatio {
-    /// The quasi-static ratio (74).
-    #[default]
-    QuasiStatic,
-    /// The SDE-corrected ratio (76) = (1 − D_SDE)·(74).
-    SdeCorrected,
-}
-
 /// Quasi-static stiffnesses of one MTU at (l_CE, l_MTU, γ) (Appendix B.1, D).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QuasiStatic {
@@ -55,33 +45,39 @@ pub struct QuasiStatic {
 }
 
 impl QuasiStatic {
-    fn factor(&self, form: SeeCeRatio) -> f64 {
-        match form {
-            SeeCeRatio::QuasiStatic => 1.0,
-            SeeCeRatio::SdeCorrected => 1.0 - self.d_sde,
-        }
-    }
-
-    /// ∂l_SEE/∂l_CE, (74) or (76) [–].
+    /// ∂l_SEE/∂l_CE in the quasi-static form (74) \[–\]: ∂F_MTU/∂l_CE / ∂F_SEE/∂l_SEE.
     ///
     /// # Errors
     /// [`MtuError::SlackTendon`] when ∂F_SEE/∂l_SEE = 0 (the paper assumes a taut tendon).
-    pub fn dl_see_dl_ce(&self, form: SeeCeRatio) -> Result<f64, MtuError> {
+    pub fn dl_see_dl_ce(&self) -> Result<f64, MtuError> {
+        self.ratio(1.0)
+    }
+
+    /// ∂l_SEE/∂l_CE in the SDE-corrected form (76) = (1 − D_SDE)·(74) \[–\]. (Which form
+    /// enters J^λθ is the controller's choice, `SeeCeRatio` in `control`.)
+    ///
+    /// # Errors
+    /// As [`dl_see_dl_ce`](Self::dl_see_dl_ce).
+    pub fn dl_see_dl_ce_sde_corrected(&self) -> Result<f64, MtuError> {
+        self.ratio(1.0 - self.d_sde)
+    }
+
+    fn ratio(&self, factor: f64) -> Result<f64, MtuError> {
         if self.df_see_dl_see > 0.0 {
-            Ok(self.factor(form) * self.df_mtu_dl_ce / self.df_see_dl_see)
+            Ok(factor * self.df_mtu_dl_ce / self.df_see_dl_see)
         } else {
             Err(MtuError::SlackTendon)
         }
     }
 
-    /// ∂l_CE/∂l_MTU = 1/(1 + ∂l_SEE/∂l_CE) [–], the MTU's diagonal entry of
-    /// (I + ∂l_SEE/∂l_CE)⁻¹ in (18), (71), written as k_SEE/(k_SEE + c ∂F_MTU/∂l_CE) so that it
-    /// is also defined (= 0) for a slack tendon.
+    /// ∂l_CE/∂l_MTU = 1/(1 + ∂l_SEE/∂l_CE) [–] with the quasi-static ratio (74), the MTU's
+    /// diagonal entry of (I + ∂l_SEE/∂l_CE)⁻¹ in (18), (71), written as k_SEE/(k_SEE +
+    /// ∂F_MTU/∂l_CE) so that it is also defined (= 0) for a slack tendon.
     ///
     /// # Errors
     /// [`MtuError::SingularStiffness`] when the denominator vanishes.
-    pub fn dl_ce_dl_mtu(&self, form: SeeCeRatio) -> Result<f64, MtuError> {
-        let den = self.df_see_dl_see + self.factor(form) * self.df_mtu_dl_ce;
+    pub fn dl_ce_dl_mtu(&self) -> Result<f64, MtuError> {
+        let den = self.df_see_dl_see + self.df_mtu_dl_ce;
         if den != 0.0 && den.is_finite() {
             Ok(self.df_see_dl_see / den)
         } else {

@@ -403,7 +403,7 @@ pub fn fit_tendons(model: &mut ModelFile) -> Result<(), SimError> {
                 SetupError::Tendon {
                     index,
                     mtu,
-                    message: source.to_string(),
+                    error: source,
                 }
             }
             other => SetupError::from(other),

@@ -280,9 +280,9 @@ fn initial_muscle_state(
         l_ce[k] = mtu
             .params
             .static_equilibrium(&plant.muscles.activation, data.routing.l_mtu[k], g)
-            .map_err(|e| SetupError::Equilibrium {
+            .map_err(|error| SetupError::Equilibrium {
                 mtu: mtu.name.clone(),
-                message: e.to_string(),
+                error,
             })?;
     }
     Ok((l_ce, gamma))

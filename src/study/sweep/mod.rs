@@ -372,7 +372,7 @@ impl Grid {
             Err(e) => FigureOutcome {
                 claims: Vec::new(),
                 endings: Vec::new(),
-                error: Some(e.to_string()),
+                error: Some(crate::sim::chain_message(&e)),
                 wall_s,
             },
         }
