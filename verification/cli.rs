@@ -474,24 +474,32 @@ fn bench_phases_split_the_timed_run_into_parts_that_sum_to_its_wall_time() {
     };
     let wall = num(p, "wall_s");
     assert!(wall > 0.0 && wall.is_finite(), "wall_s = {wall}");
-    // The six parts partition the wall time: the integrator's is the rest by definition, so
-    // the others must each be positive (the three stages, the recorder: every run has them)
-    // and together less than the whole.
-    let parts = [
-        "plant_forces",
+    // The parts partition the wall time: the right-hand side's eight stages, the event
+    // functions, the recorder and the integrator, whose time is the rest by definition, so
+    // the others must each be positive (every run has the stages and the recorder) and
+    // together less than the whole.
+    let stages = [
+        "kinematics",
+        "paths",
+        "muscles",
+        "generalised_forces",
+        "passive_and_contact",
+        "sensors",
         "controller",
-        "plant_rates",
-        "event_functions",
-        "recorder",
-        "integrator",
+        "rates",
     ];
+    let parts: Vec<&str> = stages
+        .iter()
+        .copied()
+        .chain(["event_functions", "recorder", "integrator"])
+        .collect();
     let secs = &p["seconds"];
     let sum: f64 = parts.iter().map(|k| num(secs, &format!("{k}_s"))).sum();
     assert!(
         (sum - wall).abs() <= 1e-9 * wall.max(1.0),
         "{sum} against {wall}"
     );
-    for k in ["plant_forces", "controller", "plant_rates", "recorder"] {
+    for k in stages.iter().chain(&["recorder"]) {
         assert!(num(secs, &format!("{k}_s")) > 0.0, "{k}: {secs}");
     }
     assert!(

@@ -147,9 +147,7 @@ pub enum SetupError {
         error: crate::plant::muscle::MtuError,
     },
     /// `fit_tendons = true` cannot place an MTU's CE at its optimum.
-    #[error(
-        "field `mtu[{index}].l_ce_opt` (MTU `{mtu}`): l_SEE0 by `fit_tendons = true`: {error}"
-    )]
+    #[error("field `mtu[{index}].l_ce_opt` (MTU `{mtu}`): l_SEE0 by `fit_tendons = true`: {error}")]
     Tendon {
         /// The MTU's index in the file.
         index: usize,
