@@ -168,6 +168,32 @@ pub fn invert(n: usize, a: &mut [f64], inv: &mut [f64], tol: f64) -> Result<(), 
     Ok(())
 }
 
+/// J^θτ = K⁻¹ for a `k` (n × n, row-major) that is diagonal by structure: bit for bit what
+/// [`invert`]'s Gauss–Jordan elimination gives for it (no row is swapped or
+/// eliminated, so row c is e_c scaled by 1/k_cc: the diagonal 1·(1/k_cc), the rest 0·(1/k_cc)),
+/// with the same pivot test and error, in O(n²) instead of O(n³).
+pub fn invert_diagonal(n: usize, k: &[f64], inv: &mut [f64], tol: f64) -> Result<(), (usize, f64)> {
+    let scale = k[..n * n].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    inv[..n * n].fill(0.0);
+    if n == 0 {
+        return Ok(());
+    }
+    if !(scale > 0.0 && scale.is_finite()) {
+        return Err((0, 0.0));
+    }
+    for c in 0..n {
+        let piv = k[c * n + c];
+        if !(piv.abs() > tol * scale) {
+            return Err((c, piv.abs() / scale));
+        }
+        let s = 1.0 / piv;
+        for (j, x) in inv[c * n..(c + 1) * n].iter_mut().enumerate() {
+            *x = if j == c { 1.0 } else { 0.0 } * s;
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -187,5 +213,32 @@ mod tests {
         let mut s = [1.0, 2.0, 2.0, 4.0];
         let mut inv = [0.0; 4];
         assert_eq!(invert(2, &mut s, &mut inv, 1e-12).map_err(|e| e.0), Err(1));
+    }
+
+    #[test]
+    fn diagonal_inverse_is_gauss_jordan_bit_for_bit() {
+        // Negative and positive pivots (signed zeros off the diagonal), and the errors.
+        let n = 4;
+        let mut k = vec![0.0; n * n];
+        for (i, d) in [-78.3, 412.9, -177.01, -0.03].iter().enumerate() {
+            k[i * n + i] = *d;
+        }
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for tol in [1e-10, 1e-3] {
+            let (mut a, mut gj) = (k.clone(), vec![0.0; n * n]);
+            let want = invert(n, &mut a, &mut gj, tol);
+            let mut fast = vec![7.0; n * n];
+            let got = invert_diagonal(n, &k, &mut fast, tol);
+            assert_eq!(got, want, "tol {tol}");
+            if want.is_ok() {
+                assert_eq!(bits(&fast), bits(&gj));
+            }
+        }
+        let zero = vec![0.0; n * n];
+        let (mut a, mut gj) = (zero.clone(), vec![0.0; n * n]);
+        assert_eq!(
+            invert_diagonal(n, &zero, &mut vec![0.0; n * n], 1e-10),
+            invert(n, &mut a, &mut gj, 1e-10)
+        );
     }
 }

@@ -76,32 +76,6 @@ pub struct Controller {
     sig: Signals,
 }
 
-/// J^θτ = K⁻¹ for a `k` (n × n, row-major) that is diagonal by structure: bit for bit what
-/// [`conceptional::invert`]'s Gauss–Jordan elimination gives for it (no row is swapped or
-/// eliminated, so row c is e_c scaled by 1/k_cc: the diagonal 1·(1/k_cc), the rest 0·(1/k_cc)),
-/// with the same pivot test and error, in O(n²) instead of O(n³).
-fn invert_diagonal(n: usize, k: &[f64], inv: &mut [f64], tol: f64) -> Result<(), (usize, f64)> {
-    let scale = k[..n * n].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
-    inv[..n * n].fill(0.0);
-    if n == 0 {
-        return Ok(());
-    }
-    if !(scale > 0.0 && scale.is_finite()) {
-        return Err((0, 0.0));
-    }
-    for c in 0..n {
-        let piv = k[c * n + c];
-        if !(piv.abs() > tol * scale) {
-            return Err((c, piv.abs() / scale));
-        }
-        let s = 1.0 / piv;
-        for (j, x) in inv[c * n..(c + 1) * n].iter_mut().enumerate() {
-            *x = if j == c { 1.0 } else { 0.0 } * s;
-        }
-    }
-    Ok(())
-}
-
 impl Controller {
     /// Builds the controller for a layout, with the movement concepts that own DoFs.
     ///
@@ -364,12 +338,21 @@ impl Controller {
         state_dot: &mut [f64],
     ) -> Result<(), ControlError> {
         self.check_inputs(inp, u_out, state_dot)?;
-        let n = self.layout.n_dof();
-        let cfg = &self.cfg;
-        let pat = &self.pattern;
-        let sig = &mut self.sig;
+        self.transformational_jacobians(inp)?;
+        self.concepts_to_set_points(inp);
+        if !self.torque_dofs.is_empty() {
+            self.torque_controller(inp, state_dot)?;
+        }
+        self.angle_controllers(inp, state_dot);
+        self.to_structural(inp)?;
+        self.stimulation(inp, u_out)
+    }
 
-        // Transformational Jacobians (18), (27), (25).
+    /// Transformational Jacobians: `(∂f/∂l_CE, k_SEE, R, l_CE,θ) => ∂l_SEE/∂l_CE ratios, J^λθ
+    /// (18), J^uλ (27), J^uθ (25)`.
+    fn transformational_jacobians(&mut self, inp: &ControlInputs<'_>) -> Result<(), ControlError> {
+        let cfg = &self.cfg;
+        let sig = &mut self.sig;
         let m = self.ratio.len();
         let (d_sde, df, dsee) = (
             &cfg.d_sde[..m],
@@ -390,7 +373,7 @@ impl Controller {
         }
         // u_ref^coc = ζ^u (33) is constant: set in `new`.
         transformational::jacobians(
-            pat,
+            &self.pattern,
             &self.ratio,
             inp.moment_arms,
             &sig.u_ref_coc,
@@ -399,8 +382,13 @@ impl Controller {
             &mut sig.j_u_lambda,
             &mut sig.j_u_theta,
         );
+        Ok(())
+    }
 
-        // Conceptional layer: concepts (37), τ-controller (38, 39), J^θτ (41), θ^des_τ (42).
+    /// Conceptional layer, the concepts (37): `(t, θ_τ, θ̇, x_COM, x_ankle) => τ^des on the
+    /// torque concepts' DoFs, θ^des on the angle concepts'` (the τ- and θ-signals cleared).
+    fn concepts_to_set_points(&mut self, inp: &ControlInputs<'_>) {
+        let sig = &mut self.sig;
         let cin = ConceptInputs {
             t: inp.t,
             theta: inp.theta_tau,
@@ -416,7 +404,7 @@ impl Controller {
         sig.tau_err.fill(0.0);
         sig.tau_pid.fill(0.0);
         sig.theta_des.fill(0.0);
-        for d in 0..n {
+        for d in 0..self.layout.n_dof() {
             match self.owner[d] {
                 Owner::None => {}
                 Owner::Torque { concept, slot } => sig.tau_des[d] = self.concept_out[concept][slot],
@@ -425,71 +413,87 @@ impl Controller {
                 }
             }
         }
-        let c = self.torque_dofs.len();
-        if c > 0 {
-            let st = &self.states;
-            let tf = cfg.tau_derivative_time_constant;
-            for (i, &d) in self.torque_dofs.iter().enumerate() {
-                let e = inp.tau_mtu[d] - sig.tau_des[d];
-                sig.tau_err[d] = e;
-                let e_dot = if self.filter_of[i] == NOT_IN_BLOCK {
-                    0.0
-                } else {
-                    let x = inp.states[self.filter_of[i]];
-                    let r = (e - x) / tf;
-                    state_dot[self.filter_of[i]] = r;
-                    r
-                };
-                let z = inp.states[st.tau.start + i];
-                let g = &cfg.tau;
-                sig.tau_pid[d] = pid::output(g.p[d], g.d[d], g.integral_limit[d], e, e_dot, z);
-                state_dot[st.tau.start + i] = pid::integral_rate(g.i[d], g.integral_limit[d], e, z);
-            }
-            let dr = match cfg.joint_stiffness {
-                JointStiffness::ConstantMomentArms => None,
-                JointStiffness::Full => Some(
-                    inp.moment_arm_derivatives
-                        .ok_or(ControlError::MissingMomentArmDerivatives)?,
-                ),
-            };
-            conceptional::joint_stiffness(
-                &self.stiffness_terms,
-                c,
-                inp.moment_arms,
-                inp.df_mtu_dl_ce,
-                &sig.j_lambda_theta,
-                inp.f_mtu,
-                dr,
-                &mut sig.k_theta,
-            );
-            if self.k_diagonal {
-                invert_diagonal(c, &sig.k_theta, &mut sig.j_theta_tau, cfg.rank_tolerance)
-            } else {
-                self.k_work.copy_from_slice(&sig.k_theta);
-                conceptional::invert(
-                    c,
-                    &mut self.k_work,
-                    &mut sig.j_theta_tau,
-                    cfg.rank_tolerance,
-                )
-            }
-            .map_err(|(col, _)| ControlError::SingularJointStiffness {
-                dof: self.layout.dof_names[self.torque_dofs[col]].clone(),
-            })?;
-            let sign = match cfg.torque_to_angle {
-                TorqueToAngle::Servo => 1.0,
-                TorqueToAngle::Literal => -1.0,
-            };
-            for (i, &d) in self.torque_dofs.iter().enumerate() {
-                let mut s = 0.0;
-                for (j, &dj) in self.torque_dofs.iter().enumerate() {
-                    s += sig.j_theta_tau[i * c + j] * sig.tau_pid[dj];
-                }
-                sig.theta_des[d] = inp.theta_tau[d] + sign * s;
-            }
-        }
+    }
 
-        // θλ- and θ-controllers (15, 16, 24).
+    /// Conceptional layer, the τ-controller: `(τ_MTU, τ^des, filter and integral states) =>
+    /// τ^err, τ^PID (38, 39), K_θ and J^θτ = K_θ⁻¹ (41), θ^des_τ (42)` and the states' rates.
+    fn torque_controller(
+        &mut self,
+        inp: &ControlInputs<'_>,
+        state_dot: &mut [f64],
+    ) -> Result<(), ControlError> {
+        let cfg = &self.cfg;
+        let sig = &mut self.sig;
+        let c = self.torque_dofs.len();
+        let st = &self.states;
+        let tf = cfg.tau_derivative_time_constant;
+        for (i, &d) in self.torque_dofs.iter().enumerate() {
+            let e = inp.tau_mtu[d] - sig.tau_des[d];
+            sig.tau_err[d] = e;
+            let e_dot = if self.filter_of[i] == NOT_IN_BLOCK {
+                0.0
+            } else {
+                let x = inp.states[self.filter_of[i]];
+                let r = (e - x) / tf;
+                state_dot[self.filter_of[i]] = r;
+                r
+            };
+            let z = inp.states[st.tau.start + i];
+            let g = &cfg.tau;
+            sig.tau_pid[d] = pid::output(g.p[d], g.d[d], g.integral_limit[d], e, e_dot, z);
+            state_dot[st.tau.start + i] = pid::integral_rate(g.i[d], g.integral_limit[d], e, z);
+        }
+        let dr = match cfg.joint_stiffness {
+            JointStiffness::ConstantMomentArms => None,
+            JointStiffness::Full => Some(
+                inp.moment_arm_derivatives
+                    .ok_or(ControlError::MissingMomentArmDerivatives)?,
+            ),
+        };
+        conceptional::joint_stiffness(
+            &self.stiffness_terms,
+            c,
+            inp.moment_arms,
+            inp.df_mtu_dl_ce,
+            &sig.j_lambda_theta,
+            inp.f_mtu,
+            dr,
+            &mut sig.k_theta,
+        );
+        if self.k_diagonal {
+            conceptional::invert_diagonal(c, &sig.k_theta, &mut sig.j_theta_tau, cfg.rank_tolerance)
+        } else {
+            self.k_work.copy_from_slice(&sig.k_theta);
+            conceptional::invert(
+                c,
+                &mut self.k_work,
+                &mut sig.j_theta_tau,
+                cfg.rank_tolerance,
+            )
+        }
+        .map_err(|(col, _)| ControlError::SingularJointStiffness {
+            dof: self.layout.dof_names[self.torque_dofs[col]].clone(),
+        })?;
+        let sign = match cfg.torque_to_angle {
+            TorqueToAngle::Servo => 1.0,
+            TorqueToAngle::Literal => -1.0,
+        };
+        for (i, &d) in self.torque_dofs.iter().enumerate() {
+            let mut s = 0.0;
+            for (j, &dj) in self.torque_dofs.iter().enumerate() {
+                s += sig.j_theta_tau[i * c + j] * sig.tau_pid[dj];
+            }
+            sig.theta_des[d] = inp.theta_tau[d] + sign * s;
+        }
+        Ok(())
+    }
+
+    /// The θλ- and θ-controllers: `(θ, θ^des, θ̇, their states) => θ^err, the PID outputs
+    /// (15, 16, 24)` and the states' rates.
+    fn angle_controllers(&mut self, inp: &ControlInputs<'_>, state_dot: &mut [f64]) {
+        let n = self.layout.n_dof();
+        let cfg = &self.cfg;
+        let sig = &mut self.sig;
         let st = &self.states;
         for ((e, &th), &th_des) in sig.theta_err[..n]
             .iter_mut()
@@ -518,10 +522,15 @@ impl Controller {
             &mut sig.theta_pid_theta[..n],
             &mut state_dot[th],
         );
+    }
 
-        // To the structural layer: λ^θ (21), u^θ (30), u^θλ (23), u_θ^coc (36).
+    /// To the structural layer: `(the PID outputs, J^λθ, J^uθ, l_CE, l̇_CE) => λ^θ (21), u^θ
+    /// (30), u^θλ (23), u_θ^coc (36)`.
+    fn to_structural(&mut self, inp: &ControlInputs<'_>) -> Result<(), ControlError> {
+        let cfg = &self.cfg;
+        let sig = &mut self.sig;
         transformational::lambda_theta_and_u_theta(
-            pat,
+            &self.pattern,
             inp.l_ce_theta,
             &sig.j_lambda_theta,
             &sig.j_u_theta,
@@ -544,9 +553,16 @@ impl Controller {
             &cfg.zeta_theta,
             &self.layout.dof_names,
             &mut sig.u_theta_coc,
-        )?;
+        )
+    }
 
-        // (14) with u clipped to [0, 1].
+    /// The stimulation (14): `u^θλ + u^θ + u_ref^coc + u_θ^coc => u`, clipped to [0, 1].
+    fn stimulation(
+        &mut self,
+        inp: &ControlInputs<'_>,
+        u_out: &mut [f64],
+    ) -> Result<(), ControlError> {
+        let sig = &mut self.sig;
         let m = u_out.len();
         let (u_tl, u_t) = (&sig.u_theta_lambda[..m], &sig.u_theta[..m]);
         let (u_ref, u_coc) = (&sig.u_ref_coc[..m], &sig.u_theta_coc[..m]);
@@ -584,37 +600,5 @@ impl Controller {
     #[must_use]
     pub fn j_u_theta_dense(&self) -> nalgebra::DMatrix<f64> {
         self.pattern.to_dense(&self.sig.j_u_theta)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn diagonal_inverse_is_gauss_jordan_bit_for_bit() {
-        // Negative and positive pivots (signed zeros off the diagonal), and the errors.
-        let n = 4;
-        let mut k = vec![0.0; n * n];
-        for (i, d) in [-78.3, 412.9, -177.01, -0.03].iter().enumerate() {
-            k[i * n + i] = *d;
-        }
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        for tol in [1e-10, 1e-3] {
-            let (mut a, mut gj) = (k.clone(), vec![0.0; n * n]);
-            let want = conceptional::invert(n, &mut a, &mut gj, tol);
-            let mut fast = vec![7.0; n * n];
-            let got = invert_diagonal(n, &k, &mut fast, tol);
-            assert_eq!(got, want, "tol {tol}");
-            if want.is_ok() {
-                assert_eq!(bits(&fast), bits(&gj));
-            }
-        }
-        let zero = vec![0.0; n * n];
-        let (mut a, mut gj) = (zero.clone(), vec![0.0; n * n]);
-        assert_eq!(
-            invert_diagonal(n, &zero, &mut vec![0.0; n * n], 1e-10),
-            conceptional::invert(n, &mut a, &mut gj, 1e-10)
-        );
     }
 }
