@@ -344,7 +344,7 @@ impl Controller {
             self.torque_controller(inp, state_dot)?;
         }
         self.angle_controllers(inp, state_dot);
-        self.to_structural(inp)?;
+        self.structural_signals(inp)?;
         self.stimulation(inp, u_out)
     }
 
@@ -526,7 +526,7 @@ impl Controller {
 
     /// To the structural layer: `(the PID outputs, J^λθ, J^uθ, l_CE, l̇_CE) => λ^θ (21), u^θ
     /// (30), u^θλ (23), u_θ^coc (36)`.
-    fn to_structural(&mut self, inp: &ControlInputs<'_>) -> Result<(), ControlError> {
+    fn structural_signals(&mut self, inp: &ControlInputs<'_>) -> Result<(), ControlError> {
         let cfg = &self.cfg;
         let sig = &mut self.sig;
         transformational::lambda_theta_and_u_theta(
