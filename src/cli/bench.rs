@@ -49,19 +49,40 @@ pub fn bench(req: &BenchRequest<'_>) -> Result<()> {
     if req.repeat == 0 {
         bail!("--repeat must be at least 1");
     }
-    let run_once = || -> Result<(RunSummary, RunResult, f64)> {
+    let m = measure(req, &mut sc)?;
+    if req.json {
+        println!("{}", serde_json::to_string_pretty(&m.json(req, &sc))?);
+    } else {
+        m.print(req, &sc);
+    }
+    Ok(())
+}
+
+/// The runs of one `synmove bench`: the first run's summary, every run's wall time and direct
+/// µs per evaluation, and the timed run's phases.
+struct Measured {
+    s: RunSummary,
+    walls: Vec<f64>,
+    directs: Vec<f64>,
+    phases: Option<Phases>,
+}
+
+/// Runs the scenario `req.repeat` times (each must give the first run's trace), timing the
+/// right-hand side directly after each, and once more timed by phases if asked.
+fn measure(req: &BenchRequest<'_>, sc: &mut Scenario) -> Result<Measured> {
+    let run_once = |sc: &Scenario| -> Result<(RunSummary, RunResult, f64)> {
         let result = sc
             .simulate(&mut |_| {})
             .with_context(|| format!("cannot run scenario {}", sc.name))?;
-        let summary = RunSummary::new(&sc, &result);
-        let direct = time_rhs(&sc, req.rhs_evals).context("timing the right-hand side")?;
+        let summary = RunSummary::new(sc, &result);
+        let direct = time_rhs(sc, req.rhs_evals).context("timing the right-hand side")?;
         Ok((summary, result, direct.us_per_eval()))
     };
-    let (s, first, direct) = run_once()?;
+    let (s, first, direct) = run_once(sc)?;
     let mut walls = vec![s.wall_s];
     let mut directs = vec![direct];
     for r in 1..req.repeat {
-        let (again, result, direct) = run_once()?;
+        let (again, result, direct) = run_once(sc)?;
         if let Some(what) = difference(&first, &result) {
             bail!(
                 "repeat {} of {} differs from the first run ({what}): the same inputs must give \
@@ -91,23 +112,66 @@ pub fn bench(req: &BenchRequest<'_>) -> Result<()> {
     } else {
         None
     };
-    let wall_med = median(&walls);
-    let wall_min = walls.iter().copied().fold(f64::INFINITY, f64::min);
-    let direct_med = median(&directs);
-    let direct_min = directs.iter().copied().fold(f64::INFINITY, f64::min);
-    let per_eval = |wall: f64| {
-        if s.f_evals > 0 {
-            wall * 1e6 / s.f_evals as f64
-        } else {
-            f64::NAN
+    Ok(Measured {
+        s,
+        walls,
+        directs,
+        phases,
+    })
+}
+
+/// The medians and the fastest of the runs.
+struct Times {
+    wall_med: f64,
+    wall_min: f64,
+    direct_med: f64,
+    direct_min: f64,
+    rhs_us: f64,
+    rhs_us_best: f64,
+}
+
+impl Measured {
+    fn times(&self) -> Times {
+        let (s, walls, directs) = (&self.s, &self.walls, &self.directs);
+        let wall_med = median(walls);
+        let wall_min = walls.iter().copied().fold(f64::INFINITY, f64::min);
+        let direct_med = median(directs);
+        let direct_min = directs.iter().copied().fold(f64::INFINITY, f64::min);
+        let per_eval = |wall: f64| {
+            if s.f_evals > 0 {
+                wall * 1e6 / s.f_evals as f64
+            } else {
+                f64::NAN
+            }
+        };
+        let (rhs_us, rhs_us_best) = (per_eval(wall_med), per_eval(wall_min));
+        Times {
+            wall_med,
+            wall_min,
+            direct_med,
+            direct_min,
+            rhs_us,
+            rhs_us_best,
         }
-    };
-    let rtf = |wall: f64| s.simulated_s / wall;
-    let (rhs_us, rhs_us_best) = (per_eval(wall_med), per_eval(wall_min));
-    let method = sc.run.method.name();
-    let o = &sc.run.ode;
-    if req.json {
-        let v = json!({
+    }
+
+    fn rtf(&self, wall: f64) -> f64 {
+        self.s.simulated_s / wall
+    }
+
+    /// The report as JSON (`--json`).
+    fn json(&self, req: &BenchRequest<'_>, sc: &Scenario) -> serde_json::Value {
+        let (s, walls, phases) = (&self.s, &self.walls, &self.phases);
+        let Times {
+            wall_med,
+            wall_min,
+            direct_med,
+            direct_min,
+            rhs_us,
+            rhs_us_best,
+        } = self.times();
+        let rtf = |w: f64| self.rtf(w);
+        json!({
             "scenario": s.scenario,
             "origin": sc.origin,
             "overrides": sc.model_overrides.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>(),
@@ -145,99 +209,112 @@ pub fn bench(req: &BenchRequest<'_>) -> Result<()> {
             "end": s.end,
             "reason": s.reason,
             "phases": phases.as_ref().map(Phases::json),
-        });
-        println!("{}", serde_json::to_string_pretty(&v)?);
-        return Ok(());
+        })
     }
-    let tol = |t: &Tolerance| match t {
-        Tolerance::Scalar(x) => format!("{x:e}"),
-        Tolerance::PerComponent(_) => "per component".to_string(),
-    };
-    println!(
-        "{} ({}): {method}, rtol {}, atol {}, h_max {} ms, 1 thread",
-        s.scenario,
-        sc.origin,
-        tol(&o.rtol),
-        tol(&o.atol),
-        o.h_max * 1e3
-    );
-    let rows: Vec<(&str, String)> = vec![(
-        "simulated time",
-        format!("{:.3} s of {} s", s.simulated_s, s.duration_s),
-    )];
-    let mut rows = rows;
-    if req.repeat == 1 {
+
+    /// The report as a table.
+    fn print(&self, req: &BenchRequest<'_>, sc: &Scenario) {
+        let (s, phases) = (&self.s, &self.phases);
+        let Times {
+            wall_med,
+            wall_min,
+            direct_med,
+            direct_min,
+            rhs_us,
+            rhs_us_best,
+        } = self.times();
+        let rtf = |w: f64| self.rtf(w);
+        let method = sc.run.method.name();
+        let o = &sc.run.ode;
+        let tol = |t: &Tolerance| match t {
+            Tolerance::Scalar(x) => format!("{x:e}"),
+            Tolerance::PerComponent(_) => "per component".to_string(),
+        };
+        println!(
+            "{} ({}): {method}, rtol {}, atol {}, h_max {} ms, 1 thread",
+            s.scenario,
+            sc.origin,
+            tol(&o.rtol),
+            tol(&o.atol),
+            o.h_max * 1e3
+        );
+        let rows: Vec<(&str, String)> = vec![(
+            "simulated time",
+            format!("{:.3} s of {} s", s.simulated_s, s.duration_s),
+        )];
+        let mut rows = rows;
+        if req.repeat == 1 {
+            rows.extend([
+                ("wall time", format!("{wall_med:.3} s")),
+                ("real-time factor", format!("{:.3}", rtf(wall_med))),
+                (
+                    "µs per f-evaluation (run wall time / f-evals)",
+                    format!("{rhs_us:.2}"),
+                ),
+                (
+                    "µs per f-evaluation (direct, at t = 0)",
+                    format!("{direct_med:.2} ({} evaluations)", req.rhs_evals),
+                ),
+            ]);
+        } else {
+            let n = req.repeat;
+            rows.extend([
+                (
+                    "wall time, median / fastest",
+                    format!("{wall_med:.3} / {wall_min:.3} s ({n} identical runs)"),
+                ),
+                (
+                    "real-time factor, median / best",
+                    format!("{:.3} / {:.3}", rtf(wall_med), rtf(wall_min)),
+                ),
+                (
+                    "µs per f-evaluation (run wall time / f-evals), median / best",
+                    format!("{rhs_us:.2} / {rhs_us_best:.2}"),
+                ),
+                (
+                    "µs per f-evaluation (direct, at t = 0), median / best",
+                    format!(
+                        "{direct_med:.2} / {direct_min:.2} ({n} × {} evaluations)",
+                        req.rhs_evals
+                    ),
+                ),
+            ]);
+        }
         rows.extend([
-            ("wall time", format!("{wall_med:.3} s")),
-            ("real-time factor", format!("{:.3}", rtf(wall_med))),
+            ("f-evaluations", s.f_evals.to_string()),
             (
-                "µs per f-evaluation (run wall time / f-evals)",
-                format!("{rhs_us:.2}"),
+                "f-evaluations per simulated second",
+                format!("{:.0}", s.f_evals_per_s),
+            ),
+            ("steps", s.steps.to_string()),
+            ("rejected steps", s.rejected_steps.to_string()),
+            (
+                "accepted steps by order 1, 2, …",
+                steps_by_order(&s.steps_by_order),
             ),
             (
-                "µs per f-evaluation (direct, at t = 0)",
-                format!("{direct_med:.2} ({} evaluations)", req.rhs_evals),
-            ),
-        ]);
-    } else {
-        let n = req.repeat;
-        rows.extend([
-            (
-                "wall time, median / fastest",
-                format!("{wall_med:.3} / {wall_min:.3} s ({n} identical runs)"),
-            ),
-            (
-                "real-time factor, median / best",
-                format!("{:.3} / {:.3}", rtf(wall_med), rtf(wall_min)),
-            ),
-            (
-                "µs per f-evaluation (run wall time / f-evals), median / best",
-                format!("{rhs_us:.2} / {rhs_us_best:.2}"),
-            ),
-            (
-                "µs per f-evaluation (direct, at t = 0), median / best",
+                "events (contact / joint limit / noise)",
                 format!(
-                    "{direct_med:.2} / {direct_min:.2} ({n} × {} evaluations)",
-                    req.rhs_evals
+                    "{} ({} / {} / {})",
+                    s.events, s.contact_events, s.joint_limit_events, s.noise_events
                 ),
             ),
+            ("contact transitions", s.contact_transitions.to_string()),
+            ("ended", s.ending_line()),
         ]);
+        if let Some(p) = &phases {
+            rows.extend(p.rows());
+        }
+        let w = rows
+            .iter()
+            .map(|(k, _)| k.chars().count())
+            .max()
+            .unwrap_or(0);
+        for (k, v) in rows {
+            let pad = w - k.chars().count();
+            println!("  {k}{:pad$}  {v}", "");
+        }
     }
-    rows.extend([
-        ("f-evaluations", s.f_evals.to_string()),
-        (
-            "f-evaluations per simulated second",
-            format!("{:.0}", s.f_evals_per_s),
-        ),
-        ("steps", s.steps.to_string()),
-        ("rejected steps", s.rejected_steps.to_string()),
-        (
-            "accepted steps by order 1, 2, …",
-            steps_by_order(&s.steps_by_order),
-        ),
-        (
-            "events (contact / joint limit / noise)",
-            format!(
-                "{} ({} / {} / {})",
-                s.events, s.contact_events, s.joint_limit_events, s.noise_events
-            ),
-        ),
-        ("contact transitions", s.contact_transitions.to_string()),
-        ("ended", s.ending_line()),
-    ]);
-    if let Some(p) = &phases {
-        rows.extend(p.rows());
-    }
-    let w = rows
-        .iter()
-        .map(|(k, _)| k.chars().count())
-        .max()
-        .unwrap_or(0);
-    for (k, v) in rows {
-        let pad = w - k.chars().count();
-        println!("  {k}{:pad$}  {v}", "");
-    }
-    Ok(())
 }
 
 /// Where one run's wall time went, per step and in all ([`PhaseTimes`]); the integrator's own
