@@ -255,6 +255,10 @@ pub enum SimError {
     /// A scenario file or an override is wrong.
     #[error("{0}")]
     Scenario(String),
+    /// A model file (the built-in one with overrides, or `--model`'s) cannot be read, parsed or
+    /// validated: every problem with its file, line and field.
+    #[error(transparent)]
+    Model(#[from] crate::model::ModelError),
     /// An MTU evaluation failed.
     #[error("t = {t:.4} s: MTU {mtu}")]
     Mtu {

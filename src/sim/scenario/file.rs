@@ -194,7 +194,7 @@ pub(super) fn parse_with_sets(errors: &FieldErrors<'_>) -> Result<Parsed, SimErr
     // field (the tree below, with the overrides applied, has no positions).
     ModelSource::new(origin, text)
         .parse::<File>()
-        .map_err(|e| SimError::Scenario(e.to_string()))?;
+        .map_err(SimError::from)?;
     let mut tree: Table = toml::from_str(text).map_err(|e| errors.file(toml_message(&e)))?;
     // Split the command-line overrides into scenario and model keys.
     let mut model_sets: Vec<(String, Value)> = Vec::new();

@@ -174,7 +174,7 @@ impl Scenario {
                         built_in_names().join(", ")
                     )));
                 }
-                let src = ModelSource::read(p).map_err(|e| SimError::Scenario(e.to_string()))?;
+                let src = ModelSource::read(p).map_err(SimError::from)?;
                 (src.origin, src.text, p.parent().map(Path::to_path_buf))
             }
         };
@@ -263,7 +263,7 @@ fn load_model(
             .map(|m| dir.map_or_else(|| m.clone(), |d| d.join(m)))
     });
     let source = match &model_file {
-        Some(p) => ModelSource::read(p).map_err(|e| SimError::Scenario(e.to_string()))?,
+        Some(p) => ModelSource::read(p).map_err(SimError::from)?,
         None => ModelFile::default_source(),
     };
     let mut model = apply_model_overrides(&source, overrides)?;

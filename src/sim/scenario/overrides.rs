@@ -15,7 +15,7 @@ pub fn apply_model_overrides(
     overrides: &[(String, Value)],
 ) -> Result<ModelFile, SimError> {
     if overrides.is_empty() {
-        return ModelFile::load(source).map_err(|e| SimError::Scenario(e.to_string()));
+        return ModelFile::load(source).map_err(SimError::from);
     }
     let mut tree: Table = toml::from_str(&source.text)
         .map_err(|e| SimError::Scenario(format!("{}: {}", source.origin, toml_message(&e))))?;
@@ -26,7 +26,7 @@ pub fn apply_model_overrides(
     let text =
         toml::to_string(&tree).map_err(|e| SimError::Scenario(format!("model overrides: {e}")))?;
     let src = ModelSource::new(format!("{} (with overrides)", source.origin), text);
-    ModelFile::load(&src).map_err(|e| SimError::Scenario(e.to_string()))
+    ModelFile::load(&src).map_err(SimError::from)
 }
 
 /// A TOML error's message on one line.
