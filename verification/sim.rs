@@ -584,16 +584,20 @@ fn an_integration_failure_reports_the_bodys_state() {
         "t = {t}, last output {}",
         r.t_end
     );
+    let text = state.to_string();
     assert!(
-        state.contains("pelvis was") && state.contains("ahead of its set-point"),
-        "{state}"
+        text.contains("pelvis was") && text.contains("ahead of its set-point"),
+        "{text}"
     );
-    let drop: f64 = state
+    // The number the sentence prints is the field's, at the sentence's precision.
+    let printed: f64 = text
         .split("pelvis was ")
         .nth(1)
         .and_then(|s| s.split(' ').next())
         .and_then(|s| s.parse().ok())
         .expect("a number after `pelvis was`");
+    assert!((printed - state.pelvis_drop).abs() <= 5e-4, "{text}");
+    let drop = state.pelvis_drop;
     let z = r.trace.column("pelvis.z").expect("pelvis.z recorded");
     let last_drop = z[0] - z[z.len() - 1];
     // Within 10 ms of quiet stance the pelvis moves well under a millimetre.

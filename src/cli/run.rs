@@ -149,7 +149,7 @@ fn metrics_json(
         "overrides": sc.model_overrides.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>(),
         "provenance": provenance,
         "model_file": "model.toml",
-        "fall": result.fall.as_ref().map(|f| json!({"t_s": f.t, "what": f.what})),
+        "fall": result.fall.as_ref().map(|f| json!({"t_s": f.t, "what": f.what.to_string()})),
         "interrupted": match &result.error {
             Some(synmove::sim::SimError::Interrupted { t, signal }) => {
                 json!({"t_s": t, "signal": synmove::sim::interrupt::name(*signal)})

@@ -25,7 +25,7 @@ pub mod system;
 pub mod trace;
 
 pub use layout::SimLayout;
-pub use run::{Fall, RunOptions, RunResult, run};
+pub use run::{Fall, FallCause, RunOptions, RunResult, StateAtFailure, run};
 pub use scenario::Scenario;
 pub use summary::RunSummary;
 pub use system::{ClosedLoop, EventCounts, NoiseRedraw, NoiseSpec, PhaseTimes};
@@ -290,8 +290,8 @@ pub enum SimError {
         t: f64,
         /// The integrator's error.
         error: crate::ode::OdeError,
-        /// The body's state then: pelvis height and COM error.
-        state: String,
+        /// The body's state then: pelvis height, COM error, recent contact transitions.
+        state: run::StateAtFailure,
     },
     /// A stop was asked for ([`interrupt`]): the run ended at the output sample at `t`.
     #[error("interrupted by {} at t = {t} s", interrupt::name(*signal))]
@@ -307,6 +307,6 @@ pub enum SimError {
         /// The time of the output sample at which it was detected.
         t: f64,
         /// What fell.
-        what: String,
+        what: run::FallCause,
     },
 }

@@ -108,8 +108,70 @@ pub(crate) fn ode_options(opts: &RunOptions, sys: &ClosedLoop) -> OdeOptions {
 pub struct Fall {
     /// The output time at which it was detected \[s\].
     pub t: f64,
-    /// What fell, e.g. `pelvis 0.26 m below its start`.
-    pub what: String,
+    /// What fell; its `Display` is the sentence the reports print
+    /// (`pelvis 0.260 m below its start (limit 0.25 m)`).
+    pub what: FallCause,
+}
+
+/// What the fall detector saw.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FallCause {
+    /// The pelvis dropped more than the limit below its start.
+    PelvisDrop {
+        /// How far below its start \[m\].
+        drop: f64,
+        /// The limit (`pelvis_drop`) \[m\].
+        limit: f64,
+    },
+    /// A body without a contact point reached the ground.
+    BodyOnGround {
+        /// The body.
+        body: String,
+        /// Its lowest point's height \[m\] (its COM or a joint centre).
+        z: f64,
+    },
+}
+
+impl std::fmt::Display for FallCause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::PelvisDrop { drop, limit } => {
+                write!(f, "pelvis {drop:.3} m below its start (limit {limit} m)")
+            }
+            Self::BodyOnGround { body, z } => {
+                write!(f, "{body} touches the ground (lowest point z = {z:.3} m)")
+            }
+        }
+    }
+}
+
+/// Where the body was at the integrator's last accepted step, reported with its failure.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateAtFailure {
+    /// The pelvis's drop below its start \[m\].
+    pub pelvis_drop: f64,
+    /// The COM's antero-posterior error, ahead of its set-point \[m\].
+    pub com_err: f64,
+    /// The contact transitions since the last output sample, when there were any: (their
+    /// number, that sample's time \[s\], all transitions of the run).
+    pub transitions: Option<(u64, f64, u64)>,
+}
+
+impl std::fmt::Display for StateAtFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the pelvis was {:.3} m below its start and the COM {:+.3} m ahead of its set-point",
+            self.pelvis_drop, self.com_err
+        )?;
+        if let Some((n, t_out, all)) = self.transitions {
+            write!(
+                f,
+                "; {n} contact transitions since the output at t = {t_out} s ({all} in all)"
+            )?;
+        }
+        Ok(())
+    }
 }
 
 /// J^λθ at one time: rows MTUs, columns controlled DoFs.

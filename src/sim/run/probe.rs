@@ -4,6 +4,7 @@
 use super::super::SimError;
 use super::super::system::ClosedLoop;
 use super::channels::{Sample, Source};
+use super::{FallCause, StateAtFailure};
 use crate::ode::{Integrator, OdeError};
 
 /// Fixed geometry the recorder and the fall detector need.
@@ -73,32 +74,26 @@ impl Probe {
         }
         let z = sys.plant_data().skel.o_m_i[self.pelvis_joint].pos.z;
         let com_err = Sample::new(sys, self, t, &y, &[]).value(Source::ComErr);
-        let mut state = format!(
-            "the pelvis was {:.3} m below its start and the COM {:+.3} m ahead of its set-point",
-            self.z0_pelvis - z,
-            com_err
-        );
         let (t_out, before) = since;
         let all = sys.contact_transitions();
-        if all > before {
-            state.push_str(&format!(
-                "; {} contact transitions since the output at t = {t_out} s ({all} in all)",
-                all - before
-            ));
-        }
+        let state = StateAtFailure {
+            pelvis_drop: self.z0_pelvis - z,
+            com_err,
+            transitions: (all > before).then_some((all - before, t_out, all)),
+        };
         SimError::OdeDuringRun { t, error: e, state }
     }
 
     /// What fell, if anything: the pelvis more than `drop` below its start, or a body
     /// without a contact point at or below the ground.
-    pub(super) fn fall(&self, sys: &ClosedLoop, drop: f64) -> Option<String> {
+    pub(super) fn fall(&self, sys: &ClosedLoop, drop: f64) -> Option<FallCause> {
         let data = &sys.plant_data().skel;
         let z = data.o_m_i[self.pelvis_joint].pos.z;
         if z < self.z0_pelvis - drop {
-            return Some(format!(
-                "pelvis {:.3} m below its start (limit {drop} m)",
-                self.z0_pelvis - z
-            ));
+            return Some(FallCause::PelvisDrop {
+                drop: self.z0_pelvis - z,
+                limit: drop,
+            });
         }
         for (name, joint, joints) in &self.bodies {
             let com_z = data.o_inertia[*joint].com.z;
@@ -107,9 +102,10 @@ impl Probe {
                 .map(|&j| data.o_m_i[j].pos.z)
                 .fold(com_z, f64::min);
             if low <= 0.0 {
-                return Some(format!(
-                    "{name} touches the ground (lowest point z = {low:.3} m)"
-                ));
+                return Some(FallCause::BodyOnGround {
+                    body: name.clone(),
+                    z: low,
+                });
             }
         }
         None
