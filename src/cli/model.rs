@@ -13,9 +13,6 @@ use synmove::plant::kinematics::{
 use synmove::plant::{Data, DofRole, JointKind, Skeleton};
 use synmove::report::{urdf, write_atomic};
 
-/// The paper's reference numbers.
-const PAPER_TOML: &str = include_str!("../../golden/paper.toml");
-
 /// The model file at `path` (the built-in one without) and its skeleton.
 pub fn load(path: Option<&Path>) -> Result<(ModelFile, Skeleton)> {
     let what = path.map_or_else(
@@ -99,8 +96,8 @@ fn dof_rows(skel: &Skeleton) -> Vec<DofRow> {
 }
 
 fn paper_stiffness() -> Result<toml::Table> {
-    let doc: toml::Table =
-        toml::from_str(PAPER_TOML).context("golden/paper.toml does not parse")?;
+    let doc: toml::Table = toml::from_str(synmove::study::paper::PAPER_TOML)
+        .context("golden/paper.toml does not parse")?;
     doc.get("table1")
         .and_then(|t| t.get("critical_stiffness_nm_per_rad"))
         .and_then(|t| t.as_table())
