@@ -1,6 +1,7 @@
 //! The rigid-body algorithms allocate nothing: a counting global allocator watches forward
 //! kinematics, RNEA, CRBA, ABA, forward dynamics by CRBA, Jacobians, centre of mass and
-//! energies after their workspace has been built.
+//! energies after their workspace has been built; and so does K_θ⁻¹ by faer's LU on its
+//! workspace.
 
 #[path = "alloc_counter.rs"]
 mod alloc_counter;
@@ -69,4 +70,46 @@ fn rigid_body_algorithms_do_not_allocate() {
     });
     assert!(sink.is_finite());
     assert_eq!(allocations, 0, "allocations in the rigid-body algorithms");
+}
+
+/// K_θ⁻¹ by faer's LU (the τ-controller's path when K_θ is not diagonal by structure) works on
+/// its workspace alone, as the right-hand side it runs in.
+#[test]
+fn the_stiffness_inverse_does_not_allocate() {
+    use synmove::control::conceptional::StiffnessInverse;
+    let n = 8;
+    // A negative-definite, non-diagonal K (a servo stiffness's sign), off-diagonal coupling.
+    let k: Vec<f64> = (0..n * n)
+        .map(|e| {
+            let (i, j) = (e / n, e % n);
+            if i == j {
+                -400.0 - 10.0 * i as f64
+            } else {
+                15.0 / (1.0 + (i as f64 - j as f64).abs())
+            }
+        })
+        .collect();
+    let mut inv = vec![0.0; n * n];
+    let mut w = StiffnessInverse::new(n);
+    w.invert(&k, &mut inv, 1e-10).expect("regular");
+    let (sink, allocations) = alloc_counter::count_allocations(|| {
+        let mut sink = 0.0;
+        for _ in 0..10 {
+            w.invert(&k, &mut inv, 1e-10).expect("regular");
+            sink += inv[0];
+        }
+        sink
+    });
+    assert!(sink.is_finite());
+    assert_eq!(allocations, 0);
+    // And it is the inverse.
+    for i in 0..n {
+        for j in 0..n {
+            let p: f64 = (0..n).map(|m| k[i * n + m] * inv[m * n + j]).sum();
+            assert!(
+                (p - f64::from(u8::from(i == j))).abs() < 1e-12,
+                "({i}, {j}): {p}"
+            );
+        }
+    }
 }

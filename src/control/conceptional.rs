@@ -34,7 +34,13 @@
 //!
 //! `(R, ∂R/∂θ, f, ∂f/∂l_CE, J^λθ) => K_θ block => J^θτ`; allocation-free.
 
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::lu::partial_pivoting::factor::{lu_in_place, lu_in_place_scratch};
+use faer::linalg::lu::partial_pivoting::inverse::{inverse, inverse_scratch};
+use faer::{Mat, Par};
+
 use super::SparsePattern;
+use super::clear_upper_vector_state;
 
 /// Marks a DoF that is not in the block (see [`stiffness_terms`]).
 pub const NOT_IN_BLOCK: usize = usize::MAX;
@@ -112,66 +118,100 @@ pub fn joint_stiffness(
     }
 }
 
-/// Inverts the `n × n` row-major matrix `a` into `inv` by Gauss–Jordan elimination with
-/// partial pivoting; `a` is overwritten.
-///
-/// # Errors
-/// `(column, relative pivot)` when a pivot falls below `tol` times the largest absolute entry
-/// of the original matrix (singular or nearly so).
-pub fn invert(n: usize, a: &mut [f64], inv: &mut [f64], tol: f64) -> Result<(), (usize, f64)> {
-    let scale = a[..n * n].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
-    inv[..n * n].fill(0.0);
-    for i in 0..n {
-        inv[i * n + i] = 1.0;
-    }
-    if n == 0 {
-        return Ok(());
-    }
-    if !(scale > 0.0 && scale.is_finite()) {
-        return Err((0, 0.0));
-    }
-    for c in 0..n {
-        let mut p = c;
-        for row in c + 1..n {
-            if a[row * n + c].abs() > a[p * n + c].abs() {
-                p = row;
-            }
-        }
-        let piv = a[p * n + c];
-        if !(piv.abs() > tol * scale) {
-            return Err((c, piv.abs() / scale));
-        }
-        if p != c {
-            for col in 0..n {
-                a.swap(p * n + col, c * n + col);
-                inv.swap(p * n + col, c * n + col);
-            }
-        }
-        let s = 1.0 / piv;
-        for col in 0..n {
-            a[c * n + col] *= s;
-            inv[c * n + col] *= s;
-        }
-        for row in 0..n {
-            if row == c {
-                continue;
-            }
-            let fct = a[row * n + c];
-            if fct != 0.0 {
-                for col in 0..n {
-                    a[row * n + col] -= fct * a[c * n + col];
-                    inv[row * n + col] -= fct * inv[c * n + col];
-                }
-            }
-        }
-    }
-    Ok(())
+/// J^θτ = K_θ⁻¹ by faer's LU factorisation with partial pivoting (P K = L U), on buffers
+/// allocated once for an `n × n` K (the right-hand side allocates nothing).
+pub struct StiffnessInverse {
+    lu: Mat<f64>,
+    inv: Mat<f64>,
+    perm: Vec<usize>,
+    perm_inv: Vec<usize>,
+    stack: MemBuffer,
 }
 
-/// J^θτ = K⁻¹ for a `k` (n × n, row-major) that is diagonal by structure: bit for bit what
-/// [`invert`]'s Gauss–Jordan elimination gives for it (no row is swapped or
-/// eliminated, so row c is e_c scaled by 1/k_cc: the diagonal 1·(1/k_cc), the rest 0·(1/k_cc)),
-/// with the same pivot test and error, in O(n²) instead of O(n³).
+impl std::fmt::Debug for StiffnessInverse {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "StiffnessInverse({0} × {0})", self.lu.nrows())
+    }
+}
+
+impl Clone for StiffnessInverse {
+    fn clone(&self) -> Self {
+        Self::new(self.lu.nrows())
+    }
+}
+
+impl StiffnessInverse {
+    /// The workspace for `n × n` matrices.
+    #[must_use]
+    pub fn new(n: usize) -> Self {
+        let req = lu_in_place_scratch::<usize, f64>(n, n, Par::Seq, Default::default())
+            .or(inverse_scratch::<usize, f64>(n, Par::Seq));
+        Self {
+            lu: Mat::zeros(n, n),
+            inv: Mat::zeros(n, n),
+            perm: vec![0; n],
+            perm_inv: vec![0; n],
+            stack: MemBuffer::new(req),
+        }
+    }
+
+    /// Inverts the `n × n` row-major matrix `k` (n as at construction) into `inv`.
+    ///
+    /// # Errors
+    /// `(column, relative pivot)` for the first column whose pivot |U_cc| is not above `tol`
+    /// times the largest absolute entry of `k` (singular or nearly so; the pivots are those a
+    /// Gauss–Jordan elimination with partial pivoting meets).
+    pub fn invert(&mut self, k: &[f64], inv: &mut [f64], tol: f64) -> Result<(), (usize, f64)> {
+        let n = self.lu.nrows();
+        let scale = k[..n * n].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        if n == 0 {
+            return Ok(());
+        }
+        if !(scale > 0.0 && scale.is_finite()) {
+            return Err((0, 0.0));
+        }
+        for i in 0..n {
+            for j in 0..n {
+                self.lu[(i, j)] = k[i * n + j];
+            }
+        }
+        let (_, perm) = lu_in_place(
+            self.lu.as_mut(),
+            &mut self.perm,
+            &mut self.perm_inv,
+            Par::Seq,
+            MemStack::new(&mut self.stack),
+            Default::default(),
+        );
+        let singular = (0..n)
+            .map(|c| (c, self.lu[(c, c)].abs()))
+            .find(|&(_, piv)| !(piv > tol * scale));
+        if let Some((c, piv)) = singular {
+            clear_upper_vector_state();
+            return Err((c, piv / scale));
+        }
+        inverse(
+            self.inv.as_mut(),
+            self.lu.as_ref(),
+            self.lu.as_ref(),
+            perm,
+            Par::Seq,
+            MemStack::new(&mut self.stack),
+        );
+        for i in 0..n {
+            for j in 0..n {
+                inv[i * n + j] = self.inv[(i, j)];
+            }
+        }
+        clear_upper_vector_state();
+        Ok(())
+    }
+}
+
+/// J^θτ = K⁻¹ for a `k` (n × n, row-major) that is diagonal by structure, in O(n²): the
+/// diagonal 1/k_cc, the rest zero, with [`StiffnessInverse::invert`]'s pivot test and error (no
+/// row is swapped, so the pivots are the k_cc). The zeros are signed as Gauss–Jordan's
+/// elimination leaves them (0·(1/k_cc)), the values it gave before the LU replaced it.
 pub fn invert_diagonal(n: usize, k: &[f64], inv: &mut [f64], tol: f64) -> Result<(), (usize, f64)> {
     let scale = k[..n * n].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
     inv[..n * n].fill(0.0);
@@ -199,46 +239,56 @@ mod tests {
     use super::*;
 
     #[test]
-    fn gauss_jordan_inverts_and_rejects_singular() {
-        let mut a = [4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0];
-        let orig = a;
+    fn the_lu_inverse_inverts_and_rejects_singular() {
+        let a = [4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0];
         let mut inv = [0.0; 9];
-        invert(3, &mut a, &mut inv, 1e-12).expect("regular");
+        StiffnessInverse::new(3)
+            .invert(&a, &mut inv, 1e-12)
+            .expect("regular");
         for i in 0..3 {
             for j in 0..3 {
-                let s: f64 = (0..3).map(|k| orig[i * 3 + k] * inv[k * 3 + j]).sum();
+                let s: f64 = (0..3).map(|k| a[i * 3 + k] * inv[k * 3 + j]).sum();
                 assert!((s - f64::from(u8::from(i == j))).abs() < 1e-14);
             }
         }
-        let mut s = [1.0, 2.0, 2.0, 4.0];
+        // A pivot that needs a row swap, then a dependent second column.
+        let p = [0.0, 2.0, 1.0, 3.0];
         let mut inv = [0.0; 4];
-        assert_eq!(invert(2, &mut s, &mut inv, 1e-12).map_err(|e| e.0), Err(1));
+        StiffnessInverse::new(2)
+            .invert(&p, &mut inv, 1e-12)
+            .expect("regular after the swap");
+        assert_eq!(inv, [-1.5, 1.0, 0.5, 0.0]);
+        let s = [1.0, 2.0, 2.0, 4.0];
+        let e = StiffnessInverse::new(2).invert(&s, &mut inv, 1e-12);
+        assert_eq!(e.map_err(|e| e.0), Err(1));
     }
 
     #[test]
-    fn diagonal_inverse_is_gauss_jordan_bit_for_bit() {
-        // Negative and positive pivots (signed zeros off the diagonal), and the errors.
+    fn diagonal_inverse_matches_the_lu_inverse() {
+        // Negative and positive pivots, and the errors.
         let n = 4;
         let mut k = vec![0.0; n * n];
         for (i, d) in [-78.3, 412.9, -177.01, -0.03].iter().enumerate() {
             k[i * n + i] = *d;
         }
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         for tol in [1e-10, 1e-3] {
-            let (mut a, mut gj) = (k.clone(), vec![0.0; n * n]);
-            let want = invert(n, &mut a, &mut gj, tol);
+            let mut lu = vec![0.0; n * n];
+            let want = StiffnessInverse::new(n).invert(&k, &mut lu, tol);
             let mut fast = vec![7.0; n * n];
             let got = invert_diagonal(n, &k, &mut fast, tol);
             assert_eq!(got, want, "tol {tol}");
             if want.is_ok() {
-                assert_eq!(bits(&fast), bits(&gj));
+                // Equal values; the diagonal to the bit (1/k_cc both ways).
+                assert_eq!(fast, lu);
+                for c in 0..n {
+                    assert_eq!(fast[c * n + c].to_bits(), lu[c * n + c].to_bits());
+                }
             }
         }
         let zero = vec![0.0; n * n];
-        let (mut a, mut gj) = (zero.clone(), vec![0.0; n * n]);
         assert_eq!(
             invert_diagonal(n, &zero, &mut vec![0.0; n * n], 1e-10),
-            invert(n, &mut a, &mut gj, 1e-10)
+            StiffnessInverse::new(n).invert(&zero, &mut vec![0.0; n * n], 1e-10)
         );
     }
 }

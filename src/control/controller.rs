@@ -69,7 +69,8 @@ pub struct Controller {
     states: StateLayout,
     cocon: CoContraction,
     ratio: Vec<f64>,
-    k_work: Vec<f64>,
+    /// K_θ⁻¹'s LU workspace (used when K_θ is not diagonal by structure).
+    k_inverse: conceptional::StiffnessInverse,
     /// Whether no MTU spans two torque-controlled DoFs: K_θ's block is then diagonal by
     /// structure (its off-diagonal entries are never written).
     k_diagonal: bool,
@@ -186,7 +187,7 @@ impl Controller {
             states,
             cocon,
             ratio: vec![0.0; m],
-            k_work: vec![0.0; c * c],
+            k_inverse: conceptional::StiffnessInverse::new(c),
             k_diagonal,
             sig: {
                 let mut sig = Signals::new(n, m, nnz, c);
@@ -463,13 +464,8 @@ impl Controller {
         if self.k_diagonal {
             conceptional::invert_diagonal(c, &sig.k_theta, &mut sig.j_theta_tau, cfg.rank_tolerance)
         } else {
-            self.k_work.copy_from_slice(&sig.k_theta);
-            conceptional::invert(
-                c,
-                &mut self.k_work,
-                &mut sig.j_theta_tau,
-                cfg.rank_tolerance,
-            )
+            self.k_inverse
+                .invert(&sig.k_theta, &mut sig.j_theta_tau, cfg.rank_tolerance)
         }
         .map_err(|(col, _)| ControlError::SingularJointStiffness {
             dof: self.layout.dof_names[self.torque_dofs[col]].clone(),

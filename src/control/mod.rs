@@ -122,3 +122,25 @@ pub enum ControlError {
         t: f64,
     },
 }
+
+/// Leaves the vector registers' upper halves clean after faer's kernels (`vzeroupper` where
+/// the processor has AVX); called after every faer call on the right-hand side's path (the
+/// large co-contraction components, K_θ⁻¹). Some of faer's AVX-512 kernels return with dirty upper state, and on
+/// Intel cores every later legacy-SSE instruction then pays a transition penalty: the rest of
+/// the right-hand side (compiled for the baseline x86-64) ran three times slower after the
+/// first large co-contraction basis until this was added.
+pub(crate) fn clear_upper_vector_state() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx")]
+        fn vzeroupper() {
+            std::arch::x86_64::_mm256_zeroupper();
+        }
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: AVX is present (checked at run time), the one requirement of the
+            // target-feature function; vzeroupper only clears bits 128 and up of the vector
+            // registers, which no caller relies on across a call.
+            unsafe { vzeroupper() };
+        }
+    }
+}

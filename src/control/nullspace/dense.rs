@@ -7,6 +7,7 @@ use faer::linalg::evd::{ComputeEigenvectors, self_adjoint_evd, self_adjoint_evd_
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, Par};
 
+use super::super::clear_upper_vector_state;
 use super::{CoContraction, Component, ControlError, chol_solve};
 
 /// Column-major faer buffers and workspace of one large component.
@@ -226,26 +227,5 @@ impl CoContraction {
             }
         }
         Ok(())
-    }
-}
-
-/// Leaves the vector registers' upper halves clean after faer's kernels (`vzeroupper` where
-/// the processor has AVX). Some of faer's AVX-512 kernels return with dirty upper state, and on
-/// Intel cores every later legacy-SSE instruction then pays a transition penalty: the rest of
-/// the right-hand side (compiled for the baseline x86-64) ran three times slower after the
-/// first large co-contraction basis until this was added.
-fn clear_upper_vector_state() {
-    #[cfg(target_arch = "x86_64")]
-    {
-        #[target_feature(enable = "avx")]
-        fn vzeroupper() {
-            std::arch::x86_64::_mm256_zeroupper();
-        }
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: AVX is present (checked at run time), the one requirement of the
-            // target-feature function; vzeroupper only clears bits 128 and up of the vector
-            // registers, which no caller relies on across a call.
-            unsafe { vzeroupper() };
-        }
     }
 }
