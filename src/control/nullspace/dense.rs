@@ -91,6 +91,7 @@ impl CoContraction {
         r
     }
 
+    /// [`basis_large`](Self::basis_large)'s steps on the component's faer buffers.
     fn basis_dense_kernels(
         c: &mut Component,
         dn: &mut Dense,
@@ -98,6 +99,20 @@ impl CoContraction {
         tol: f64,
         names: &[String],
         m: usize,
+        n: usize,
+    ) -> Result<(), ControlError> {
+        Self::dense_gram_factor(c, dn, j_ut, tol, names, n)?;
+        Self::dense_projections(c, dn, tol, names, m, n)?;
+        Self::dense_lowdin(c, dn, tol, names, m, n)
+    }
+
+    /// `J^uθ => J (both layouts), G = JᵀJ` and G's checked Cholesky factor in `c.l`.
+    fn dense_gram_factor(
+        c: &mut Component,
+        dn: &mut Dense,
+        j_ut: &[f64],
+        tol: f64,
+        names: &[String],
         n: usize,
     ) -> Result<(), ControlError> {
         c.j.fill(0.0);
@@ -120,6 +135,19 @@ impl CoContraction {
             }
         }
         Self::cholesky(c, tol, names)?;
+        Ok(())
+    }
+
+    /// `(J, G's factor) => V = Ind − J G⁻¹ Jᵀ Ind` in `c.v`, each column checked to be
+    /// non-zero.
+    fn dense_projections(
+        c: &mut Component,
+        dn: &mut Dense,
+        tol: f64,
+        names: &[String],
+        m: usize,
+        n: usize,
+    ) -> Result<(), ControlError> {
         // Y = G⁻¹ Jᵀ Ind: column a of Jᵀ Ind is the sum of the rows of J assigned to DoF a.
         dn.y.fill(0.0);
         for (row, &a) in c.ind_col.iter().enumerate() {
@@ -160,6 +188,19 @@ impl CoContraction {
                 c.v[row * n + a] = dn.v[(row, a)];
             }
         }
+        Ok(())
+    }
+
+    /// Löwdin: `V => E = V (VᵀV)^(−1/2)` in `c.e`, by faer's symmetric eigen-decomposition of
+    /// VᵀV, its spectrum checked against `tol`.
+    fn dense_lowdin(
+        c: &mut Component,
+        dn: &mut Dense,
+        tol: f64,
+        names: &[String],
+        m: usize,
+        n: usize,
+    ) -> Result<(), ControlError> {
         // Löwdin: E = V (VᵀV)^(−1/2).
         matmul(
             dn.s.as_mut(),
