@@ -50,13 +50,7 @@ fn stance_columns(r: &ScenarioRun) -> Vec<(String, &'static str, Vec<f64>)> {
             ));
         }
     }
-    for j in ["Hp", "Kn", "An"] {
-        data.push((
-            format!("tau_err.{j}_FE_l"),
-            "N m",
-            col(r, &format!("tau_err.{j}_FE_l")),
-        ));
-    }
+    data.extend(tau_err_columns(r));
     data.push(("l_ce.An_Ex_l".into(), "m", col(r, "l_ce.An_Ex_l")));
     data.push((
         "lambda_theta.An_Ex_l".into(),

@@ -20,13 +20,7 @@ pub fn fig6(noise: &ScenarioRun, stance: &ScenarioRun) -> Figure {
             deg(col(stance, &format!("q.{j}_FE_l"))),
         ));
     }
-    for j in ["Hp", "Kn", "An"] {
-        data.push((
-            format!("tau_err.{j}_FE_l"),
-            "N m",
-            col(noise, &format!("tau_err.{j}_FE_l")),
-        ));
-    }
+    data.extend(tau_err_columns(noise));
     for m in ["Hp_Fx_l", "Hp_Ex_l"] {
         data.push((format!("u.{m}"), "-", col(noise, &format!("u.{m}"))));
     }

@@ -172,6 +172,15 @@ fn subtitle(runs: &[&ScenarioRun]) -> Option<String> {
     })
 }
 
+/// The left leg's τ^err columns (Hp, Kn, An FE) of a run, in the order Figs. 5 and 6 write them.
+fn tau_err_columns(r: &ScenarioRun) -> impl Iterator<Item = (String, &'static str, Vec<f64>)> + '_ {
+    ["Hp", "Kn", "An"].into_iter().map(move |j| {
+        let name = format!("tau_err.{j}_FE_l");
+        let values = col(r, &name);
+        (name, "N m", values)
+    })
+}
+
 fn col(r: &ScenarioRun, name: &str) -> Vec<f64> {
     r.result.trace.column(name).unwrap_or_default()
 }
