@@ -329,7 +329,7 @@ struct Phases {
 
 impl Phases {
     fn new(times: &PhaseTimes, wall_s: f64, simulated_s: f64, steps: u64) -> Self {
-        let integrator_s = wall_s - times.rhs_s - times.events_s - times.recorder_s;
+        let integrator_s = wall_s - times.rhs_s() - times.events_s - times.recorder_s;
         Phases {
             times: *times,
             wall_s,
@@ -385,7 +385,7 @@ impl Phases {
             "per_step_us": per_step,
             "step_us": self.per_step_us(self.wall_s),
             "rhs_calls": t.rhs_calls,
-            "rhs_us": if t.rhs_calls > 0 { t.rhs_s * 1e6 / t.rhs_calls as f64 } else { f64::NAN },
+            "rhs_us": if t.rhs_calls > 0 { t.rhs_s() * 1e6 / t.rhs_calls as f64 } else { f64::NAN },
             "event_calls": t.event_calls,
             "recorder_calls": t.recorder_calls,
             "realtime_factor": self.simulated_s / self.wall_s,

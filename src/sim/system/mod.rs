@@ -94,9 +94,8 @@ pub struct EventCounts {
 pub struct PhaseTimes {
     /// Right-hand sides the integrator asked for.
     pub rhs_calls: u64,
-    /// Their wall time \[s\], all stages.
-    pub rhs_s: f64,
-    /// Of `rhs_s`: each stage's \[s\], indexed by [`Stage::index`].
+    /// Their wall time per stage \[s\], indexed by [`Stage::index`] (all of it:
+    /// [`PhaseTimes::rhs_s`]).
     pub stage_s: [f64; Stage::ALL.len()],
     /// Evaluations of the event functions.
     pub event_calls: u64,
@@ -110,6 +109,12 @@ pub struct PhaseTimes {
 }
 
 impl PhaseTimes {
+    /// The right-hand sides' wall time \[s\], all stages.
+    #[must_use]
+    pub fn rhs_s(&self) -> f64 {
+        self.stage_s.iter().sum()
+    }
+
     /// The wall time \[s\] of one stage.
     #[must_use]
     pub fn stage(&self, stage: Stage) -> f64 {

@@ -31,9 +31,7 @@ impl StageTimer for PhaseTimes {
     fn stage<R>(&mut self, stage: Stage, f: impl FnOnce() -> R) -> R {
         let t0 = Instant::now();
         let r = f();
-        let dt = t0.elapsed().as_secs_f64();
-        self.stage_s[stage.index()] += dt;
-        self.rhs_s += dt;
+        self.stage_s[stage.index()] += t0.elapsed().as_secs_f64();
         r
     }
 }
