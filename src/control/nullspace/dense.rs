@@ -1,24 +1,26 @@
-//! The co-contraction basis of a large component on faer's dense kernels: the buffers and
-//! workspace allocated at construction ([`Dense`]) and the same steps and errors as the small
-//! components' loops.
+//! One component's co-contraction basis on faer's dense kernels: the buffers and workspace
+//! allocated at construction ([`Dense`]) and the three steps of the module doc, each with its
+//! check. Nothing here allocates after [`Dense::new`] but the diagnostics'
+//! [`Dense::pseudo_inverse`].
 
-use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::llt::factor::{
+    LltRegularization, cholesky_in_place, cholesky_in_place_scratch,
+};
+use faer::linalg::cholesky::llt::solve::{solve_in_place, solve_in_place_scratch};
 use faer::linalg::evd::{ComputeEigenvectors, self_adjoint_evd, self_adjoint_evd_scratch};
-use faer::linalg::matmul::matmul;
-use faer::{Accum, Mat, Par};
+use faer::{Mat, MatMut, MatRef, Par};
 
-use super::super::clear_upper_vector_state;
-use super::{CoContraction, Component, ControlError, chol_solve};
-
-/// Column-major faer buffers and workspace of one large component.
+/// Column-major faer buffers and workspace of one component (m MTUs × n DoFs).
 pub(super) struct Dense {
-    /// J (m × n).
+    /// J_c (m × n).
     j: Mat<f64>,
-    /// JᵀJ (n × n).
-    g: Mat<f64>,
-    /// G⁻¹ Jᵀ Ind (n × n).
+    /// G = J_cᵀ J_c (n × n); after [`gram_factor`](Self::gram_factor) its Cholesky factor L
+    /// in the lower triangle.
+    l: Mat<f64>,
+    /// G⁻¹ J_cᵀ Ind (n × n).
     y: Mat<f64>,
-    /// V (m × n).
+    /// V = Ind − J_c Y (m × n).
     v: Mat<f64>,
     /// VᵀV (n × n).
     s: Mat<f64>,
@@ -28,9 +30,9 @@ pub(super) struct Dense {
     /// Q Λ^(−1/2) and (VᵀV)^(−1/2) (n × n).
     qs: Mat<f64>,
     t: Mat<f64>,
-    /// E (m × n).
+    /// E = V (VᵀV)^(−1/2) (m × n).
     e: Mat<f64>,
-    /// The eigen-decomposition's workspace.
+    /// The factorisations' workspace.
     stack: MemBuffer,
 }
 
@@ -48,16 +50,22 @@ impl Clone for Dense {
 }
 
 impl Dense {
+    /// Buffers for m MTUs and n DoFs, and the workspace of the Cholesky factor, its solves and
+    /// the eigen-decomposition.
     pub(super) fn new(m: usize, n: usize) -> Self {
-        let req = self_adjoint_evd_scratch::<f64>(
-            n,
-            ComputeEigenvectors::Yes,
-            Par::Seq,
-            Default::default(),
-        );
+        let req = StackReq::any_of(&[
+            cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default()),
+            solve_in_place_scratch::<f64>(n, n, Par::Seq),
+            self_adjoint_evd_scratch::<f64>(
+                n,
+                ComputeEigenvectors::Yes,
+                Par::Seq,
+                Default::default(),
+            ),
+        ]);
         Self {
             j: Mat::zeros(m, n),
-            g: Mat::zeros(n, n),
+            l: Mat::zeros(n, n),
             y: Mat::zeros(n, n),
             v: Mat::zeros(m, n),
             s: Mat::zeros(n, n),
@@ -69,204 +77,168 @@ impl Dense {
             stack: MemBuffer::new(req),
         }
     }
-}
 
-impl CoContraction {
-    /// [`basis`](Self::basis) for a large component, on faer's dense kernels: the same steps
-    /// (G = JᵀJ and its checked Cholesky factor, V = Ind − J G⁻¹ Jᵀ Ind, E = V (VᵀV)^(−1/2) by
-    /// a symmetric eigen-decomposition) and the same errors. Allocation-free.
-    pub(super) fn basis_large(
-        c: &mut Component,
-        j_ut: &[f64],
-        tol: f64,
-        names: &[String],
-    ) -> Result<(), ControlError> {
-        let (m, n) = (c.m(), c.n());
-        let Some(mut dn) = c.dense.take() else {
-            return Ok(());
-        };
-        let r = Self::basis_dense_kernels(c, &mut dn, j_ut, tol, names, m, n);
-        c.dense = Some(dn);
-        clear_upper_vector_state();
-        r
+    /// The basis E (m × n), column a = e_a of the component's DoF a.
+    pub(super) fn basis(&self) -> MatRef<'_, f64> {
+        self.e.as_ref()
     }
 
-    /// [`basis_large`](Self::basis_large)'s steps on the component's faer buffers.
-    fn basis_dense_kernels(
-        c: &mut Component,
-        dn: &mut Dense,
-        j_ut: &[f64],
-        tol: f64,
-        names: &[String],
-        m: usize,
-        n: usize,
-    ) -> Result<(), ControlError> {
-        Self::dense_gram_factor(c, dn, j_ut, tol, names, n)?;
-        Self::dense_projections(c, dn, tol, names, m, n)?;
-        Self::dense_lowdin(c, dn, tol, names, m, n)
-    }
-
-    /// `J^uθ => J (both layouts), G = JᵀJ` and G's checked Cholesky factor in `c.l`.
-    fn dense_gram_factor(
-        c: &mut Component,
-        dn: &mut Dense,
-        j_ut: &[f64],
-        tol: f64,
-        names: &[String],
-        n: usize,
-    ) -> Result<(), ControlError> {
-        c.j.fill(0.0);
-        dn.j.fill(0.0);
-        for &(row, col, e) in &c.entries {
-            c.j[row * n + col] = j_ut[e];
-            dn.j[(row, col)] = j_ut[e];
+    /// `J^uθ => J_c`: the component's entries (local row, local column, pattern entry).
+    pub(super) fn gather(&mut self, entries: &[(usize, usize, usize)], j_ut: &[f64]) {
+        self.j.fill(0.0);
+        for &(row, col, e) in entries {
+            self.j[(row, col)] = j_ut[e];
         }
-        matmul(
-            dn.g.as_mut(),
-            Accum::Replace,
-            dn.j.transpose(),
-            dn.j.as_ref(),
-            1.0,
+    }
+
+    /// `J_c => G = J_cᵀ J_c => L` (Cholesky, in place), with the rank check: a pivot L_aa²
+    /// at or below `tol` times G's largest diagonal entry is `Err((a, pivot / max))` (the
+    /// relative pivot is 0 where faer found it not positive).
+    pub(super) fn gram_factor(&mut self, tol: f64) -> Result<(), (usize, f64)> {
+        let n = self.l.ncols();
+        gram(self.l.as_mut(), self.j.as_ref());
+        let max_diag = (0..n).fold(0.0_f64, |x, a| x.max(self.l[(a, a)]));
+        let factored = cholesky_in_place(
+            self.l.as_mut(),
+            LltRegularization::default(),
             Par::Seq,
+            MemStack::new(&mut self.stack),
+            Default::default(),
         );
-        for a in 0..n {
-            for b in 0..=a {
-                c.l[a * n + b] = dn.g[(a, b)];
+        let relative = |d: f64| if max_diag > 0.0 { d / max_diag } else { 0.0 };
+        match factored {
+            Err(faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }) => {
+                Err((index, 0.0))
+            }
+            Ok(_) => {
+                for a in 0..n {
+                    let d = self.l[(a, a)] * self.l[(a, a)];
+                    if !(d > tol * max_diag) {
+                        return Err((a, relative(d)));
+                    }
+                }
+                Ok(())
             }
         }
-        Self::cholesky(c, tol, names)?;
-        Ok(())
     }
 
-    /// `(J, G's factor) => V = Ind − J G⁻¹ Jᵀ Ind` in `c.v`, each column checked to be
-    /// non-zero.
-    fn dense_projections(
-        c: &mut Component,
-        dn: &mut Dense,
-        tol: f64,
-        names: &[String],
-        m: usize,
-        n: usize,
-    ) -> Result<(), ControlError> {
+    /// `(J_c, L) => V = Ind − J_c G⁻¹ J_cᵀ Ind`, each column a checked to keep more than
+    /// `tol` of the squared norm of DoF a's indicator (`Err(a)` otherwise). `ind_col` is each
+    /// MTU row's DoF column (`usize::MAX`: none).
+    pub(super) fn projections(&mut self, ind_col: &[usize], tol: f64) -> Result<(), usize> {
+        let n = self.j.ncols();
         // Y = G⁻¹ Jᵀ Ind: column a of Jᵀ Ind is the sum of the rows of J assigned to DoF a.
-        dn.y.fill(0.0);
-        for (row, &a) in c.ind_col.iter().enumerate() {
+        self.y.fill(0.0);
+        for (row, &a) in ind_col.iter().enumerate() {
             if a != usize::MAX {
                 for b in 0..n {
-                    dn.y[(b, a)] += dn.j[(row, b)];
+                    self.y[(b, a)] += self.j[(row, b)];
                 }
             }
         }
-        for a in 0..n {
-            chol_solve(&c.l, n, dn.y.col_as_slice_mut(a));
-        }
-        // V = Ind − J Y, and each column's check.
-        matmul(
-            dn.v.as_mut(),
-            Accum::Replace,
-            dn.j.as_ref(),
-            dn.y.as_ref(),
-            -1.0,
+        solve_in_place(
+            self.l.as_ref(),
+            self.y.as_mut(),
             Par::Seq,
+            MemStack::new(&mut self.stack),
         );
-        for (row, &a) in c.ind_col.iter().enumerate() {
+        product(self.v.as_mut(), self.j.as_ref(), self.y.as_ref(), -1.0);
+        for (row, &a) in ind_col.iter().enumerate() {
             if a != usize::MAX {
-                dn.v[(row, a)] += 1.0;
+                self.v[(row, a)] += 1.0;
             }
         }
         for a in 0..n {
-            let ind2 = c.ind_col.iter().filter(|&&x| x == a).count() as f64;
-            let norm2: f64 = dn.v.col_as_slice(a).iter().map(|x| x * x).sum();
+            let ind2 = ind_col.iter().filter(|&&x| x == a).count() as f64;
+            let norm2: f64 = self.v.col_as_slice(a).iter().map(|x| x * x).sum();
             if !(norm2 > tol * ind2) {
-                return Err(ControlError::NoCoContraction {
-                    dof: names[c.dofs[a]].clone(),
-                });
-            }
-        }
-        for row in 0..m {
-            for a in 0..n {
-                c.v[row * n + a] = dn.v[(row, a)];
+                return Err(a);
             }
         }
         Ok(())
     }
 
-    /// Löwdin: `V => E = V (VᵀV)^(−1/2)` in `c.e`, by faer's symmetric eigen-decomposition of
-    /// VᵀV, its spectrum checked against `tol`.
-    fn dense_lowdin(
-        c: &mut Component,
-        dn: &mut Dense,
-        tol: f64,
-        names: &[String],
-        m: usize,
-        n: usize,
-    ) -> Result<(), ControlError> {
-        // Löwdin: E = V (VᵀV)^(−1/2).
-        matmul(
-            dn.s.as_mut(),
-            Accum::Replace,
-            dn.v.transpose(),
-            dn.v.as_ref(),
-            1.0,
+    /// Löwdin: `V => E = V (VᵀV)^(−1/2)` by faer's symmetric eigen-decomposition of VᵀV;
+    /// `Err(())` when it fails or its smallest eigenvalue is at or below `tol` times its
+    /// largest (the directions are dependent).
+    pub(super) fn lowdin(&mut self, tol: f64) -> Result<(), ()> {
+        let n = self.v.ncols();
+        gram(self.s.as_mut(), self.v.as_ref());
+        self_adjoint_evd(
+            self.s.as_ref(),
+            self.lam.as_mut().diagonal_mut(),
+            Some(self.q.as_mut()),
             Par::Seq,
-        );
-        let dependent = |c: &Component| ControlError::DependentCoContraction {
-            dofs: c
-                .dofs
-                .iter()
-                .map(|&d| names[d].as_str())
-                .collect::<Vec<_>>()
-                .join(", "),
-        };
-        if self_adjoint_evd(
-            dn.s.as_ref(),
-            dn.lam.as_mut().diagonal_mut(),
-            Some(dn.q.as_mut()),
-            Par::Seq,
-            MemStack::new(&mut dn.stack),
+            MemStack::new(&mut self.stack),
             Default::default(),
         )
-        .is_err()
-        {
-            return Err(dependent(c));
-        }
+        .map_err(|_| ())?;
         let (mut lmin, mut lmax) = (f64::INFINITY, 0.0_f64);
         for k in 0..n {
-            let l = dn.lam[(k, k)];
-            c.lam[k] = l;
+            let l = self.lam[(k, k)];
             lmin = lmin.min(l);
             lmax = lmax.max(l);
         }
         if !(lmin > tol * lmax) {
-            return Err(dependent(c));
+            return Err(());
         }
         for k in 0..n {
-            let w = 1.0 / dn.lam[(k, k)].sqrt();
+            let w = 1.0 / self.lam[(k, k)].sqrt();
             for a in 0..n {
-                dn.qs[(a, k)] = dn.q[(a, k)] * w;
+                self.qs[(a, k)] = self.q[(a, k)] * w;
             }
         }
-        matmul(
-            dn.t.as_mut(),
-            Accum::Replace,
-            dn.qs.as_ref(),
-            dn.q.transpose(),
-            1.0,
-            Par::Seq,
-        );
-        matmul(
-            dn.e.as_mut(),
-            Accum::Replace,
-            dn.v.as_ref(),
-            dn.t.as_ref(),
-            1.0,
-            Par::Seq,
-        );
-        for row in 0..m {
-            for b in 0..n {
-                c.e[row * n + b] = dn.e[(row, b)];
-            }
-        }
+        product(self.t.as_mut(), self.qs.as_ref(), self.q.transpose(), 1.0);
+        product(self.e.as_mut(), self.v.as_ref(), self.t.as_ref(), 1.0);
         Ok(())
+    }
+
+    /// J_c† = G⁻¹ J_cᵀ (n × m) from the factor L (after [`gram_factor`](Self::gram_factor)).
+    /// Allocates: for diagnostics.
+    pub(super) fn pseudo_inverse(&self) -> Mat<f64> {
+        let mut p = self.j.transpose().to_owned();
+        let mut stack = MemBuffer::new(solve_in_place_scratch::<f64>(
+            p.nrows(),
+            p.ncols(),
+            Par::Seq,
+        ));
+        solve_in_place(
+            self.l.as_ref(),
+            p.as_mut(),
+            Par::Seq,
+            MemStack::new(&mut stack),
+        );
+        p
+    }
+}
+
+/// `out = aᵀ a`, both triangles. A plain loop: faer's `matmul` costs more in dispatch than the
+/// product of the components' few rows and columns (measured, docs/performance.md).
+fn gram(mut out: MatMut<'_, f64>, a: MatRef<'_, f64>) {
+    let n = a.ncols();
+    for c in 0..n {
+        for r in 0..=c {
+            let s: f64 = a
+                .col(r)
+                .iter()
+                .zip(a.col(c).iter())
+                .map(|(x, y)| x * y)
+                .sum();
+            out[(r, c)] = s;
+            out[(c, r)] = s;
+        }
+    }
+}
+
+/// `out = alpha · a b`, as [`gram`] a plain loop.
+fn product(mut out: MatMut<'_, f64>, a: MatRef<'_, f64>, b: MatRef<'_, f64>, alpha: f64) {
+    for c in 0..b.ncols() {
+        for r in 0..a.nrows() {
+            let mut s = 0.0;
+            for k in 0..a.ncols() {
+                s += a[(r, k)] * b[(k, c)];
+            }
+            out[(r, c)] = alpha * s;
+        }
     }
 }

@@ -1,11 +1,11 @@
-//! The large components' faer path against the small loops, and the Jacobi sweep.
+//! The basis against an independent computation: V = (I − J (JᵀJ)⁻¹ Jᵀ) Ind and its polar
+//! factor U Wᵀ (V = U Σ Wᵀ, nalgebra's SVD), which equals V (VᵀV)^(−1/2).
 use super::*;
 
-#[test]
-fn large_components_match_the_small_block_loops() {
-    // One chain of 10 DoFs: a mono-articular pair per DoF and a bi-articular pair over each
-    // consecutive two, so everything is one component (above LARGE_COMPONENT).
-    let n = 10;
+/// J^uθ's pattern, MTU DoFs and values for a serial chain of `n` DoFs: a mono-articular pair
+/// per DoF, and with `bi` a bi-articular pair over each consecutive two (one component), else
+/// `n` components of one DoF.
+fn chain(n: usize, bi: bool) -> (SparsePattern, Vec<usize>, Vec<f64>) {
     let (mut spans, mut mtu_dof, mut vals) = (Vec::new(), Vec::new(), Vec::new());
     for d in 0..n {
         for sign in [1.0, -1.0] {
@@ -13,7 +13,7 @@ fn large_components_match_the_small_block_loops() {
             mtu_dof.push(d);
             vals.push(sign * (0.4 + 0.03 * d as f64));
         }
-        if d + 1 < n {
+        if bi && d + 1 < n {
             for sign in [1.0, -1.0] {
                 spans.push(vec![d, d + 1]);
                 mtu_dof.push(d + 1);
@@ -22,34 +22,71 @@ fn large_components_match_the_small_block_loops() {
             }
         }
     }
-    let pattern = SparsePattern::new(n, &spans).expect("pattern");
-    let names: Vec<String> = (0..n).map(|d| format!("d{d}")).collect();
-    let mut large = CoContraction::new(&pattern, &mtu_dof, 1e-10);
-    assert_eq!(large.comps.len(), 1);
-    assert!(large.comps[0].dense.is_some());
-    let mut small = large.clone();
-    small.comps[0].dense = None;
-    large.compute_all(&vals, &names).expect("large");
-    small.compute_all(&vals, &names).expect("small");
-    let (a, b) = (large.basis_dense(), small.basis_dense());
-    // Both are E = V (VᵀV)^(−1/2), unique; they differ by rounding only (the Jacobi sweeps
-    // stop at 1e-16 relative off-diagonal mass).
-    assert!((&a - &b).amax() < 1e-12, "{}", (&a - &b).amax());
-    let (p, q) = (large.pseudo_inverse_dense(), small.pseudo_inverse_dense());
-    assert!((&p - &q).amax() < 1e-12 * q.amax());
+    (
+        SparsePattern::new(n, &spans).expect("pattern"),
+        mtu_dof,
+        vals,
+    )
+}
+
+/// E by nalgebra alone: the dense J, V = (I − J (JᵀJ)⁻¹ Jᵀ) Ind by a QR least-squares
+/// projection, and its polar factor by the SVD.
+fn reference_basis(pattern: &SparsePattern, mtu_dof: &[usize], vals: &[f64]) -> DMatrix<f64> {
+    let (m, n) = (pattern.n_mtu(), pattern.n_dof());
+    let mut j = DMatrix::zeros(m, n);
+    for k in 0..m {
+        for e in pattern.range(k) {
+            j[(k, pattern.dof(e))] = vals[e];
+        }
+    }
+    let ind = DMatrix::from_fn(m, n, |k, d| if mtu_dof[k] == d { 1.0 } else { 0.0 });
+    let qr = j.clone().qr();
+    let q = qr.q();
+    let v = &ind - &q * (q.transpose() * &ind);
+    let svd = v.svd(true, true);
+    let (u, wt) = (svd.u.expect("U"), svd.v_t.expect("Wᵀ"));
+    u * wt
 }
 
 #[test]
-fn jacobi_diagonalises_a_symmetric_matrix() {
-    let orig = [4.0, 1.0, 0.3, 1.0, 3.0, -0.5, 0.3, -0.5, 2.0];
-    let mut a = orig;
-    let mut q = [0.0; 9];
-    let mut lam = [0.0; 3];
-    jacobi_eigen(3, &mut a, &mut q, &mut lam);
-    for k in 0..3 {
-        for i in 0..3 {
-            let aq: f64 = (0..3).map(|j| orig[i * 3 + j] * q[j * 3 + k]).sum();
-            assert!((aq - lam[k] * q[i * 3 + k]).abs() < 1e-13);
+fn the_basis_is_the_polar_factor_of_the_projected_indicators() {
+    for (n, bi, comps) in [(10, true, 1), (6, false, 6), (3, true, 1)] {
+        let (pattern, mtu_dof, vals) = chain(n, bi);
+        let names: Vec<String> = (0..n).map(|d| format!("d{d}")).collect();
+        let mut cocon = CoContraction::new(&pattern, &mtu_dof, 1e-10);
+        assert_eq!(cocon.comps.len(), comps);
+        cocon.compute_all(&vals, &names).expect("basis");
+        let e = cocon.basis_dense();
+        let reference = reference_basis(&pattern, &mtu_dof, &vals);
+        // Two factorisations of one unique matrix (E is unique for full-rank V): they differ
+        // by round-off (2–4e-16 measured), amplified by at most the condition of VᵀV (≤ 10 here).
+        let err = (&e - &reference).amax();
+        println!("n = {n}, bi = {bi}: {err:e}");
+        assert!(err < 1e-14, "n = {n}, bi = {bi}: {err:e}");
+        let clone = cocon.clone();
+        assert_eq!(clone.comps.len(), comps);
+    }
+}
+
+#[test]
+fn a_zero_column_is_rank_deficient_at_its_dof() {
+    let (pattern, mtu_dof, mut vals) = chain(4, true);
+    // Zero every entry of DoF 2's column.
+    for k in 0..pattern.n_mtu() {
+        for e in pattern.range(k) {
+            if pattern.dof(e) == 2 {
+                vals[e] = 0.0;
+            }
         }
     }
+    let names: Vec<String> = (0..4).map(|d| format!("d{d}")).collect();
+    let mut cocon = CoContraction::new(&pattern, &mtu_dof, 1e-10);
+    let err = cocon
+        .compute_all(&vals, &names)
+        .expect_err("rank deficient");
+    println!("{err}");
+    assert!(
+        matches!(&err, ControlError::RankDeficient { dof, .. } if dof == "d2"),
+        "{err}"
+    );
 }
