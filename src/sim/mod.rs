@@ -166,13 +166,15 @@ pub enum SetupError {
         /// The length wanted.
         want: usize,
     },
-    /// A thread pool that cannot be started.
-    #[error("cannot start {threads} threads: {message}")]
+    /// A thread pool that cannot be started. rayon's error is the source and, since a
+    /// [`SimError::Setup`] carries this message rather than its causes, part of the message.
+    #[error("cannot start {threads} threads: {source}")]
     Threads {
         /// The threads asked for.
         threads: usize,
-        /// rayon's message.
-        message: String,
+        /// rayon's error (shared: it is not `Clone`).
+        #[source]
+        source: std::sync::Arc<rayon::ThreadPoolBuildError>,
     },
     /// Not one of the paper's figures.
     #[error("no figure `{0}` (fig5 … fig8)")]

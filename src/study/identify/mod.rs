@@ -327,7 +327,7 @@ pub fn run(
         .build()
         .map_err(|e| SetupError::Threads {
             threads: opts.threads,
-            message: e.to_string(),
+            source: std::sync::Arc::new(e),
         })
         .map_err(SimError::from)?;
     let ev = Evaluator::new(cfg);

@@ -411,7 +411,7 @@ impl Grid {
             .build()
             .map_err(|e| SetupError::Threads {
                 threads,
-                message: e.to_string(),
+                source: std::sync::Arc::new(e),
             })?;
         let rows: Vec<Option<SweepRow>> = pool.install(|| {
             runs.par_iter()
