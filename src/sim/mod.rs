@@ -26,7 +26,7 @@ pub mod trace;
 
 pub use layout::SimLayout;
 pub use run::{Fall, FallCause, RunOptions, RunResult, StateAtFailure, run};
-pub use scenario::Scenario;
+pub use scenario::{Scenario, ScenarioError};
 pub use summary::RunSummary;
 pub use system::{ClosedLoop, EventCounts, NoiseRedraw, NoiseSpec, PhaseTimes};
 pub use trace::Trace;
@@ -227,6 +227,13 @@ pub fn chain_message(e: &(dyn std::error::Error + 'static)) -> String {
     s
 }
 
+impl From<ScenarioError> for SimError {
+    /// [`SimError::Scenario`]: its message carries the scenario error's and its causes.
+    fn from(e: ScenarioError) -> Self {
+        Self::Scenario(Box::new(e))
+    }
+}
+
 impl From<crate::plant::assembly::PlantError> for SetupError {
     fn from(e: crate::plant::assembly::PlantError) -> Self {
         Self::Plant(std::sync::Arc::new(e))
@@ -251,12 +258,17 @@ pub enum SimError {
         #[source]
         source: crate::plant::SkeletonError,
     },
-    /// A run panicked (caught by a study that runs many: a sweep, an identification).
+    /// A run panicked (caught by a study that runs many: a sweep, an identification): the
+    /// panic's payload, which is a string, or which run it was where the payload is not kept.
+    /// The one deliberate text variant: a panic carries nothing typed to keep.
     #[error("internal error in the run: {0}")]
     Panicked(String),
-    /// A scenario file or an override is wrong.
-    #[error("{0}")]
-    Scenario(String),
+    /// A scenario file, an override or the run options are wrong. Its message is the
+    /// scenario error's with the causes beneath it ([`ScenarioError::one_line`]), not a cause
+    /// of it: a figure's or a study's message that quotes this one keeps the TOML error's words.
+    /// Boxed, so that the rarer and larger error does not widen every `Result` of a run.
+    #[error("{}", .0.one_line())]
+    Scenario(Box<ScenarioError>),
     /// A model file (the built-in one with overrides, or `--model`'s) cannot be read, parsed or
     /// validated: every problem with its file, line and field.
     #[error(transparent)]

@@ -20,6 +20,7 @@ use std::time::Instant;
 
 use super::SimError;
 use super::interrupt;
+use super::scenario::{ScenarioError, ValueProblem};
 use super::system::{ClosedLoop, EventCounts, PhaseTimes};
 use super::trace::{Column, Trace, glob};
 use crate::ode::{Adams, DormandPrince, Integrator, OdeOptions, OutputMode, Stats};
@@ -264,19 +265,22 @@ pub fn run(
 /// Checks the output rate and the duration.
 ///
 /// # Errors
-/// A [`SimError::Scenario`] naming the one that is not finite or out of range.
+/// A [`SimError::Scenario`] ([`ScenarioError::RunOption`]) naming the one that is not finite
+/// or out of range.
 fn check_options(opts: &RunOptions) -> Result<(), SimError> {
     if !(opts.rate_hz > 0.0 && opts.rate_hz.is_finite()) {
-        return Err(SimError::Scenario(format!(
-            "output rate must be finite and > 0 (got {})",
-            opts.rate_hz
-        )));
+        return Err(ScenarioError::RunOption {
+            what: "output rate",
+            problem: ValueProblem::NotFiniteAndPositive(opts.rate_hz),
+        }
+        .into());
     }
     if !(opts.duration >= 0.0 && opts.duration.is_finite()) {
-        return Err(SimError::Scenario(format!(
-            "duration must be finite and ≥ 0 (got {})",
-            opts.duration
-        )));
+        return Err(ScenarioError::RunOption {
+            what: "duration",
+            problem: ValueProblem::NotFiniteAndNonNegative(opts.duration),
+        }
+        .into());
     }
     Ok(())
 }
@@ -285,17 +289,17 @@ fn check_options(opts: &RunOptions) -> Result<(), SimError> {
 /// every sample of the run.
 ///
 /// # Errors
-/// A [`SimError::Scenario`] for a record pattern that matches no channel, or a trace larger
-/// than `opts.max_trace_mib` or than can be allocated.
+/// A [`SimError::Scenario`] for a record pattern that matches no channel
+/// ([`ScenarioError::NoChannel`]), or a trace larger than `opts.max_trace_mib`
+/// ([`ScenarioError::TraceTooLarge`]) or than can be allocated
+/// ([`ScenarioError::TraceAllocation`]).
 fn recorded<'c>(
     cat: &'c [Channel],
     opts: &RunOptions,
 ) -> Result<(Vec<&'c Channel>, Trace), SimError> {
     for p in &opts.record {
         if !cat.iter().any(|(n, _, _)| glob(p, n)) {
-            return Err(SimError::Scenario(format!(
-                "record pattern `{p}` matches no channel (e.g. `q.Hp_FE_l`, `f_mtu.*`, `com_err`)"
-            )));
+            return Err(ScenarioError::NoChannel { pattern: p.clone() }.into());
         }
     }
     let chosen: Vec<&(String, &'static str, Source)> = cat
@@ -305,14 +309,14 @@ fn recorded<'c>(
     let rows = (opts.duration * opts.rate_hz).round() + 1.0;
     let mib = rows * (chosen.len() + 1) as f64 * 8.0 / (1024.0 * 1024.0);
     if mib.is_nan() || mib > opts.max_trace_mib {
-        return Err(SimError::Scenario(format!(
-            "the trace would take {mib:.0} MiB ({rows:.0} samples at {} Hz × {} channels), more \
-             than the limit of {} MiB: lower the output rate, record fewer channels \
-             ([output] record) or raise [output] max_trace_mib",
-            opts.rate_hz,
-            chosen.len() + 1,
-            opts.max_trace_mib
-        )));
+        return Err(ScenarioError::TraceTooLarge {
+            mib,
+            samples: rows,
+            rate_hz: opts.rate_hz,
+            channels: chosen.len() + 1,
+            limit_mib: opts.max_trace_mib,
+        }
+        .into());
     }
     let mut trace = Trace::new(
         chosen
@@ -325,13 +329,14 @@ fn recorded<'c>(
     );
     // The size check above bounds this reservation by `max_trace_mib`, which a scenario may
     // raise beyond the machine's memory: then the run is refused, not the process aborted.
-    trace.try_reserve(rows as usize).map_err(|e| {
-        SimError::Scenario(format!(
-            "the trace of {rows:.0} samples × {} channels ({mib:.0} MiB) cannot be allocated: \
-             {e}; lower the duration, the output rate or [output] max_trace_mib",
-            chosen.len() + 1
-        ))
-    })?;
+    trace
+        .try_reserve(rows as usize)
+        .map_err(|source| ScenarioError::TraceAllocation {
+            samples: rows,
+            channels: chosen.len() + 1,
+            mib,
+            source,
+        })?;
     Ok((chosen, trace))
 }
 

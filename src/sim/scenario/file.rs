@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use serde::Deserialize;
 use toml::{Table, Value};
 
-use super::overrides::{set_scenario_key, toml_message};
+use super::error::{FieldAt, Given, ScenarioError, ValueProblem};
+use super::overrides::set_scenario_key;
 use super::{SimError, is_scenario_key};
 use crate::model::{FieldPath, ModelSource, locate};
 use crate::sim::run::{Method, RunOptions};
@@ -147,27 +148,38 @@ pub(super) struct FieldErrors<'a> {
 }
 
 impl FieldErrors<'_> {
-    /// A problem with the file as a whole.
-    fn file(&self, m: String) -> SimError {
-        let origin = self.origin;
-        SimError::Scenario(format!("{origin}: {m}"))
+    /// A problem with the file as a whole: the deserialiser's.
+    fn file(&self, source: toml::de::Error) -> SimError {
+        ScenarioError::File {
+            file: self.origin.to_string(),
+            source,
+        }
+        .into()
     }
 
     /// A check on one field: names its line when the value is the file's own (a value set on
     /// the command line is named by its key).
-    pub(super) fn at(&self, field: &str, m: String) -> SimError {
-        let (origin, text, sets) = (self.origin, self.text, self.sets);
-        let from_cli = sets
+    pub(super) fn at(&self, field: &str, problem: ValueProblem) -> SimError {
+        let from_cli = self
+            .sets
             .iter()
             .any(|s| s.split_once('=').is_some_and(|(k, _)| k.trim() == field));
-        let path = field.split('.').fold(FieldPath::root(), |p, k| p.key(k));
-        SimError::Scenario(if from_cli {
-            format!("--set {field}: {m}")
-        } else if let Some((line, col)) = locate(text, &path) {
-            format!("{origin}:{line}:{col}: field `{field}`: {m}")
+        let given = if from_cli {
+            Given::Set
         } else {
-            format!("{origin}: field `{field}`: {m}")
-        })
+            let path = field.split('.').fold(FieldPath::root(), |p, k| p.key(k));
+            let at = locate(self.text, &path);
+            Given::File {
+                file: self.origin.to_string(),
+                line: at.map(|p| p.0),
+                column: at.map(|p| p.1),
+            }
+        };
+        let at = FieldAt {
+            field: field.to_string(),
+            given,
+        };
+        ScenarioError::Value { at, problem }.into()
     }
 }
 
@@ -186,8 +198,11 @@ pub(super) struct Parsed {
 /// its tree, and model keys, returned.
 ///
 /// # Errors
-/// A [`SimError::Scenario`] for a syntax error, an unknown key or a wrong type in the file or
-/// an override.
+/// A [`SimError::Model`] for a syntax error, an unknown key or a wrong type in the file (with
+/// its line and field); a [`SimError::Scenario`] for an override that is not `key=value`
+/// ([`ScenarioError::SetWithoutValue`]), whose key cannot be set
+/// ([`ScenarioError::SetPath`]) or that the scenario does not take
+/// ([`ScenarioError::SetValue`]).
 pub(super) fn parse_with_sets(errors: &FieldErrors<'_>) -> Result<Parsed, SimError> {
     let (origin, text, sets) = (errors.origin, errors.text, errors.sets);
     // The file as written first, so that a problem in it is reported with its line and
@@ -195,7 +210,7 @@ pub(super) fn parse_with_sets(errors: &FieldErrors<'_>) -> Result<Parsed, SimErr
     ModelSource::new(origin, text)
         .parse::<File>()
         .map_err(SimError::from)?;
-    let mut tree: Table = toml::from_str(text).map_err(|e| errors.file(toml_message(&e)))?;
+    let mut tree: Table = toml::from_str(text).map_err(|e| errors.file(e))?;
     // Split the command-line overrides into scenario and model keys.
     let mut model_sets: Vec<(String, Value)> = Vec::new();
     let mut scenario_overrides = Vec::new();
@@ -205,14 +220,16 @@ pub(super) fn parse_with_sets(errors: &FieldErrors<'_>) -> Result<Parsed, SimErr
             // A scenario key the file does not write (an optional one, or a whole section
             // such as [solver]) is added; the section's own field list then rejects a
             // misspelt one, named by the override that brought it.
-            set_scenario_key(&mut tree, &k, v)
-                .and_then(|()| {
-                    Value::Table(tree.clone())
-                        .try_into::<File>()
-                        .map(|_| ())
-                        .map_err(|e| toml_message(&e))
-                })
-                .map_err(|m| SimError::Scenario(format!("--set {s}: {m}")))?;
+            set_scenario_key(&mut tree, &k, v).map_err(|problem| ScenarioError::SetPath {
+                set: s.clone(),
+                problem,
+            })?;
+            Value::Table(tree.clone())
+                .try_into::<File>()
+                .map_err(|source| ScenarioError::SetValue {
+                    set: s.clone(),
+                    source,
+                })?;
             scenario_overrides.push(s.clone());
         } else {
             model_sets.push((k, v));
@@ -220,7 +237,7 @@ pub(super) fn parse_with_sets(errors: &FieldErrors<'_>) -> Result<Parsed, SimErr
     }
     let file: File = Value::Table(tree)
         .try_into()
-        .map_err(|e: toml::de::Error| errors.file(toml_message(&e)))?;
+        .map_err(|e: toml::de::Error| errors.file(e))?;
     Ok(Parsed {
         file,
         model_sets,
@@ -232,24 +249,19 @@ impl NoiseSection {
     /// The noise of an enabled section, its amplitude and redraw checked.
     ///
     /// # Errors
-    /// A [`SimError::Scenario`] naming the field that is out of range or ambiguous.
+    /// A [`SimError::Scenario`] ([`ScenarioError::Value`]) naming the field that is out of
+    /// range or ambiguous.
     pub(super) fn spec(&self, errors: &FieldErrors<'_>) -> Result<NoiseSpec, SimError> {
-        let bad_at = |field: &str, m: String| errors.at(field, m);
         if !(self.amplitude >= 0.0 && self.amplitude < 1.0) {
-            return Err(bad_at(
+            return Err(errors.at(
                 "noise.amplitude",
-                format!("must lie in [0, 1) (got {})", self.amplitude),
+                ValueProblem::NotInUnitInterval(self.amplitude),
             ));
         }
         let kind = match (self.redraw, self.period, self.every_steps) {
             (Some(k), _, _) => k,
             (None, Some(_), Some(_)) => {
-                return Err(bad_at(
-                    "noise.every_steps",
-                    "both `period` and `every_steps` are given; say which one \
-                     counts with `redraw = \"period\"` or \"steps\""
-                        .to_string(),
-                ));
+                return Err(errors.at("noise.every_steps", ValueProblem::TwoRedraws));
             }
             (None, Some(_), None) => RedrawKind::Period,
             (None, None, _) => RedrawKind::Steps,
@@ -258,14 +270,14 @@ impl NoiseSection {
             RedrawKind::Period => {
                 let p = self.period.unwrap_or(DEFAULT_NOISE_PERIOD);
                 if !(p > 0.0 && p.is_finite()) {
-                    return Err(bad_at("noise.period", format!("must be > 0 (got {p})")));
+                    return Err(errors.at("noise.period", ValueProblem::NotFiniteAndPositive(p)));
                 }
                 NoiseRedraw::Period(p)
             }
             RedrawKind::Steps => {
                 let k = self.every_steps.unwrap_or(DEFAULT_NOISE_EVERY_STEPS);
                 if k == 0 {
-                    return Err(bad_at("noise.every_steps", "must be ≥ 1 (got 0)".into()));
+                    return Err(errors.at("noise.every_steps", ValueProblem::Zero));
                 }
                 NoiseRedraw::Steps {
                     every: k,
@@ -285,7 +297,8 @@ impl OutputSection {
     /// Sets the output rate, the recorded channels, the snapshots and the trace limit of `run`.
     ///
     /// # Errors
-    /// A [`SimError::Scenario`] naming a trace limit that is not > 0.
+    /// A [`SimError::Scenario`] ([`ScenarioError::Value`]) naming a trace limit that is not
+    /// positive.
     pub(super) fn apply(
         &self,
         run: &mut RunOptions,
@@ -298,7 +311,7 @@ impl OutputSection {
         run.snapshots.clone_from(&self.snapshots);
         if let Some(m) = self.max_trace_mib {
             if m.is_nan() || m <= 0.0 {
-                return Err(errors.at("output.max_trace_mib", format!("must be > 0 (got {m})")));
+                return Err(errors.at("output.max_trace_mib", ValueProblem::NotPositive(m)));
             }
             run.max_trace_mib = m;
         }
@@ -310,13 +323,13 @@ impl SolverSection {
     /// Sets the method, the tolerances, the step limit and the step count limit of `run`.
     ///
     /// # Errors
-    /// A [`SimError::Scenario`] naming a value the solver cannot use.
+    /// A [`SimError::Scenario`] ([`ScenarioError::Value`]) naming a value the solver cannot
+    /// use.
     pub(super) fn apply(
         &self,
         run: &mut RunOptions,
         errors: &FieldErrors<'_>,
     ) -> Result<(), SimError> {
-        let bad_at = |field: &str, m: String| errors.at(field, m);
         run.method = match self.method {
             Some(MethodName::DormandPrince) => Method::DormandPrince,
             _ => Method::Adams,
@@ -326,7 +339,7 @@ impl SolverSection {
             if let Some(x) = x
                 && !(x >= 0.0 && x.is_finite())
             {
-                return Err(bad_at(field, format!("must be finite and ≥ 0 (got {x})")));
+                return Err(errors.at(field, ValueProblem::NotFiniteAndNonNegative(x)));
             }
         }
         if let Some(x) = self.rtol {
@@ -337,13 +350,13 @@ impl SolverSection {
         }
         if let Some(x) = self.h_max {
             if x.is_nan() || x <= 0.0 {
-                return Err(bad_at("solver.h_max", format!("must be > 0 (got {x})")));
+                return Err(errors.at("solver.h_max", ValueProblem::NotPositive(x)));
             }
             o.h_max = x;
         }
         if let Some(x) = self.max_steps {
             if x == 0 {
-                return Err(bad_at("solver.max_steps", "must be ≥ 1 (got 0)".into()));
+                return Err(errors.at("solver.max_steps", ValueProblem::Zero));
             }
             o.max_steps = x;
         }

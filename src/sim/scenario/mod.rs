@@ -48,6 +48,7 @@
 //! The built-in scenarios (`stance`, `noise`, `cocontraction-m005`, `cocontraction-p02`,
 //! `squat-slow`, `squat-fast`) are embedded from `scenarios/*.toml`.
 
+mod error;
 mod file;
 mod overrides;
 #[cfg(test)]
@@ -61,6 +62,7 @@ use super::run::{RunOptions, RunResult, run};
 use super::system::{ClosedLoop, NoiseRedraw, NoiseSpec};
 use super::{SetupError, SimError};
 use crate::model::{ModelFile, ModelSource};
+pub use error::{FieldAt, Given, KeyError, ScenarioError, ValueProblem};
 use file::{FieldErrors, Head, Parsed, parse_with_sets};
 pub use overrides::{apply_model_overrides, check_key, split_set};
 
@@ -156,9 +158,10 @@ impl Scenario {
     /// `key=value` and an optional model file that replaces the scenario's.
     ///
     /// # Errors
-    /// A [`SimError::Scenario`] naming the file and the key for every problem: an unknown
-    /// scenario, a syntax error, an unknown key, a wrong type, an override path that does not
-    /// exist, or a model that does not validate after the overrides.
+    /// A [`SimError::Scenario`] naming the file and the key: an unknown scenario, an override
+    /// path that does not exist, a value out of range; a [`SimError::Model`] naming the file,
+    /// the line and the field: a syntax error, an unknown key, a wrong type, or a model that
+    /// does not validate after the overrides.
     pub fn load(
         name_or_path: &str,
         sets: &[String],
@@ -169,10 +172,10 @@ impl Scenario {
             None => {
                 let p = Path::new(name_or_path);
                 if !p.exists() && !name_or_path.ends_with(".toml") {
-                    return Err(SimError::Scenario(format!(
-                        "no scenario `{name_or_path}`: not a file, and the built-in ones are {}",
-                        built_in_names().join(", ")
-                    )));
+                    return Err(ScenarioError::Unknown {
+                        name: name_or_path.to_string(),
+                    }
+                    .into());
                 }
                 let src = ModelSource::read(p).map_err(SimError::from)?;
                 (src.origin, src.text, p.parent().map(Path::to_path_buf))
@@ -206,7 +209,7 @@ impl Scenario {
         if !(h.duration >= 0.0 && h.duration.is_finite()) {
             return Err(errors.at(
                 "scenario.duration",
-                format!("must be finite and ≥ 0 (got {})", h.duration),
+                ValueProblem::NotFiniteAndNonNegative(h.duration),
             ));
         }
         let noise = match &file.noise {
@@ -249,8 +252,9 @@ impl Scenario {
 /// the built-in, with `overrides` applied and its tendons fitted when the scenario asks.
 ///
 /// # Errors
-/// A [`SimError::Scenario`] when the model file cannot be read, an override or the model is
-/// wrong; a [`SimError::Setup`] when the tendons cannot be fitted.
+/// A [`SimError::Model`] when the model file cannot be read or the model is wrong; a
+/// [`SimError::Scenario`] when an override is; a [`SimError::Setup`] when the tendons cannot be
+/// fitted.
 fn load_model(
     head: &Head,
     dir: Option<&Path>,

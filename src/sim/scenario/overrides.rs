@@ -3,13 +3,15 @@
 
 use toml::{Table, Value};
 
+use super::error::{KeyError, ScenarioError};
 use crate::model::{ModelFile, ModelSource};
 use crate::sim::SimError;
 
 /// The model of `source` with `overrides` applied to its TOML tree, then parsed and validated.
 ///
 /// # Errors
-/// A [`SimError::Scenario`] naming the key that does not exist, or the model's own error.
+/// A [`SimError::Scenario`] naming the key that does not exist
+/// ([`ScenarioError::ModelOverride`]), or the model's own error.
 pub fn apply_model_overrides(
     source: &ModelSource,
     overrides: &[(String, Value)],
@@ -17,31 +19,31 @@ pub fn apply_model_overrides(
     if overrides.is_empty() {
         return ModelFile::load(source).map_err(SimError::from);
     }
-    let mut tree: Table = toml::from_str(&source.text)
-        .map_err(|e| SimError::Scenario(format!("{}: {}", source.origin, toml_message(&e))))?;
+    let mut tree: Table =
+        toml::from_str(&source.text).map_err(|source_error| ScenarioError::ModelText {
+            file: source.origin.clone(),
+            source: source_error,
+        })?;
     for (k, v) in overrides {
-        set_path(&mut tree, k, v.clone())
-            .map_err(|m| SimError::Scenario(format!("model override `{k}`: {m}")))?;
+        set_path(&mut tree, k, v.clone()).map_err(|problem| ScenarioError::ModelOverride {
+            key: k.clone(),
+            problem,
+        })?;
     }
     let text =
-        toml::to_string(&tree).map_err(|e| SimError::Scenario(format!("model overrides: {e}")))?;
+        toml::to_string(&tree).map_err(|source| ScenarioError::ModelOverridesText { source })?;
     let src = ModelSource::new(format!("{} (with overrides)", source.origin), text);
     ModelFile::load(&src).map_err(SimError::from)
-}
-
-/// A TOML error's message on one line.
-pub(super) fn toml_message(e: &toml::de::Error) -> String {
-    e.to_string().replace('\n', " ").trim().to_string()
 }
 
 /// Splits `key=value`, the value parsed as TOML (a bare word is taken as a string).
 ///
 /// # Errors
-/// A [`SimError::Scenario`] when there is no `=`.
+/// A [`SimError::Scenario`] ([`ScenarioError::SetWithoutValue`]) when there is no `=`.
 pub fn split_set(s: &str) -> Result<(String, Value), SimError> {
     let (k, v) = s
         .split_once('=')
-        .ok_or_else(|| SimError::Scenario(format!("--set `{s}`: expected key=value")))?;
+        .ok_or_else(|| ScenarioError::SetWithoutValue { set: s.to_string() })?;
     let k = k.trim().to_string();
     let v = v.trim();
     let value = toml::from_str::<Table>(&format!("v = {v}"))
@@ -55,8 +57,8 @@ pub fn split_set(s: &str) -> Result<(String, Value), SimError> {
 /// looking it up.
 ///
 /// # Errors
-/// A message saying what is malformed.
-pub fn check_key(key: &str) -> Result<(), String> {
+/// A [`KeyError`] saying what is malformed.
+pub fn check_key(key: &str) -> Result<(), KeyError> {
     parse_path(key).map(|_| ())
 }
 
@@ -66,7 +68,7 @@ enum Seg<'a> {
     Named(&'a str),
 }
 
-fn parse_path(key: &str) -> Result<Vec<Seg<'_>>, String> {
+fn parse_path(key: &str) -> Result<Vec<Seg<'_>>, KeyError> {
     let mut out = Vec::new();
     for part in key.split('.') {
         let (name, mut rest) = match part.find('[') {
@@ -74,13 +76,15 @@ fn parse_path(key: &str) -> Result<Vec<Seg<'_>>, String> {
             None => (part, ""),
         };
         if name.is_empty() {
-            return Err(format!("empty segment in `{key}`"));
+            return Err(KeyError::EmptySegment {
+                key: key.to_string(),
+            });
         }
         out.push(Seg::Key(name));
         while !rest.is_empty() {
-            let close = rest
-                .find(']')
-                .ok_or_else(|| format!("unclosed `[` in `{key}`"))?;
+            let close = rest.find(']').ok_or_else(|| KeyError::Unclosed {
+                key: key.to_string(),
+            })?;
             let inner = &rest[1..close];
             out.push(match inner.parse::<usize>() {
                 Ok(i) => Seg::Index(i),
@@ -88,7 +92,10 @@ fn parse_path(key: &str) -> Result<Vec<Seg<'_>>, String> {
             });
             rest = &rest[close + 1..];
             if !rest.is_empty() && !rest.starts_with('[') {
-                return Err(format!("unexpected `{rest}` in `{key}`"));
+                return Err(KeyError::Unexpected {
+                    key: key.to_string(),
+                    rest: rest.to_string(),
+                });
             }
         }
     }
@@ -97,15 +104,18 @@ fn parse_path(key: &str) -> Result<Vec<Seg<'_>>, String> {
 
 /// Sets the scenario key `key` (`section.field`, or deeper into a section's tables) in the
 /// scenario file's `tree`, creating the tables on the way that the file does not have.
-pub(super) fn set_scenario_key(tree: &mut Table, key: &str, value: Value) -> Result<(), String> {
+///
+/// # Errors
+/// A [`KeyError`] for a malformed key, a selector or a path through a value that is not a
+/// table.
+pub(super) fn set_scenario_key(tree: &mut Table, key: &str, value: Value) -> Result<(), KeyError> {
     let segs = parse_path(key)?;
     let mut cur = tree;
     for (i, seg) in segs.iter().enumerate() {
         let Seg::Key(k) = seg else {
-            return Err(format!(
-                "`{}`: the scenario's keys are tables and fields, not arrays",
-                seg_name(&segs[..=i])
-            ));
+            return Err(KeyError::ScenarioArray {
+                path: seg_name(&segs[..=i]),
+            });
         };
         if i + 1 == segs.len() {
             cur.insert((*k).to_string(), value);
@@ -120,16 +130,19 @@ pub(super) fn set_scenario_key(tree: &mut Table, key: &str, value: Value) -> Res
             }
             Value::Table(t)
         });
-        cur = next
-            .as_table_mut()
-            .ok_or_else(|| format!("`{}` is not a table", seg_name(&segs[..=i])))?;
+        cur = next.as_table_mut().ok_or_else(|| KeyError::NotATable {
+            path: seg_name(&segs[..=i]),
+        })?;
     }
     Ok(())
 }
 
 /// Sets `key` (dotted path, see the `scenario` module docs) in `tree` to `value`. A missing final key of a
 /// table is inserted (optional fields); everything before it must exist.
-fn set_path(tree: &mut Table, key: &str, value: Value) -> Result<(), String> {
+///
+/// # Errors
+/// A [`KeyError`] for a malformed key or a path the tree does not have.
+fn set_path(tree: &mut Table, key: &str, value: Value) -> Result<(), KeyError> {
     let segs = parse_path(key)?;
     let mut root = Value::Table(std::mem::take(tree));
     let result = set_in(&mut root, &segs, 0, value);
@@ -139,7 +152,7 @@ fn set_path(tree: &mut Table, key: &str, value: Value) -> Result<(), String> {
     result
 }
 
-fn set_in(cur: &mut Value, segs: &[Seg<'_>], i: usize, value: Value) -> Result<(), String> {
+fn set_in(cur: &mut Value, segs: &[Seg<'_>], i: usize, value: Value) -> Result<(), KeyError> {
     let last = i + 1 == segs.len();
     let here = seg_name(&segs[..=i]);
     let parent = seg_name(&segs[..i]);
@@ -147,28 +160,31 @@ fn set_in(cur: &mut Value, segs: &[Seg<'_>], i: usize, value: Value) -> Result<(
         Seg::Key(k) => {
             let t = cur
                 .as_table_mut()
-                .ok_or_else(|| format!("`{parent}` is not a table"))?;
+                .ok_or(KeyError::NotATable { path: parent })?;
             if last {
                 t.insert((*k).to_string(), value);
                 return Ok(());
             }
-            t.get_mut(*k).ok_or_else(|| format!("no key `{here}`"))?
+            t.get_mut(*k).ok_or(KeyError::NoKey { path: here })?
         }
         Seg::Index(idx) => {
             let a = cur
                 .as_array_mut()
-                .ok_or_else(|| format!("`{parent}` is not an array"))?;
+                .ok_or(KeyError::NotAnArray { path: parent })?;
             let len = a.len();
             a.get_mut(*idx)
-                .ok_or_else(|| format!("`{here}`: index out of range (length {len})"))?
+                .ok_or(KeyError::IndexOutOfRange { path: here, len })?
         }
         Seg::Named(label) => {
             let a = cur
                 .as_array_mut()
-                .ok_or_else(|| format!("`{parent}` is not an array"))?;
+                .ok_or(KeyError::NotAnArray { path: parent })?;
             a.iter_mut()
                 .find(|v| v.get("name").and_then(Value::as_str) == Some(*label))
-                .ok_or_else(|| format!("`{here}`: no element named `{label}`"))?
+                .ok_or_else(|| KeyError::NoElementNamed {
+                    path: here,
+                    label: (*label).to_string(),
+                })?
         }
     };
     if last {

@@ -64,7 +64,7 @@ fn bad_noise_redraws_are_named() {
     );
     let e = err("redraw = \"period\"\nperiod = -1.0");
     assert!(
-        e.starts_with("t.toml:7:1: field `noise.period`: must be > 0"),
+        e.starts_with("t.toml:7:1: field `noise.period`: must be finite and > 0"),
         "{e}"
     );
     // A value from the command line is named by its key.
@@ -78,7 +78,10 @@ fn bad_noise_redraws_are_named() {
     .map(|_| ())
     .expect_err("negative period")
     .to_string();
-    assert!(e.starts_with("--set noise.period: must be > 0"), "{e}");
+    assert!(
+        e.starts_with("--set noise.period: must be finite and > 0"),
+        "{e}"
+    );
     // Problems the deserialiser finds carry the line (the [noise] section starts on 5).
     let e = err("redraw = \"stepz\"");
     assert!(e.starts_with("t.toml:6:") && e.contains("stepz"), "{e}");
