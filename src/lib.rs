@@ -16,12 +16,15 @@
 //! - [`sim`]: the closed loop of plant, controller and integrator: scenarios, runs, traces.
 //! - [`report`]: figures, traces and metrics, written atomically.
 //! - [`study`]: the paper's figures and claims, and sweeps over scenarios and figures.
+//! - [`layout`]: named state vectors (the controller's states, the closed loop's state), for
+//!   every layer.
 //!
 //! SI units and radians are used throughout; degrees appear only at file and plot edges.
 
 #![deny(missing_docs)]
 
 pub mod control;
+pub mod layout;
 pub mod model;
 pub mod ode;
 pub mod plant;

@@ -3,6 +3,7 @@
 //! ```text
 //! cli (main.rs, src/cli/, src/bin/) → study → report → sim → {control, plant, ode}
 //!                                                      sim → model → {plant, control}
+//! every layer → layout
 //! ```
 //!
 //! Every `src/**/*.rs` is read, assigned to its top-level module (the first component of its
@@ -18,33 +19,43 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// The top-level modules below `cli`, the layers of the library.
-const LAYERS: [&str; 7] = ["study", "report", "sim", "model", "control", "plant", "ode"];
+const LAYERS: [&str; 8] = [
+    "study", "report", "sim", "model", "control", "plant", "ode", "layout",
+];
 
 /// The import rule: each layer and the other layers its files may name. A layer may always
 /// name itself; `cli` (the binary: `main.rs`, `src/cli/`, `src/bin/`) and the crate root
-/// (`lib.rs`, which only declares the modules) may name every layer.
+/// (`lib.rs`, which only declares the modules) may name every layer. `layout` (the named
+/// state vectors) is a leaf below all of them: every layer may name it, it names none.
 ///
-/// | layer     | may import                                 |
-/// |-----------|--------------------------------------------|
-/// | `cli`     | everything                                 |
-/// | `study`   | report, sim, model, control, plant, ode    |
-/// | `report`  | sim, model, control, plant, ode            |
-/// | `sim`     | model, control, plant, ode                 |
-/// | `model`   | control, plant                             |
-/// | `control` | nothing                                    |
-/// | `plant`   | nothing                                    |
-/// | `ode`     | nothing                                    |
+/// | layer     | may import                                         |
+/// |-----------|----------------------------------------------------|
+/// | `cli`     | everything                                         |
+/// | `study`   | report, sim, model, control, plant, ode, layout    |
+/// | `report`  | sim, model, control, plant, ode, layout            |
+/// | `sim`     | model, control, plant, ode, layout                 |
+/// | `model`   | control, plant, layout                             |
+/// | `control` | layout                                             |
+/// | `plant`   | layout                                             |
+/// | `ode`     | layout                                             |
+/// | `layout`  | nothing                                            |
 const ALLOWED: &[(&str, &[&str])] = &[
     (
         "study",
-        &["report", "sim", "model", "control", "plant", "ode"],
+        &[
+            "report", "sim", "model", "control", "plant", "ode", "layout",
+        ],
     ),
-    ("report", &["sim", "model", "control", "plant", "ode"]),
-    ("sim", &["model", "control", "plant", "ode"]),
-    ("model", &["control", "plant"]),
-    ("control", &[]),
-    ("plant", &[]),
-    ("ode", &[]),
+    (
+        "report",
+        &["sim", "model", "control", "plant", "ode", "layout"],
+    ),
+    ("sim", &["model", "control", "plant", "ode", "layout"]),
+    ("model", &["control", "plant", "layout"]),
+    ("control", &["layout"]),
+    ("plant", &["layout"]),
+    ("ode", &["layout"]),
+    ("layout", &[]),
 ];
 
 /// One reference against the rule.
@@ -484,6 +495,15 @@ fn the_checker_catches_imports_against_the_rule() {
             "ode/driver.rs",
             "const R: &str = r#\"use crate::sim::Trace;\"#;\nfn f<'a>(x: &'a str) -> &'a str { x }\nuse crate::control::Controller;\n",
         ),
+        // The leaf: every layer may name it, and it names none.
+        file(
+            "control/signals.rs",
+            "use crate::layout::Layout;\nuse crate::{layout::Layout as L, control::Pid};\n",
+        ),
+        file(
+            "layout.rs",
+            "use crate::control::StateLayout;\nmod tests {\n    use super::*;\n}\nfn f() { super::ode::step(); }\n",
+        ),
         file("cli/sweep.rs", "use crate::study::sweep::Grid;\n"),
         file("main.rs", "use synmove::study;\n"),
     ];
@@ -500,6 +520,8 @@ fn the_checker_catches_imports_against_the_rule() {
         ("src/control/mod.rs", 3, "plant"),
         ("src/plant/dynamics/rnea.rs", 2, "sim"),
         ("src/ode/driver.rs", 3, "control"),
+        ("src/layout.rs", 1, "control"),
+        ("src/layout.rs", 5, "ode"),
     ];
     let want: Vec<(String, usize, String)> = want
         .iter()
@@ -508,8 +530,12 @@ fn the_checker_catches_imports_against_the_rule() {
     assert_eq!(got, want, "{v:#?}");
     let message = v[0].to_string();
     assert!(
-        message.contains("src/plant/assembly.rs:2")
-            && message.contains("plant may import: nothing"),
+        message.contains("src/plant/assembly.rs:2") && message.contains("plant may import: layout"),
+        "{message}"
+    );
+    let message = v[7].to_string();
+    assert!(
+        message.contains("src/layout.rs:1") && message.contains("layout may import: nothing"),
         "{message}"
     );
 }
