@@ -421,6 +421,16 @@ fn the_wiring_sums_to_14_and_integrates_the_errors() {
     let st = c.state_layout().clone();
     assert_eq!(st.len(), 18 + 18 + 6 + 6);
     assert!(st.index("int_tau.An_FE_r").is_some() && st.index("filter_tau.Hp_FE_l").is_some());
+    let blocks = [
+        ("int_theta_lambda", st.theta_lambda.clone()),
+        ("int_theta", st.theta.clone()),
+        ("int_tau", st.tau.clone()),
+        ("filter_tau", st.tau_filter.clone()),
+    ];
+    assert_eq!(st.blocks().collect::<Vec<_>>(), blocks);
+    for (i, name) in st.names().iter().enumerate() {
+        assert_eq!(st.index(name), Some(i), "{name}");
+    }
     let mut x = sensed(&c, &s);
     x.theta[c_dofs[1]] = 0.1;
     for (i, v) in x.states.iter_mut().enumerate() {

@@ -138,31 +138,23 @@ impl Controller {
         for (i, &d) in torque_dofs.iter().enumerate() {
             block[d] = i;
         }
-        let mut names = Vec::new();
-        for d in &layout.dof_names {
-            names.push(format!("int_theta_lambda.{d}"));
-        }
-        for d in &layout.dof_names {
-            names.push(format!("int_theta.{d}"));
-        }
-        for &d in &torque_dofs {
-            names.push(format!("int_tau.{}", layout.dof_names[d]));
-        }
-        let filter_start = names.len();
-        let mut filter_of = vec![NOT_IN_BLOCK; c];
-        for (i, &d) in torque_dofs.iter().enumerate() {
-            if config.tau.d[d] != 0.0 {
-                filter_of[i] = names.len();
-                names.push(format!("filter_tau.{}", layout.dof_names[d]));
-            }
-        }
-        let states = StateLayout {
-            theta_lambda: 0..n,
-            theta: n..2 * n,
-            tau: 2 * n..2 * n + c,
-            tau_filter: filter_start..names.len(),
-            names,
-        };
+        let filtered: Vec<bool> = torque_dofs
+            .iter()
+            .map(|&d| config.tau.d[d] != 0.0)
+            .collect();
+        let states = StateLayout::new(&layout.dof_names, &torque_dofs, &filtered);
+        // The filter block holds the filtered DoFs' states in the DoFs' order.
+        let mut filter_states = states.tau_filter.clone();
+        let filter_of: Vec<usize> = filtered
+            .iter()
+            .map(|&f| {
+                if f {
+                    filter_states.next().unwrap_or(NOT_IN_BLOCK)
+                } else {
+                    NOT_IN_BLOCK
+                }
+            })
+            .collect();
         let cocon = CoContraction::new(&pattern, &layout.mtu_dof, config.rank_tolerance);
         let k_diagonal = (0..m).all(|k| {
             pattern

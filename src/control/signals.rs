@@ -3,46 +3,62 @@
 
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
-use std::ops::Range;
+use std::ops::{Deref, Range};
+
+use crate::layout::Layout;
 
 /// The controller's ODE states, in this order: θλ-PID integrals (n_θ), θ-PID integrals (n_θ),
 /// τ-PID integrals (one per torque-controlled DoF), τ derivative filters (one per
 /// torque-controlled DoF with d_τ ≠ 0). Each integral state is the integral contribution
 /// I ∫ e dt in the PID output's unit ([`pid`](super::pid)).
+///
+/// The ranges are the blocks of a [`Layout`] (its methods through `Deref`), whose names are
+/// `int_theta_lambda.<DoF>`, `int_theta.<DoF>`, `int_tau.<DoF>`, `filter_tau.<DoF>`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct StateLayout {
-    /// θλ-PID integrals, per DoF.
+    /// θλ-PID integrals, per DoF (block `int_theta_lambda`).
     pub theta_lambda: Range<usize>,
-    /// θ-PID integrals, per DoF.
+    /// θ-PID integrals, per DoF (block `int_theta`).
     pub theta: Range<usize>,
-    /// τ-PID integrals, per torque-controlled DoF ([`Controller::torque_dofs`](super::Controller::torque_dofs)).
+    /// τ-PID integrals, per torque-controlled DoF ([`Controller::torque_dofs`](super::Controller::torque_dofs))
+    /// (block `int_tau`).
     pub tau: Range<usize>,
-    /// τ derivative filter states.
+    /// τ derivative filter states (block `filter_tau`).
     pub tau_filter: Range<usize>,
-    pub(super) names: Vec<String>,
+    layout: Layout,
 }
 
 impl StateLayout {
-    /// The number of states.
-    #[must_use]
-    pub fn len(&self) -> usize {
-        self.names.len()
+    /// The states for the DoF names, the torque-controlled DoFs (ascending) and, per
+    /// torque-controlled DoF, whether it has a derivative filter.
+    pub(super) fn new(dof_names: &[String], torque_dofs: &[usize], filtered: &[bool]) -> Self {
+        let mut layout = Layout::new();
+        let theta_lambda = layout.push_block("int_theta_lambda", dof_names);
+        let theta = layout.push_block("int_theta", dof_names);
+        let tau = layout.push_block("int_tau", torque_dofs.iter().map(|&d| &dof_names[d]));
+        let tau_filter = layout.push_block(
+            "filter_tau",
+            torque_dofs
+                .iter()
+                .zip(filtered)
+                .filter(|&(_, &f)| f)
+                .map(|(&d, _)| &dof_names[d]),
+        );
+        Self {
+            theta_lambda,
+            theta,
+            tau,
+            tau_filter,
+            layout,
+        }
     }
-    /// Whether there are none.
-    #[must_use]
-    pub fn is_empty(&self) -> bool {
-        self.names.is_empty()
-    }
-    /// The states' names: `int_theta_lambda.<DoF>`, `int_theta.<DoF>`, `int_tau.<DoF>`,
-    /// `filter_tau.<DoF>`.
-    #[must_use]
-    pub fn names(&self) -> &[String] {
-        &self.names
-    }
-    /// The index of a state by name.
-    #[must_use]
-    pub fn index(&self, name: &str) -> Option<usize> {
-        self.names.iter().position(|n| n == name)
+}
+
+impl Deref for StateLayout {
+    type Target = Layout;
+
+    fn deref(&self) -> &Layout {
+        &self.layout
     }
 }
 
