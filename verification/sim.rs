@@ -103,7 +103,7 @@ fn initial_state_rests_on_the_contacts_in_static_equilibrium() {
         assert!(
             v.abs() < 1e-9,
             "{}: l̇_CE = {v}",
-            l.name(l.l_ce.start + k).unwrap_or("?")
+            l.name(l.l_ce.start + k).unwrap_or_else(|| "?".into())
         );
     }
     for g in &x0[l.gamma.clone()] {
@@ -119,6 +119,36 @@ fn initial_state_rests_on_the_contacts_in_static_equilibrium() {
         let r = x0[l.l_ce.start + k] / m.params.l_ce_opt();
         assert!((r - 1.0).abs() < 0.01, "{}: l_CE/l_CEopt = {r}", m.name);
     }
+}
+
+#[test]
+fn the_state_layout_nests_the_controllers_as_ctrl() {
+    let sc = Scenario::load("stance", &[], None).expect("scenario");
+    let (sys, x0) = ClosedLoop::new(&sc.model, None).expect("loop");
+    let (l, c) = (sys.layout(), sys.controller.state_layout());
+    assert_eq!(l.len(), x0.len());
+    let blocks = [
+        ("q", l.q.clone()),
+        ("qd", l.qd.clone()),
+        ("l_ce", l.l_ce.clone()),
+        ("gamma", l.gamma.clone()),
+        ("ctrl", l.ctrl.clone()),
+    ];
+    assert_eq!(l.blocks().collect::<Vec<_>>(), blocks);
+    assert_eq!(l.nested("ctrl"), Some(&**c));
+    let names = l.names();
+    for (i, name) in c.names().iter().enumerate() {
+        assert_eq!(names[l.ctrl.start + i], format!("ctrl.{name}"));
+    }
+    for (i, name) in names.iter().enumerate() {
+        assert_eq!(l.index(name), Some(i), "{name}");
+        let ode_name = synmove::ode::OdeSystem::state_name(&sys, i);
+        assert_eq!(ode_name.as_deref(), Some(name.as_str()));
+    }
+    assert_eq!(
+        names[l.qd.start + 1],
+        format!("qd.{}", sys.plant.skeleton.joints()[1].name)
+    );
 }
 
 #[test]

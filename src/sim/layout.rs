@@ -1,75 +1,58 @@
 //! The closed loop's named state layout: x = [q, q̇, l_CE, γ, controller states].
 //!
 //! Every continuous state has a name (`q.Hp_FE_l`, `qd.Hp_FE_l`, `l_ce.An_Ex_l`,
-//! `gamma.An_Ex_l`, `ctrl.int_tau.Hp_FE_l`, …) and a unit, used by error messages
-//! ([`crate::ode::OdeSystem::state_name`]) and by the recorder.
+//! `gamma.An_Ex_l`, `ctrl.int_tau.Hp_FE_l`, …), used by error messages
+//! ([`crate::ode::OdeSystem::state_name`]) and by the recorder. The names and their lookup
+//! are a [`Layout`]'s; the controller's states are its block `ctrl`, the controller's own
+//! layout nested there.
 
-use std::ops::Range;
+use std::ops::{Deref, Range};
 
-/// The ranges of the closed loop's state vector and the names of its components.
+use crate::layout::Layout;
+
+/// The ranges of the closed loop's state vector, the blocks of a [`Layout`] (its names and
+/// lookups through `Deref`).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SimLayout {
-    /// Generalised coordinates q (n_q) \[m, rad\].
+    /// Generalised coordinates q (n_q) \[m, rad\] (block `q`).
     pub q: Range<usize>,
-    /// Generalised velocities q̇ (n_q) [m/s, rad/s].
+    /// Generalised velocities q̇ (n_q) [m/s, rad/s] (block `qd`).
     pub qd: Range<usize>,
-    /// CE lengths l_CE (n_MTU) \[m\].
+    /// CE lengths l_CE (n_MTU) \[m\] (block `l_ce`).
     pub l_ce: Range<usize>,
-    /// Ion concentrations γ (n_MTU) \[–\] (56).
+    /// Ion concentrations γ (n_MTU) \[–\] (56) (block `gamma`).
     pub gamma: Range<usize>,
-    /// The controller's ODE states (PID integrals, derivative filters).
+    /// The controller's ODE states (PID integrals, derivative filters) (block `ctrl`, the
+    /// controller's layout).
     pub ctrl: Range<usize>,
-    names: Vec<String>,
+    layout: Layout,
 }
 
 impl SimLayout {
-    /// The layout for DoF names, MTU names and controller state names.
+    /// The layout for DoF names, MTU names and the controller's state layout.
     #[must_use]
-    pub fn new(dofs: &[String], mtus: &[String], ctrl: &[String]) -> Self {
-        let (n, m, c) = (dofs.len(), mtus.len(), ctrl.len());
-        let mut names = Vec::with_capacity(2 * n + 2 * m + c);
-        names.extend(dofs.iter().map(|d| format!("q.{d}")));
-        names.extend(dofs.iter().map(|d| format!("qd.{d}")));
-        names.extend(mtus.iter().map(|k| format!("l_ce.{k}")));
-        names.extend(mtus.iter().map(|k| format!("gamma.{k}")));
-        names.extend(ctrl.iter().map(|s| format!("ctrl.{s}")));
+    pub fn new(dofs: &[String], mtus: &[String], ctrl: &Layout) -> Self {
+        let mut layout = Layout::new();
+        let q = layout.push_block("q", dofs);
+        let qd = layout.push_block("qd", dofs);
+        let l_ce = layout.push_block("l_ce", mtus);
+        let gamma = layout.push_block("gamma", mtus);
+        let ctrl = layout.push_nested("ctrl", ctrl.clone());
         Self {
-            q: 0..n,
-            qd: n..2 * n,
-            l_ce: 2 * n..2 * n + m,
-            gamma: 2 * n + m..2 * n + 2 * m,
-            ctrl: 2 * n + 2 * m..2 * n + 2 * m + c,
-            names,
+            q,
+            qd,
+            l_ce,
+            gamma,
+            ctrl,
+            layout,
         }
     }
+}
 
-    /// The dimension of the state.
-    #[must_use]
-    pub fn len(&self) -> usize {
-        self.names.len()
-    }
+impl Deref for SimLayout {
+    type Target = Layout;
 
-    /// Whether the state is empty.
-    #[must_use]
-    pub fn is_empty(&self) -> bool {
-        self.names.is_empty()
-    }
-
-    /// The name of component `i`.
-    #[must_use]
-    pub fn name(&self, i: usize) -> Option<&str> {
-        self.names.get(i).map(String::as_str)
-    }
-
-    /// All names, in state order.
-    #[must_use]
-    pub fn names(&self) -> &[String] {
-        &self.names
-    }
-
-    /// The index of a state by name.
-    #[must_use]
-    pub fn index(&self, name: &str) -> Option<usize> {
-        self.names.iter().position(|n| n == name)
+    fn deref(&self) -> &Layout {
+        &self.layout
     }
 }

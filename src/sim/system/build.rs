@@ -98,9 +98,8 @@ impl ClosedLoop {
             .map_err(SetupError::from)?;
         let (l_ce, gamma) = initial_muscle_state(&plant, &data, &cfg.zeta_u)?;
 
-        let ctrl_names: Vec<String> = controller.state_layout().names().to_vec();
-        let layout = SimLayout::new(&dof_names, &clayout.mtu_names, &ctrl_names);
-        let ws = Work::new(&plant, actuated.len(), ctrl_names.len());
+        let layout = SimLayout::new(&dof_names, &clayout.mtu_names, controller.state_layout());
+        let ws = Work::new(&plant, actuated.len(), layout.ctrl.len());
         let delayed =
             (!cfg.delays.all_zero()).then(|| DelayWork::new(&plant, &layout, &cfg.delays));
         let mut noise = noise.map(Noise::new);

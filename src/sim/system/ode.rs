@@ -117,6 +117,6 @@ impl OdeSystem for ClosedLoop {
     }
 
     fn state_name(&self, index: usize) -> Option<Cow<'_, str>> {
-        self.layout.name(index).map(Cow::Borrowed)
+        self.layout.name(index).map(Cow::Owned)
     }
 }
