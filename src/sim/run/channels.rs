@@ -59,11 +59,13 @@ fn unit_of_dof(kind: JointKind, rate: u8) -> &'static str {
 /// One recordable channel: its name, its unit and where its value comes from.
 pub(super) type Channel = (String, &'static str, Source);
 
-/// Every channel the loop can record: (name, unit, source).
+/// Every channel the loop can record: (name, unit, source). The states' channels are named
+/// as the layout names them.
 pub(super) fn catalog(sys: &ClosedLoop) -> Vec<(String, &'static str, Source)> {
     let mut out = Vec::new();
     let l = sys.layout();
-    joint_channels(sys, l, &mut out);
+    let names = l.names();
+    joint_channels(sys, l, &names, &mut out);
     let mtus: Vec<String> = sys
         .plant
         .muscles
@@ -72,10 +74,10 @@ pub(super) fn catalog(sys: &ClosedLoop) -> Vec<(String, &'static str, Source)> {
         .map(|m| m.name.clone())
         .collect();
     let dofs = sys.controller.layout().dof_names.clone();
-    mtu_channels(&mtus, l, &mut out);
+    mtu_channels(&mtus, l, &names, &mut out);
     torque_channels(sys, &dofs, &mut out);
     signal_channels(&dofs, &mtus, &mut out);
-    body_channels(sys, l, &mut out);
+    body_channels(l, &names, &mut out);
     contact_channels(sys, &mut out);
     out.push(("power.actuation".into(), "W", Source::PowerActuation));
     out.push(("power.passive".into(), "W", Source::PowerPassive));
@@ -85,32 +87,29 @@ pub(super) fn catalog(sys: &ClosedLoop) -> Vec<(String, &'static str, Source)> {
     out
 }
 
+/// The state `i`'s channel: its layout name, `unit`, and the state itself.
+fn state_channel(names: &[String], i: usize, unit: &'static str) -> Channel {
+    (names[i].clone(), unit, Source::State(i))
+}
+
 /// The joints' positions `q.*` and rates `qd.*`.
-fn joint_channels(sys: &ClosedLoop, l: &SimLayout, out: &mut Vec<Channel>) {
-    let skel = &sys.plant.skeleton;
-    for (i, j) in skel.joints().iter().enumerate() {
-        out.push((
-            format!("q.{}", j.name),
-            unit_of_dof(j.kind, 0),
-            Source::State(l.q.start + i),
-        ));
+fn joint_channels(sys: &ClosedLoop, l: &SimLayout, names: &[String], out: &mut Vec<Channel>) {
+    let joints = sys.plant.skeleton.joints();
+    for (i, j) in l.q.clone().zip(joints) {
+        out.push(state_channel(names, i, unit_of_dof(j.kind, 0)));
     }
-    for (i, j) in skel.joints().iter().enumerate() {
-        out.push((
-            format!("qd.{}", j.name),
-            unit_of_dof(j.kind, 1),
-            Source::State(l.qd.start + i),
-        ));
+    for (i, j) in l.qd.clone().zip(joints) {
+        out.push(state_channel(names, i, unit_of_dof(j.kind, 1)));
     }
 }
 
 /// The MTUs' states (`l_ce.*`, `gamma.*`) and values (`f_mtu.*`, `u.*`, …).
-fn mtu_channels(mtus: &[String], l: &SimLayout, out: &mut Vec<Channel>) {
-    for (k, m) in mtus.iter().enumerate() {
-        out.push((format!("l_ce.{m}"), "m", Source::State(l.l_ce.start + k)));
+fn mtu_channels(mtus: &[String], l: &SimLayout, names: &[String], out: &mut Vec<Channel>) {
+    for i in l.l_ce.clone() {
+        out.push(state_channel(names, i, "m"));
     }
-    for (k, m) in mtus.iter().enumerate() {
-        out.push((format!("gamma.{m}"), "-", Source::State(l.gamma.start + k)));
+    for i in l.gamma.clone() {
+        out.push(state_channel(names, i, "-"));
     }
     for (k, m) in mtus.iter().enumerate() {
         out.push((format!("l_ce_dot.{m}"), "m/s", Source::LceDot(k)));
@@ -169,9 +168,9 @@ fn signal_channels(dofs: &[String], mtus: &[String], out: &mut Vec<Channel>) {
 }
 
 /// The controller's states `ctrl.*`, the COM and its set-point, the pelvis and the hips.
-fn body_channels(sys: &ClosedLoop, l: &SimLayout, out: &mut Vec<Channel>) {
-    for (i, name) in sys.controller.state_layout().names().iter().enumerate() {
-        out.push((format!("ctrl.{name}"), "-", Source::State(l.ctrl.start + i)));
+fn body_channels(l: &SimLayout, names: &[String], out: &mut Vec<Channel>) {
+    for i in l.ctrl.clone() {
+        out.push(state_channel(names, i, "-"));
     }
     out.push(("com.x".into(), "m", Source::Com(0)));
     out.push(("com.y".into(), "m", Source::Com(1)));
