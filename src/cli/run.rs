@@ -214,7 +214,7 @@ fn overview_svg(sc: &Scenario, tr: &Trace) -> Result<String> {
         ),
     ];
     let title = format!("{} — {}", sc.name, sc.description);
-    render(&title, &panels, 2).map_err(|e| anyhow::anyhow!("drawing: {e}"))
+    Ok(render(&title, &panels, 2)?)
 }
 
 /// `motion.html`: the viewer of the run, plotting the default channels the trace has.

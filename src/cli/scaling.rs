@@ -160,8 +160,7 @@ pub fn bench_scaling(args: &BenchScaling<'_>) -> Result<()> {
     let svg = render(
         "Right-hand side cost of the generated chain bodies (log–log; dashed: power-law fits)",
         &panels,
-    )
-    .map_err(|e| anyhow::anyhow!("cannot draw the figure: {e}"))?;
+    )?;
     write_atomic(args.out, svg.as_bytes())
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     for (panel, from) in &panels {

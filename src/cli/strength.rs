@@ -206,8 +206,7 @@ pub fn strength(path: Option<&Path>, as_json: bool, svg: Option<&Path>) -> Resul
             ),
             &panels,
             1,
-        )
-        .map_err(|e| anyhow!("drawing: {e}"))?;
+        )?;
         write_atomic(out, text.as_bytes()).with_context(|| format!("writing {}", out.display()))?;
         eprintln!("wrote {}", out.display());
     }

@@ -20,7 +20,7 @@ use plotters::prelude::*;
 
 use crate::plant::activation::ActivationParams;
 use crate::plant::muscle::{Mtu, MtuError, MtuParams, MuscleSet};
-use crate::report::write_atomic;
+use crate::report::{RenderError, write_atomic};
 
 /// Why the figure could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -39,16 +39,19 @@ pub enum CurvesError {
     /// A force law could not be evaluated (a parameter set that slipped past validation).
     #[error("evaluating the curves: {0}")]
     Muscle(#[from] MtuError),
-    /// The plotting library failed.
-    #[error("drawing the figure: {0}")]
-    Plot(String),
+    /// plotters could not draw the figure.
+    #[error(transparent)]
+    Plot(#[from] RenderError),
     /// The file could not be written.
     #[error(transparent)]
     Io(#[from] std::io::Error),
 }
 
-fn plot_err<E: std::fmt::Display>(e: E) -> CurvesError {
-    CurvesError::Plot(e.to_string())
+fn plot_err(source: DrawingAreaErrorKind<std::io::Error>) -> CurvesError {
+    CurvesError::Plot(RenderError {
+        part: "the MTU's curves".into(),
+        source,
+    })
 }
 
 /// Width and height of the figure in SVG pixels.

@@ -7,6 +7,8 @@
 
 use plotters::prelude::*;
 
+use super::{RenderError, SvgArea};
+
 /// One curve of a line panel.
 #[derive(Debug, Clone)]
 pub struct Series {
@@ -100,8 +102,8 @@ fn tick_decimals(lo: f64, hi: f64) -> usize {
 /// Renders `panels` in a grid of `cols` columns under a title; returns the SVG text.
 ///
 /// # Errors
-/// The plotting library's message.
-pub fn render(title: &str, panels: &[Panel], cols: usize) -> Result<String, String> {
+/// A [`RenderError`] naming the figure or the panel plotters could not draw.
+pub fn render(title: &str, panels: &[Panel], cols: usize) -> Result<String, RenderError> {
     render_with(title, None, panels, cols)
 }
 
@@ -115,34 +117,35 @@ pub fn render_with(
     subtitle: Option<&str>,
     panels: &[Panel],
     cols: usize,
-) -> Result<String, String> {
+) -> Result<String, RenderError> {
+    let err = |e| RenderError::figure(title, e);
     let cols = cols.max(1);
     let rows = panels.len().div_ceil(cols).max(1);
     let (w, h) = (480 * cols as u32, 60 + 300 * rows as u32);
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        root.fill(&WHITE).map_err(err)?;
         let (head, body) = root.split_vertically(50);
         head.draw(&Text::new(
             title.to_string(),
             (20, 15),
             ("sans-serif", 22).into_font(),
         ))
-        .map_err(|e| e.to_string())?;
+        .map_err(err)?;
         if let Some(sub) = subtitle {
             head.draw(&Text::new(
                 sub.to_string(),
                 (20, 36),
                 ("sans-serif", 13).into_font().color(&RED),
             ))
-            .map_err(|e| e.to_string())?;
+            .map_err(err)?;
         }
         let cells = body.split_evenly((rows, cols));
         for (panel, area) in panels.iter().zip(cells.iter()) {
             draw_panel(area, panel)?;
         }
-        root.present().map_err(|e| e.to_string())?;
+        root.present().map_err(err)?;
     }
     Ok(svg)
 }
@@ -157,10 +160,7 @@ fn finite_range(it: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
 }
 
 /// Draws one panel into its cell of the grid.
-fn draw_panel<DB: DrawingBackend>(
-    area: &DrawingArea<DB, plotters::coord::Shift>,
-    panel: &Panel,
-) -> Result<(), String> {
+fn draw_panel(area: &SvgArea<'_>, panel: &Panel) -> Result<(), RenderError> {
     match panel {
         Panel::Note { title, text } => draw_note(area, title, text),
         Panel::Lines {
@@ -180,12 +180,8 @@ fn draw_panel<DB: DrawingBackend>(
 }
 
 /// Draws a [`Panel::Note`]: its title and its message.
-fn draw_note<DB: DrawingBackend>(
-    area: &DrawingArea<DB, plotters::coord::Shift>,
-    title: &str,
-    text: &str,
-) -> Result<(), String> {
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+fn draw_note(area: &SvgArea<'_>, title: &str, text: &str) -> Result<(), RenderError> {
+    let err = |e| RenderError::panel(title, e);
     area.draw(&Text::new(
         title.to_string(),
         (20, 10),
@@ -202,14 +198,14 @@ fn draw_note<DB: DrawingBackend>(
 }
 
 /// Draws a [`Panel::Lines`]: the curves on axes fitted to their finite values, with a legend.
-fn draw_lines<DB: DrawingBackend>(
-    area: &DrawingArea<DB, plotters::coord::Shift>,
+fn draw_lines(
+    area: &SvgArea<'_>,
     title: &str,
     x_label: &str,
     y_label: &str,
     series: &[Series],
-) -> Result<(), String> {
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+) -> Result<(), RenderError> {
+    let err = |e| RenderError::panel(title, e);
     let xr = finite_range(series.iter().flat_map(|s| s.x.iter().copied())).unwrap_or((0.0, 1.0));
     let (mut y0, mut y1) =
         finite_range(series.iter().flat_map(|s| s.y.iter().copied())).unwrap_or((-1.0, 1.0));
@@ -269,15 +265,15 @@ fn draw_lines<DB: DrawingBackend>(
 }
 
 /// Draws a [`Panel::Heat`]: the matrix as coloured cells and, beside it, the colour bar.
-fn draw_heat<DB: DrawingBackend>(
-    area: &DrawingArea<DB, plotters::coord::Shift>,
+fn draw_heat(
+    area: &SvgArea<'_>,
     title: &str,
     rows: &[String],
     cols: &[String],
     values: &[f64],
     range: f64,
-) -> Result<(), String> {
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+) -> Result<(), RenderError> {
+    let err = |e| RenderError::panel(title, e);
     let (nr, nc) = (rows.len(), cols.len());
     let r = if range > 0.0 {
         range

@@ -15,6 +15,42 @@ pub mod view;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use plotters::prelude::{DrawingArea, DrawingAreaErrorKind, SVGBackend};
+
+/// A part of an SVG figure that plotters could not draw, with plotters' own error as the
+/// source: for the SVG backend a typed `DrawingAreaErrorKind<std::io::Error>` (the backend's
+/// I/O error or a font error, a drawing area in use elsewhere, a layout it refuses).
+#[derive(Debug, thiserror::Error)]
+#[error("cannot draw {part}")]
+pub struct RenderError {
+    /// What was being drawn: the figure or one of its panels, by its title.
+    pub part: String,
+    /// plotters' error.
+    #[source]
+    pub source: DrawingAreaErrorKind<std::io::Error>,
+}
+
+impl RenderError {
+    /// The error of drawing the figure titled `title`.
+    pub(crate) fn figure(title: &str, source: DrawingAreaErrorKind<std::io::Error>) -> Self {
+        Self {
+            part: format!("the figure `{title}`"),
+            source,
+        }
+    }
+
+    /// The error of drawing the panel titled `title`.
+    pub(crate) fn panel(title: &str, source: DrawingAreaErrorKind<std::io::Error>) -> Self {
+        Self {
+            part: format!("the panel `{title}`"),
+            source,
+        }
+    }
+}
+
+/// A drawing area of an SVG figure (the only backend synmove draws on).
+pub(crate) type SvgArea<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
+
 /// Writes `bytes` to `path` atomically: to a temporary file in the same directory first, synced,
 /// then renamed over `path`. Missing parent directories are created.
 ///

@@ -4,6 +4,7 @@
 
 use plotters::prelude::*;
 
+use super::{RenderError, SvgArea};
 use crate::sim::scaling::power_law_fit;
 
 /// One measured variant: its label and the (size, µs) points.
@@ -55,35 +56,32 @@ pub fn fitted(series: &ScalingSeries, fit_from: f64) -> Option<(f64, f64)> {
 /// points with size ≥ the panel's `fit_from`. Returns the SVG text.
 ///
 /// # Errors
-/// The plotting library's message.
-pub fn render(title: &str, panels: &[(ScalingPanel, f64)]) -> Result<String, String> {
+/// A [`RenderError`] naming the figure or the panel plotters could not draw.
+pub fn render(title: &str, panels: &[(ScalingPanel, f64)]) -> Result<String, RenderError> {
+    let err = |e| RenderError::figure(title, e);
     let (w, h) = (560 * panels.len().max(1) as u32, 480);
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        root.fill(&WHITE).map_err(err)?;
         let (head, body) = root.split_vertically(44);
         head.draw(&Text::new(
             title.to_string(),
             (20, 12),
             ("sans-serif", 20).into_font(),
         ))
-        .map_err(|e| e.to_string())?;
+        .map_err(err)?;
         let cells = body.split_evenly((1, panels.len().max(1)));
         for ((panel, fit_from), area) in panels.iter().zip(cells.iter()) {
             draw_panel(area, panel, *fit_from)?;
         }
-        root.present().map_err(|e| e.to_string())?;
+        root.present().map_err(err)?;
     }
     Ok(svg)
 }
 
-fn draw_panel<DB: DrawingBackend>(
-    area: &DrawingArea<DB, plotters::coord::Shift>,
-    panel: &ScalingPanel,
-    fit_from: f64,
-) -> Result<(), String> {
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+fn draw_panel(area: &SvgArea<'_>, panel: &ScalingPanel, fit_from: f64) -> Result<(), RenderError> {
+    let err = |e| RenderError::panel(&panel.title, e);
     let sizes = panel
         .series
         .iter()
