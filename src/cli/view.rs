@@ -40,7 +40,7 @@ fn read_trace(dir: &Path) -> Result<Trace> {
     let path = dir.join("trace.csv");
     let text = std::fs::read_to_string(&path)
         .with_context(|| format!("cannot read {}", path.display()))?;
-    Trace::from_csv(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+    Trace::from_csv(&text).with_context(|| format!("cannot parse {}", path.display()))
 }
 
 fn read_model(dir: &Path) -> Result<ModelFile> {

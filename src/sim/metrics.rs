@@ -219,10 +219,28 @@ impl Metrics {
     /// [`NOTE_KEYS`]) is skipped, other text refused.
     ///
     /// # Errors
-    /// A message when the text is not a flat JSON object of numbers and nulls.
-    pub fn from_json(text: &str) -> Result<Self, String> {
-        serde_json::from_str(text).map_err(|e| e.to_string())
+    /// A [`MetricsJsonError`] when the text is not a flat JSON object of numbers and nulls.
+    pub fn from_json(text: &str) -> Result<Self, MetricsJsonError> {
+        serde_json::from_str(text).map_err(|source| MetricsJsonError {
+            line: source.line(),
+            column: source.column(),
+            source,
+        })
     }
+}
+
+/// Why a text is not a metrics file ([`Metrics::from_json`]): where serde_json stopped, its
+/// error (which names the key of a text entry that is not a note) as the source.
+#[derive(Debug, thiserror::Error)]
+#[error("not a metrics file (a flat JSON object of numbers, nulls and notes)")]
+pub struct MetricsJsonError {
+    /// The 1-based line where the text stops being one (0: at its end).
+    pub line: usize,
+    /// The 1-based column.
+    pub column: usize,
+    /// serde_json's error.
+    #[source]
+    pub source: serde_json::Error,
 }
 
 impl serde::Serialize for Metrics {
@@ -414,7 +432,13 @@ mod tests {
         let back = Metrics::from_json(&text).unwrap();
         assert_eq!(back.0.len(), 2);
         assert_eq!(back.get("stood_s"), Some(30.0));
-        assert!(Metrics::from_json("{\"other\": \"x\"}").is_err());
+        let e = Metrics::from_json("{\"other\": \"x\"}").expect_err("text that is no note");
+        assert_eq!((e.line, e.column), (1, 14), "{e}");
+        assert!(
+            crate::sim::chain_message(&e)
+                .ends_with(": `other` holds text: only identification may at line 1 column 14"),
+            "{e}"
+        );
     }
 
     #[test]

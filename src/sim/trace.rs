@@ -13,6 +13,63 @@ pub struct Column {
     pub unit: String,
 }
 
+/// Why a text is not a trace in [`Trace::to_csv`]'s form: the first bad entry, by its line
+/// (and column), with csv's or the number parser's error as the source.
+#[derive(Debug, thiserror::Error)]
+pub enum TraceCsvError {
+    /// The text has no header line.
+    #[error("empty CSV")]
+    Empty,
+    /// csv cannot read a record (a bad quote, a field that is not UTF-8).
+    #[error("line {line}: not a CSV record")]
+    Csv {
+        /// The 1-based line.
+        line: u64,
+        /// csv's error.
+        #[source]
+        source: csv::Error,
+    },
+    /// The header's first column is not the time.
+    #[error("the first column must be the time `t [s]`")]
+    NoTime,
+    /// A row's time is not a number.
+    #[error("line {line}: bad time `{field}`")]
+    BadTime {
+        /// The 1-based line.
+        line: u64,
+        /// The field as written.
+        field: String,
+        /// Why it is not a number.
+        #[source]
+        source: std::num::ParseFloatError,
+    },
+    /// A row's value is not a number.
+    #[error("line {line}, column {column} (`{name}`): bad number `{field}`")]
+    BadNumber {
+        /// The 1-based line.
+        line: u64,
+        /// The 1-based column (the time is column 1).
+        column: usize,
+        /// The column's channel name.
+        name: String,
+        /// The field as written.
+        field: String,
+        /// Why it is not a number.
+        #[source]
+        source: std::num::ParseFloatError,
+    },
+    /// A row with another number of values than the header has columns.
+    #[error("line {line}: {got} values for {want} columns")]
+    Width {
+        /// The 1-based line.
+        line: u64,
+        /// The row's values (the time not counted).
+        got: usize,
+        /// The header's columns (the time not counted).
+        want: usize,
+    },
+}
+
 /// A table of samples: time plus named columns.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Trace {
@@ -132,21 +189,24 @@ impl Trace {
     /// quoted fields are understood; blank lines are skipped, values may carry spaces).
     ///
     /// # Errors
-    /// A message naming the line of the first malformed entry.
-    pub fn from_csv(text: &str) -> Result<Self, String> {
+    /// A [`TraceCsvError`] naming the line (and column) of the first malformed entry.
+    pub fn from_csv(text: &str) -> Result<Self, TraceCsvError> {
         let mut reader = csv::ReaderBuilder::new()
             .has_headers(false)
             .flexible(true)
             .from_reader(text.as_bytes());
         let mut records = reader.records();
-        let line_of = |e: &csv::Error| e.position().map_or(0, csv::Position::line);
+        let csv_error = |source: csv::Error| TraceCsvError::Csv {
+            line: source.position().map_or(0, csv::Position::line),
+            source,
+        };
         let header = match records.next() {
-            None => return Err("empty CSV".into()),
-            Some(r) => r.map_err(|e| format!("line {}: {e}", line_of(&e)))?,
+            None => return Err(TraceCsvError::Empty),
+            Some(r) => r.map_err(csv_error)?,
         };
         match header.get(0) {
             Some(h) if h.starts_with('t') => {}
-            _ => return Err("the first column must be the time `t [s]`".into()),
+            _ => return Err(TraceCsvError::NoTime),
         }
         let columns: Vec<Column> = header
             .iter()
@@ -166,26 +226,39 @@ impl Trace {
         let n = trace.columns.len();
         let mut row = Vec::with_capacity(n);
         for record in records {
-            let record = record.map_err(|e| format!("line {}: {e}", line_of(&e)))?;
+            let record = record.map_err(csv_error)?;
             let line = record.position().map_or(0, csv::Position::line);
             if record.len() == 1 && record[0].trim().is_empty() {
                 continue;
             }
+            // A record has at least one field, the time.
+            let got = record.len().saturating_sub(1);
+            if got != n {
+                return Err(TraceCsvError::Width { line, got, want: n });
+            }
             row.clear();
             let mut it = record.iter();
-            let t: f64 = it
-                .next()
-                .and_then(|x| x.trim().parse().ok())
-                .ok_or_else(|| format!("line {line}: bad time"))?;
-            for x in it {
+            let time = it.next().unwrap_or_default();
+            let t: f64 = time
+                .trim()
+                .parse()
+                .map_err(|source| TraceCsvError::BadTime {
+                    line,
+                    field: time.to_string(),
+                    source,
+                })?;
+            for (i, x) in it.enumerate() {
                 row.push(
                     x.trim()
                         .parse()
-                        .map_err(|_| format!("line {line}: bad number `{x}`"))?,
+                        .map_err(|source| TraceCsvError::BadNumber {
+                            line,
+                            column: i + 2,
+                            name: trace.columns[i].name.clone(),
+                            field: x.to_string(),
+                            source,
+                        })?,
                 );
-            }
-            if row.len() != n {
-                return Err(format!("line {line}: {} values for {n} columns", row.len()));
             }
             trace.push(t, &row);
         }
@@ -302,7 +375,13 @@ mod tests {
         let back = Trace::from_csv("t [s],x [m]\n\n 0 , 1 \n").expect("parse");
         assert_eq!(back.column("x"), Some(vec![1.0]));
         let e = Trace::from_csv("t [s],x [m]\n0,1\n1\n").expect_err("short row");
-        assert!(e.starts_with("line 3:"), "{e}");
+        assert!(e.to_string().starts_with("line 3:"), "{e}");
+        // A bad number is named by its line, column and channel, the parser's error its source.
+        let e = Trace::from_csv("t [s],x [m],y [N]\n0,1,2\n1,2,x2\n").expect_err("bad number");
+        assert_eq!(
+            crate::sim::chain_message(&e),
+            "line 3, column 3 (`y`): bad number `x2`: invalid float literal"
+        );
     }
 
     /// The hand-written CSV of a trace before csv::Writer wrote it, kept to pin the bytes of
