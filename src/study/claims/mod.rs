@@ -29,6 +29,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use super::paper::{Figure, PAPER_TOML};
+use crate::model::FieldPath;
 use crate::sim::metrics::Metrics;
 use sheet::Sheet;
 
@@ -58,30 +59,44 @@ pub struct Limits {
 }
 
 impl Limits {
-    /// The bounds from a `paper.toml` text's `[claims]` table.
+    /// The bounds from the `[claims]` table of a `paper.toml` text, reported under the name
+    /// `origin`.
     ///
     /// # Errors
-    /// A message naming the key that is missing or not a number (a pair for the bands).
-    pub fn from_toml(text: &str) -> Result<Self, String> {
-        let t: toml::Table = toml::from_str(text).map_err(|e| format!("paper.toml: {e}"))?;
+    /// A [`ClaimsError`] naming the file, and the key and its line that is missing or not a
+    /// number (a pair for the bands).
+    pub fn from_toml(origin: &str, text: &str) -> Result<Self, ClaimsError> {
+        let t = parse(origin, text)?;
         let c = t
             .get("claims")
             .and_then(toml::Value::as_table)
-            .ok_or("paper.toml: no table [claims]")?;
-        let num = |k: &str| -> Result<f64, String> {
+            .ok_or_else(|| ClaimsError::NoTable {
+                file: origin.to_string(),
+                line: line_of(text, &["claims"]),
+                table: "claims",
+            })?;
+        let bad = |key: &str, pair: bool| ClaimsError::Bound {
+            file: origin.to_string(),
+            line: line_of(text, &["claims", key]),
+            key: key.to_string(),
+            pair,
+        };
+        let num = |k: &str| -> Result<f64, ClaimsError> {
             c.get(k)
                 .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
-                .ok_or_else(|| format!("paper.toml [claims]: `{k}` is missing or not a number"))
+                .ok_or_else(|| bad(k, false))
         };
-        let pair = |k: &str| -> Result<(f64, f64), String> {
-            let bad = || format!("paper.toml [claims]: `{k}` is not a pair of numbers");
-            let a = c.get(k).and_then(toml::Value::as_array).ok_or_else(bad)?;
+        let pair = |k: &str| -> Result<(f64, f64), ClaimsError> {
+            let a = c
+                .get(k)
+                .and_then(toml::Value::as_array)
+                .ok_or_else(|| bad(k, true))?;
             match a.as_slice() {
                 [lo, hi] => Ok((
-                    lo.as_float().ok_or_else(bad)?,
-                    hi.as_float().ok_or_else(bad)?,
+                    lo.as_float().ok_or_else(|| bad(k, true))?,
+                    hi.as_float().ok_or_else(|| bad(k, true))?,
                 )),
-                _ => Err(bad()),
+                _ => Err(bad(k, true)),
             }
         };
         Ok(Self {
@@ -102,9 +117,83 @@ impl Limits {
     ///
     /// # Errors
     /// As [`Limits::from_toml`] (a unit test keeps the compiled-in file well-formed).
-    pub fn paper() -> Result<Self, String> {
-        Self::from_toml(PAPER_TOML)
+    pub fn paper() -> Result<Self, ClaimsError> {
+        Self::from_toml(PAPER_ORIGIN, PAPER_TOML)
     }
+}
+
+/// The name the compiled-in `golden/paper.toml` is reported under.
+pub const PAPER_ORIGIN: &str = "golden/paper.toml";
+
+/// Why the claims' bounds or the expected failures cannot be read from a `paper.toml`: the
+/// file, and the key and its line where there is one.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ClaimsError {
+    /// The text is not TOML.
+    #[error("{file}: not TOML")]
+    Toml {
+        /// The file.
+        file: String,
+        /// The TOML parser's error (with its line and column).
+        #[source]
+        source: toml::de::Error,
+    },
+    /// A table that is missing or is not a table.
+    #[error("{}: no table [{table}]", at(file, *line))]
+    NoTable {
+        /// The file.
+        file: String,
+        /// The 1-based line of a key of that name that is not a table.
+        line: Option<usize>,
+        /// The table.
+        table: &'static str,
+    },
+    /// A bound of `[claims]` that is missing or not a number (a pair of numbers for a band).
+    #[error(
+        "{}: [claims]: `{key}` is {}",
+        at(file, *line),
+        if *pair { "not a pair of numbers" } else { "missing or not a number" }
+    )]
+    Bound {
+        /// The file.
+        file: String,
+        /// The 1-based line of the key, or of `[claims]` when the key is missing.
+        line: Option<usize>,
+        /// The key.
+        key: String,
+        /// Whether a pair `[low, high]` was wanted.
+        pair: bool,
+    },
+    /// An expected failure whose value is not its reason as a string.
+    #[error("{}: [expected_failures]: `{key}` needs its reason as a string", at(file, *line))]
+    Reason {
+        /// The file.
+        file: String,
+        /// The 1-based line of the entry.
+        line: Option<usize>,
+        /// The claim key.
+        key: String,
+    },
+}
+
+/// `file:line`, or `file` where the line is not known.
+fn at(file: &str, line: Option<usize>) -> String {
+    line.map_or_else(|| file.to_string(), |l| format!("{file}:{l}"))
+}
+
+/// A `paper.toml` text as a table.
+fn parse(origin: &str, text: &str) -> Result<toml::Table, ClaimsError> {
+    toml::from_str(text).map_err(|source| ClaimsError::Toml {
+        file: origin.to_string(),
+        source,
+    })
+}
+
+/// The 1-based line where `keys` (a path of table keys) is written, or where its deepest
+/// written prefix is.
+fn line_of(text: &str, keys: &[&str]) -> Option<usize> {
+    let path = keys.iter().fold(FieldPath::root(), |p, k| p.key(k));
+    crate::model::locate(text, &path).map(|(line, _)| line)
 }
 
 /// One claim on one figure's runs.
@@ -146,26 +235,36 @@ pub fn claims(fig: &Figure, lim: &Limits) -> Vec<Claim> {
     claims_of(&fig.name, &fig.metrics, lim)
 }
 
-/// The claims expected to fail, from a `paper.toml` text's `[expected_failures]` table: each
-/// claim key with the reason it fails in this model. No table means none is expected to fail.
+/// The claims expected to fail, from the `[expected_failures]` table of a `paper.toml` text
+/// (reported under the name `origin`): each claim key with the reason it fails in this model.
+/// No table means none is expected to fail.
 ///
 /// # Errors
-/// A message naming the entry whose value is not a string, or the TOML error.
-pub fn expected_failures_from_toml(text: &str) -> Result<BTreeMap<String, String>, String> {
-    let t: toml::Table = toml::from_str(text).map_err(|e| format!("paper.toml: {e}"))?;
-    let Some(v) = t.get("expected_failures") else {
+/// A [`ClaimsError`]: the TOML error, a value that is not a table, or the entry (with its line)
+/// whose value is not a string.
+pub fn expected_failures_from_toml(
+    origin: &str,
+    text: &str,
+) -> Result<BTreeMap<String, String>, ClaimsError> {
+    const TABLE: &str = "expected_failures";
+    let t = parse(origin, text)?;
+    let Some(v) = t.get(TABLE) else {
         return Ok(BTreeMap::new());
     };
-    let table = v
-        .as_table()
-        .ok_or("paper.toml: `expected_failures` is not a table")?;
+    let table = v.as_table().ok_or_else(|| ClaimsError::NoTable {
+        file: origin.to_string(),
+        line: line_of(text, &[TABLE]),
+        table: TABLE,
+    })?;
     table
         .iter()
         .map(|(k, v)| {
             v.as_str()
                 .map(|why| (k.clone(), why.to_string()))
-                .ok_or_else(|| {
-                    format!("paper.toml [expected_failures]: `{k}` needs its reason as a string")
+                .ok_or_else(|| ClaimsError::Reason {
+                    file: origin.to_string(),
+                    line: line_of(text, &[TABLE, k]),
+                    key: k.clone(),
                 })
         })
         .collect()
@@ -175,8 +274,8 @@ pub fn expected_failures_from_toml(text: &str) -> Result<BTreeMap<String, String
 ///
 /// # Errors
 /// As [`expected_failures_from_toml`].
-pub fn expected_failures() -> Result<BTreeMap<String, String>, String> {
-    expected_failures_from_toml(PAPER_TOML)
+pub fn expected_failures() -> Result<BTreeMap<String, String>, ClaimsError> {
+    expected_failures_from_toml(PAPER_ORIGIN, PAPER_TOML)
 }
 
 /// Every departure of `claims` from the `expected` failures: a listed claim that holds, an

@@ -17,6 +17,7 @@ fn expected_failures_are_checked_both_ways() {
         holds,
     };
     let expected = expected_failures_from_toml(
+        "t.toml",
         "[expected_failures]\n\"fig5.stance.pelvis\" = \"settles 5.07 cm forward\"\n",
     )
     .expect("parses");
@@ -40,12 +41,16 @@ fn expected_failures_are_checked_both_ways() {
         "{none:?}"
     );
     assert!(
-        expected_failures_from_toml("[claims]\n")
+        expected_failures_from_toml("t.toml", "[claims]\n")
             .expect("no table")
             .is_empty()
     );
-    let bad = expected_failures_from_toml("[expected_failures]\n\"a.b\" = 1\n");
-    assert!(bad.is_err_and(|e| e.contains("`a.b`")));
+    let bad = expected_failures_from_toml("t.toml", "[expected_failures]\n\"a.b\" = 1\n");
+    assert!(
+        bad.as_ref().is_err_and(|e| e.to_string()
+            == "t.toml:2: [expected_failures]: `a.b` needs its reason as a string"),
+        "{bad:?}"
+    );
     assert!(expected_failures().is_ok());
 }
 
@@ -61,12 +66,40 @@ fn the_compiled_in_paper_toml_has_every_bound() {
 
 #[test]
 fn a_missing_or_malformed_bound_is_named() {
-    let e = Limits::from_toml("[claims]\nstand_s = 30.0\n").expect_err("incomplete");
-    assert!(e.contains("pelvis_drift_max_m"), "{e}");
+    // A missing key is placed at its table, a malformed one at its own line.
+    let e = Limits::from_toml("t.toml", "\n[claims]\nstand_s = 30.0\n").expect_err("incomplete");
+    assert_eq!(
+        e.to_string(),
+        "t.toml:2: [claims]: `pelvis_drift_max_m` is missing or not a number"
+    );
     let text = PAPER_TOML.replace("freq_main_hz = [0.2, 0.6]", "freq_main_hz = 0.4");
-    let e = Limits::from_toml(&text).expect_err("not a pair");
-    assert!(e.contains("freq_main_hz"), "{e}");
-    assert!(Limits::from_toml("x = 1").is_err());
+    let line = text
+        .lines()
+        .position(|l| l.starts_with("freq_main_hz = 0.4"))
+        .map(|i| i + 1);
+    let e = Limits::from_toml(PAPER_ORIGIN, &text).expect_err("not a pair");
+    assert_eq!(
+        e,
+        ClaimsError::Bound {
+            file: PAPER_ORIGIN.into(),
+            line,
+            key: "freq_main_hz".into(),
+            pair: true
+        }
+    );
+    assert!(e.to_string().contains("golden/paper.toml:"), "{e}");
+    assert!(matches!(
+        Limits::from_toml("t.toml", "x = 1"),
+        Err(ClaimsError::NoTable {
+            table: "claims",
+            ..
+        })
+    ));
+    let e = Limits::from_toml("t.toml", "[claims").expect_err("not TOML");
+    assert!(
+        crate::sim::chain_message(&e).starts_with("t.toml: not TOML: "),
+        "{e}"
+    );
 }
 
 /// Stance metrics that meet every claim; each claim then fails when its metric alone is

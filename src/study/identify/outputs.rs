@@ -219,7 +219,7 @@ pub fn validate(cfg: &Config, p: &[f64], on_figure: &mut dyn FnMut(&str)) -> Vec
                     figure: fig.to_string(),
                     held_out: Vec::new(),
                     other: Vec::new(),
-                    endings: vec![format!("no claims: {e}")],
+                    endings: vec![format!("no claims: {}", crate::sim::chain_message(e))],
                 },
             }
         })

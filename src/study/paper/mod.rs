@@ -480,7 +480,11 @@ pub fn compare(fig: &Figure, golden: Option<&Metrics>) -> String {
     match super::claims::Limits::paper() {
         Ok(lim) => s.push_str(&super::claims::markdown(&super::claims::claims(fig, &lim))),
         Err(e) => {
-            let _ = writeln!(s, "The paper's claims cannot be evaluated: {e}");
+            let _ = writeln!(
+                s,
+                "The paper's claims cannot be evaluated: {}",
+                crate::sim::chain_message(&e)
+            );
         }
     }
     s

@@ -350,7 +350,7 @@ impl Grid {
     fn figure_point(&self, fig: &str, run: usize) -> FigureOutcome {
         let start = std::time::Instant::now();
         let built = Limits::paper()
-            .map_err(|m| SimError::from(SetupError::Claims(m)))
+            .map_err(|e| SimError::from(SetupError::Claims(crate::sim::chain_message(&e))))
             .and_then(|lim| {
                 let f = reproduce(
                     fig,
