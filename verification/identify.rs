@@ -455,7 +455,8 @@ fn refused_before_the_first_generation(text: &str, dir: &str, want: &str) {
         &mut |_| {},
     )
     .unwrap_err();
-    assert!(e.to_string().contains(want), "{e}");
+    let chain = synmove::sim::chain_message(&e);
+    assert!(chain.contains(want), "{chain}");
     assert!(!out.join("checkpoint-0001.json").exists());
     let _ = std::fs::remove_dir_all(out);
 }

@@ -52,7 +52,7 @@ pub fn fit_muscles(path: Option<&Path>, data: Option<&Path>, write: Option<&Path
         .strength
         .as_ref()
         .ok_or_else(|| anyhow!("{}: no [strength] section", source.origin))?;
-    let subject = spec.subject(&file).map_err(|e| anyhow!("{e}"))?;
+    let subject = spec.subject(&file)?;
     eprintln!(
         "fitting {} joints to {} ({} {}), subject {:.1} kg, {:.3} m …",
         spec.joint.len(),
@@ -62,7 +62,7 @@ pub fn fit_muscles(path: Option<&Path>, data: Option<&Path>, write: Option<&Path
         subject.mass_kg,
         subject.height_m
     );
-    let fits = fit_all(&file, &t).map_err(|e| anyhow!("{e}"))?;
+    let fits = fit_all(&file, &t)?;
     println!(
         "{:<9} {:>9} {:>10} {:>9} {:>8} {:>9} | {:>9} {:>8} {:>7} {:>9}",
         "MTU",
@@ -99,7 +99,7 @@ pub fn fit_muscles(path: Option<&Path>, data: Option<&Path>, write: Option<&Path
     }
     if let Some(out) = write {
         let text = apply_fits(&source.text, spec, &fits, &t.origin)
-            .map_err(|e| anyhow!("{}: {e}", source.origin))?;
+            .with_context(|| format!("cannot write the fitted values into {}", source.origin))?;
         write_atomic(out, text.as_bytes()).with_context(|| format!("writing {}", out.display()))?;
         eprintln!("wrote {}", out.display());
     }
@@ -158,7 +158,7 @@ pub fn strength(path: Option<&Path>, as_json: bool, svg: Option<&Path>) -> Resul
         .ok_or_else(|| anyhow!("{}: no [strength] section", source.origin))?;
     let plant =
         Plant::from_model(&file).with_context(|| format!("cannot assemble {}", source.origin))?;
-    let subject = spec.subject(&file).map_err(|e| anyhow!("{e}"))?;
+    let subject = spec.subject(&file)?;
     let (mean, sd) = (
         table(None)?,
         AndersonTable::sd().map_err(|e| anyhow!("{e}"))?,
@@ -168,8 +168,7 @@ pub fn strength(path: Option<&Path>, as_json: bool, svg: Option<&Path>) -> Resul
     let mut all_within = true;
     for (si, side) in spec.sides.iter().enumerate() {
         for j in &spec.joint {
-            let (c, ext, flex, perr) =
-                joint_curves(&plant, spec, subject, &mean, j, side).map_err(|e| anyhow!("{e}"))?;
+            let (c, ext, flex, perr) = joint_curves(&plant, spec, subject, &mean, j, side)?;
             all_within &=
                 joint_directions(j, side, &c, [ext, flex], perr, as_json, &mut directions);
             if si == 0 {

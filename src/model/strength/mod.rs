@@ -34,8 +34,11 @@
 //! u = 1 minus its torque at u = 0 (Anderson separates active and passive torque the same way),
 //! the *passive* torque of the joint the pair's torque at u = 0.
 
+mod error;
 pub mod fit;
 pub mod lm;
+
+pub use error::FitError;
 
 use serde::{Deserialize, Serialize};
 
@@ -365,14 +368,14 @@ impl StrengthSpec {
     /// The subject of a model: its mass and its standing height.
     ///
     /// # Errors
-    /// When the head body does not exist.
-    pub fn subject(&self, file: &ModelFile) -> Result<Subject, String> {
+    /// [`FitError::NoHeadBody`] when the head body does not exist.
+    pub fn subject(&self, file: &ModelFile) -> Result<Subject, FitError> {
         let mass_kg = file.body.iter().map(|b| b.mass).sum();
         let head = file
             .body
             .iter()
             .find(|b| b.name == self.head_body)
-            .ok_or_else(|| format!("no body `{}` (strength.head_body)", self.head_body))?;
+            .ok_or_else(|| FitError::NoHeadBody(self.head_body.clone()))?;
         let joint_z = head.joint_centre[2];
         let com_z = head.com[2];
         let vertex = joint_z + (com_z - joint_z) / (1.0 - self.head_com_from_vertex);
@@ -405,24 +408,28 @@ pub struct PathSamples {
 /// neutral.
 ///
 /// # Errors
-/// An unknown MTU, an unknown DoF, or an MTU that does not span the DoF.
+/// [`FitError::NoMtu`], [`FitError::Dof`] (an unknown DoF), [`FitError::NotSpanned`], or
+/// [`FitError::Path`] when the path cannot be evaluated at an angle.
 pub fn path_samples(
     plant: &Plant,
     mtu: &str,
     dof: &str,
     angles_rad: &[f64],
-) -> Result<PathSamples, String> {
+) -> Result<PathSamples, FitError> {
     let m = plant
         .muscles
         .index_of(mtu)
-        .ok_or_else(|| format!("no MTU `{mtu}`"))?;
-    let d = plant.skeleton.dof(dof).map_err(|e| e.to_string())?;
+        .ok_or_else(|| FitError::NoMtu(mtu.to_string()))?;
+    let d = plant.skeleton.dof(dof)?;
     let k = plant
         .routing
         .spanned_dofs(m)
         .iter()
         .position(|&x| x == d)
-        .ok_or_else(|| format!("MTU `{mtu}` does not span `{dof}`"))?;
+        .ok_or_else(|| FitError::NotSpanned {
+            mtu: mtu.to_string(),
+            dof: dof.to_string(),
+        })?;
     let mut data = plant.data();
     let mut q = vec![0.0; plant.skeleton.nv()];
     let mut out = PathSamples {
@@ -433,7 +440,12 @@ pub fn path_samples(
         q[d] = a;
         plant
             .update_paths(&mut data, &q, false)
-            .map_err(|e| e.to_string())?;
+            .map_err(|source| FitError::Path {
+                mtu: mtu.to_string(),
+                dof: dof.to_string(),
+                angle_rad: a,
+                source,
+            })?;
         out.l_mtu.push(data.routing.l_mtu[m]);
         out.r
             .push(data.routing.r_vals[plant.routing.r_range(m).start + k]);

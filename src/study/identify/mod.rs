@@ -57,10 +57,10 @@ use self::config::{claim_figure, claim_prefix, training_figure};
 use crate::model::ModelFile;
 use crate::model::strength::fit::{DirectionScore, JointFit, MtuValues, fit_joint, fit_joint_from};
 use crate::model::strength::lm::LmOptions;
-use crate::model::strength::{AndersonTable, StrengthJointSpec};
+use crate::model::strength::{AndersonTable, FitError, StrengthJointSpec};
 use crate::plant::assembly::Plant;
 use crate::report::figures::{Panel, Series, render};
-use crate::report::write_atomic;
+use crate::report::{RenderError, write_atomic};
 use crate::sim::interrupt;
 use crate::sim::scenario::{apply_model_overrides, is_scenario_key, split_set};
 use crate::sim::{SetupError, SimError};
@@ -73,7 +73,7 @@ mod objective;
 mod outputs;
 
 use objective::fit_provenance_sets;
-pub use objective::{Evaluation, Evaluator, Refit, anderson_origin, fit_sets};
+pub use objective::{Evaluation, Evaluator, Refit, RefitError, anderson_origin, fit_sets};
 use outputs::write_outputs;
 pub use outputs::{Validation, convergence_svg, identified_model, report_markdown, validate};
 
@@ -94,10 +94,46 @@ pub enum IdentifyError {
     /// A checkpoint that cannot be resumed.
     #[error("{0}")]
     Checkpoint(String),
-    /// A config whose parameters cannot be identified as declared (found before the first
-    /// generation).
-    #[error("{0}")]
-    Setup(String),
+    /// A parameter that a scenario's own file sets (found before the first generation): the
+    /// identified model's value would not reach that scenario.
+    #[error(
+        "parameter `{key}` is set by scenario `{scenario}`'s own file: a model identified with \
+         it would not carry its value into that scenario"
+    )]
+    ScenarioSetsParameter {
+        /// The parameter's override key.
+        key: String,
+        /// The scenario.
+        scenario: String,
+    },
+    /// The data parameters cannot be refitted: at the prior means (found before the first
+    /// generation), or at the best candidate.
+    #[error("{what} cannot be refitted")]
+    Refit {
+        /// Which values: `the data parameters at the prior means`, `the best candidate`.
+        what: &'static str,
+        /// Why.
+        #[source]
+        source: Box<RefitError>,
+    },
+    /// A training scenario that does not load with the config's overrides at the prior means
+    /// (found before the first generation).
+    #[error(
+        "training scenario `{name}` does not load with the config's overrides at the prior means"
+    )]
+    TrainingScenario {
+        /// The scenario.
+        name: String,
+        /// Why.
+        #[source]
+        source: Box<SimError>,
+    },
+    /// The identified model cannot be written as TOML.
+    #[error("cannot write the model as TOML")]
+    ModelToml(#[source] toml::ser::Error),
+    /// The convergence figure cannot be drawn.
+    #[error("cannot draw convergence.svg")]
+    Render(#[source] RenderError),
     /// The model or a scenario cannot be set up at all.
     #[error(transparent)]
     Sim(#[from] SimError),
@@ -416,25 +452,26 @@ fn check_setup(cfg: &Config) -> Result<(), IdentifyError> {
             .unwrap_or_default();
         for p in &cfg.params {
             if let Some(k) = p.keys.iter().find(|k| own.contains(k)) {
-                return Err(IdentifyError::Setup(format!(
-                    "parameter `{k}` is set by scenario `{name}`'s own file: a model identified \
-                     with it would not carry its value into that scenario"
-                )));
+                return Err(IdentifyError::ScenarioSetsParameter {
+                    key: k.clone(),
+                    scenario: name.clone(),
+                });
             }
         }
     }
     let means: Vec<f64> = cfg.params.iter().map(|p| p.mean).collect();
-    let sets = Evaluator::new(cfg).sets(&means).map_err(|e| {
-        IdentifyError::Setup(format!(
-            "the data parameters cannot be refitted at the prior means: {e}"
-        ))
-    })?;
+    let sets = Evaluator::new(cfg)
+        .sets(&means)
+        .map_err(|e| IdentifyError::Refit {
+            what: "the data parameters at the prior means",
+            source: Box::new(e),
+        })?;
     for name in &cfg.training {
         crate::sim::Scenario::load(name, &sets, None).map_err(|e| {
-            IdentifyError::Setup(format!(
-                "training scenario `{name}` does not load with the config's overrides at the \
-                 prior means: {e}"
-            ))
+            IdentifyError::TrainingScenario {
+                name: name.clone(),
+                source: Box::new(e),
+            }
         })?;
     }
     Ok(())

@@ -3,6 +3,46 @@
 
 use super::*;
 
+/// Why a candidate's strength data cannot be refitted ([`Evaluator::strength_fits`]): the data
+/// parameter it is about, or the fit's error as the source.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum RefitError {
+    /// The overrides do not give a model (a malformed `key=value`, a key or a value the model
+    /// refuses).
+    #[error("the overrides do not apply to the built-in model")]
+    Model(#[source] SimError),
+    /// The model has no `[strength]` section to refit.
+    #[error("the model has no [strength] section to refit")]
+    NoStrength,
+    /// A data parameter's joint is not one of the model's `[strength]` section.
+    #[error("`{param}`: the model's [strength] section has no joint `{joint}`")]
+    NoJoint {
+        /// The parameter (`anderson.<joint>.<direction>.<coefficient>`).
+        param: String,
+        /// Its joint.
+        joint: String,
+    },
+    /// A data parameter moves a row of another subject than the model's `[strength]` one.
+    #[error("`{param}` moves the row {row} but the model's [strength] subject is {subject}")]
+    OtherSubject {
+        /// The parameter.
+        param: String,
+        /// The row's sex and age group, `sex,age`.
+        row: String,
+        /// The model's, `sex,age`.
+        subject: String,
+    },
+    /// The data table has no row that a data parameter moves.
+    #[error("`{0}`: no such data row")]
+    NoRow(String),
+    /// A data parameter's coefficient is none of the row's.
+    #[error("`{0}`: no such coefficient")]
+    NoCoefficient(String),
+    /// The fit itself (the model's subject or plant, the data, a joint).
+    #[error(transparent)]
+    Fit(#[from] FitError),
+}
+
 /// One candidate's objective, term by term.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Evaluation {
@@ -37,13 +77,14 @@ impl<'a> Evaluator<'a> {
     /// every side ([`strength_fits`](Self::strength_fits)).
     ///
     /// # Errors
-    /// A refit that cannot be set up (the model, its `[strength]` section, a data row).
-    pub fn sets(&self, p: &[f64]) -> Result<Vec<String>, String> {
+    /// A [`RefitError`]: a refit that cannot be set up (the model, its `[strength]` section, a
+    /// data row) or that fails.
+    pub fn sets(&self, p: &[f64]) -> Result<Vec<String>, RefitError> {
         self.prepare(p).map(|(s, _)| s)
     }
 
     /// [`sets`](Self::sets) with the refit they came from.
-    pub(super) fn prepare(&self, p: &[f64]) -> Result<(Vec<String>, Refit), String> {
+    pub(super) fn prepare(&self, p: &[f64]) -> Result<(Vec<String>, Refit), RefitError> {
         let refit = self.strength_fits(p)?;
         let mut s = self.key_sets(p);
         s.extend(fit_sets(&refit));
@@ -60,16 +101,16 @@ impl<'a> Evaluator<'a> {
         self.cfg.params.iter().map(|q| q.mean).collect()
     }
 
-    fn model(&self, sets: &[String]) -> Result<ModelFile, String> {
+    fn model(&self, sets: &[String]) -> Result<ModelFile, RefitError> {
         let model_sets: Vec<(String, toml::Value)> = sets
             .iter()
             .map(|s| split_set(s))
             .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| e.to_string())?
+            .map_err(RefitError::Model)?
             .into_iter()
             .filter(|(k, _)| !is_scenario_key(k))
             .collect();
-        apply_model_overrides(&ModelFile::default_source(), &model_sets).map_err(|e| e.to_string())
+        apply_model_overrides(&ModelFile::default_source(), &model_sets).map_err(RefitError::Model)
     }
 
     /// The joints whose data rows the Anderson parameters move, refitted to the data with the
@@ -78,7 +119,7 @@ impl<'a> Evaluator<'a> {
     ///
     /// # Errors
     /// As [`sets`](Self::sets).
-    pub fn strength_fits(&self, p: &[f64]) -> Result<Refit, String> {
+    pub fn strength_fits(&self, p: &[f64]) -> Result<Refit, RefitError> {
         let coefs: Vec<(&AndersonCoefficient, f64)> = self
             .cfg
             .params
@@ -90,10 +131,7 @@ impl<'a> Evaluator<'a> {
             return Ok(Refit::default());
         }
         let model = self.model(&self.key_sets(p))?;
-        let spec = model
-            .strength
-            .as_ref()
-            .ok_or("the model has no [strength] section to refit")?;
+        let spec = model.strength.as_ref().ok_or(RefitError::NoStrength)?;
         let touched: Vec<&StrengthJointSpec> = spec
             .joint
             .iter()
@@ -101,39 +139,36 @@ impl<'a> Evaluator<'a> {
             .collect();
         for (a, _) in &coefs {
             if !touched.iter().any(|j| j.joint == a.joint) {
-                return Err(format!(
-                    "`{}`: the model's [strength] section has no joint `{}`",
-                    a.name(),
-                    a.joint
-                ));
+                return Err(RefitError::NoJoint {
+                    param: a.name(),
+                    joint: a.joint.clone(),
+                });
             }
             if (a.sex.as_str(), a.age.as_str()) != (spec.sex.as_str(), spec.age.as_str()) {
-                return Err(format!(
-                    "`{}` moves the row {},{} but the model's [strength] subject is {},{}",
-                    a.name(),
-                    a.sex,
-                    a.age,
-                    spec.sex,
-                    spec.age
-                ));
+                return Err(RefitError::OtherSubject {
+                    param: a.name(),
+                    row: format!("{},{}", a.sex, a.age),
+                    subject: format!("{},{}", spec.sex, spec.age),
+                });
             }
         }
         let subject = spec.subject(&model)?;
-        let side = spec.sides.first().ok_or("strength.sides is empty")?;
-        let plant = Plant::from_model(&model).map_err(|e| e.to_string())?;
-        let mean = AndersonTable::mean().map_err(|e| e.to_string())?;
+        let side = spec.sides.first().ok_or(FitError::NoSides)?;
+        let plant = Plant::from_model(&model).map_err(FitError::from)?;
+        let mean = AndersonTable::mean().map_err(FitError::from)?;
         // Every candidate's refit starts at the fit to the means, made once per process on
         // the model with the fixed overrides and the other parameters at their means.
         let base_sets = self.key_sets(&self.means());
         let nominal = nominal_fits(&base_sets, &touched, side, || {
             let base = self.model(&base_sets)?;
-            let bspec = base.strength.as_ref().ok_or("no [strength] section")?;
-            let bplant = Plant::from_model(&base).map_err(|e| e.to_string())?;
+            let bspec = base.strength.as_ref().ok_or(RefitError::NoStrength)?;
+            let bplant = Plant::from_model(&base).map_err(FitError::from)?;
             let bsubject = bspec.subject(&base)?;
             touched
                 .iter()
                 .map(|j| fit_joint(&bplant, bspec, bsubject, &mean, j, side))
-                .collect()
+                .collect::<Result<_, _>>()
+                .map_err(RefitError::from)
         })?;
         let mut table = mean.clone();
         for (a, v) in &coefs {
@@ -146,9 +181,9 @@ impl<'a> Evaluator<'a> {
                         && r.sex == a.sex
                         && r.age == a.age
                 })
-                .ok_or_else(|| format!("`{}`: no such data row", a.name()))?;
+                .ok_or_else(|| RefitError::NoRow(a.name()))?;
             *row.coefficient_mut(&a.coefficient)
-                .ok_or_else(|| format!("`{}`: no such coefficient", a.name()))? = *v;
+                .ok_or_else(|| RefitError::NoCoefficient(a.name()))? = *v;
         }
         touched
             .iter()
@@ -165,6 +200,7 @@ impl<'a> Evaluator<'a> {
                 fits,
                 sides: spec.sides.clone(),
             })
+            .map_err(RefitError::from)
     }
 
     /// J at parameter values `p` (never fails: a run that cannot start stood 0 s and gives no
@@ -242,9 +278,9 @@ pub(super) fn nominal_fits(
     base_sets: &[String],
     joints: &[&StrengthJointSpec],
     side: &str,
-    fit: impl FnOnce() -> Result<Vec<JointFit>, String>,
-) -> Result<Vec<JointFit>, String> {
-    type Cache = std::sync::Mutex<Vec<(String, Result<Vec<JointFit>, String>)>>;
+    fit: impl FnOnce() -> Result<Vec<JointFit>, RefitError>,
+) -> Result<Vec<JointFit>, RefitError> {
+    type Cache = std::sync::Mutex<Vec<(String, Result<Vec<JointFit>, RefitError>)>>;
     static CACHE: OnceLock<Cache> = OnceLock::new();
     let key = format!(
         "{}|{}|{side}",

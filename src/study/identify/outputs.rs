@@ -7,15 +7,20 @@ use super::*;
 /// overrides and the parameters applied, under a provenance comment.
 ///
 /// # Errors
+/// [`IdentifyError::Refit`] when the best candidate's data cannot be refitted,
 /// [`IdentifyError::Sim`] when the overrides do not apply to the model.
 pub fn identified_model(cfg: &Config, cp: &Checkpoint) -> Result<String, IdentifyError> {
     let best = cp
         .best
         .as_ref()
         .ok_or_else(|| IdentifyError::Checkpoint("no generation has run".into()))?;
-    let (mut sets, refit) = Evaluator::new(cfg)
-        .prepare(&best.params)
-        .map_err(|e| IdentifyError::Setup(format!("the best candidate cannot be refitted: {e}")))?;
+    let (mut sets, refit) =
+        Evaluator::new(cfg)
+            .prepare(&best.params)
+            .map_err(|e| IdentifyError::Refit {
+                what: "the best candidate",
+                source: Box::new(e),
+            })?;
     sets.extend(fit_provenance_sets(
         &refit,
         &anderson_origin(cfg, &best.params),
@@ -47,8 +52,7 @@ pub fn identified_model(cfg: &Config, cp: &Checkpoint) -> Result<String, Identif
         training: cfg.training.clone(),
         held_out: cfg.held_out.clone(),
     });
-    let body = toml::to_string(&model)
-        .map_err(|e| IdentifyError::Setup(format!("cannot write the model as TOML: {e}")))?;
+    let body = toml::to_string(&model).map_err(IdentifyError::ModelToml)?;
     let mut head = String::new();
     let _ = writeln!(
         head,
@@ -99,7 +103,7 @@ pub fn identified_model(cfg: &Config, cp: &Checkpoint) -> Result<String, Identif
 /// The convergence figure: best and median objective (log10) and σ by generation.
 ///
 /// # Errors
-/// The plotting library's message.
+/// [`IdentifyError::Render`] when plotters cannot draw it.
 pub fn convergence_svg(cfg: &Config, cp: &Checkpoint) -> Result<String, IdentifyError> {
     let g: Vec<f64> = cp.history.iter().map(|r| r.generation as f64).collect();
     let lg = |v: f64| if v > 0.0 { v.log10() } else { f64::NAN };
@@ -147,7 +151,7 @@ pub fn convergence_svg(cfg: &Config, cp: &Checkpoint) -> Result<String, Identify
         &panels,
         2,
     )
-    .map_err(|e| IdentifyError::Setup(format!("cannot draw convergence.svg: {e}")))
+    .map_err(IdentifyError::Render)
 }
 
 /// The held-out claims of a validation: one per held-out figure run.
@@ -185,9 +189,9 @@ pub fn validate(cfg: &Config, p: &[f64], on_figure: &mut dyn FnMut(&str)) -> Vec
         .map(|fig| {
             on_figure(fig);
             let built = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                let sets = sets
-                    .clone()
-                    .map_err(|m| SimError::from(SetupError::Refit(m)))?;
+                let sets = sets.clone().map_err(|e| {
+                    SimError::from(SetupError::Refit(crate::sim::chain_message(&e)))
+                })?;
                 reproduce(
                     fig,
                     &sets,

@@ -26,10 +26,10 @@ mod problem;
 use serde::Serialize;
 
 use super::lm::{LmOptions, minimise};
-use super::{AndersonTable, StrengthJointSpec, StrengthSpec, Subject, peak};
+use super::{AndersonTable, FitError, StrengthJointSpec, StrengthSpec, Subject, peak};
 use crate::model::ModelFile;
 use crate::plant::assembly::Plant;
-use crate::plant::muscle::{MtuParams, MuscleParameterSet};
+use crate::plant::muscle::{InvalidParameter, MtuParams, MuscleParameterSet};
 use problem::JointProblem;
 
 /// The identified parameters of one MTU.
@@ -64,11 +64,11 @@ impl MtuValues {
     ///
     /// # Errors
     /// A value the MTU model rejects.
-    pub fn params(&self, shared: MuscleParameterSet) -> Result<MtuParams, String> {
+    pub fn params(&self, shared: MuscleParameterSet) -> Result<MtuParams, InvalidParameter> {
         let mut set = shared;
         set.l_pee0_rel = self.l_pee0;
         set.f_pee_rel = self.f_pee;
-        MtuParams::new(set, self.f_max, self.l_ce_opt, self.l_see0).map_err(|e| e.message)
+        MtuParams::new(set, self.f_max, self.l_ce_opt, self.l_see0)
     }
 }
 
@@ -168,7 +168,8 @@ fn passive_err(model: &[f64], data: &[f64]) -> f64 {
 /// Fits one joint of the `[strength]` section on `side` (module docs).
 ///
 /// # Errors
-/// A missing data row, DoF or MTU.
+/// A [`FitError::Joint`] naming the joint and the side: a missing data row, DoF or MTU, or
+/// fitted values the MTU model rejects.
 pub fn fit_joint(
     plant: &Plant,
     spec: &StrengthSpec,
@@ -176,8 +177,9 @@ pub fn fit_joint(
     table: &AndersonTable,
     joint: &StrengthJointSpec,
     side: &str,
-) -> Result<JointFit, String> {
-    let prob = JointProblem::new(plant, spec, subject, table, joint, side)?;
+) -> Result<JointFit, FitError> {
+    let in_joint = |e: FitError| e.in_joint(&joint.joint, side);
+    let prob = JointProblem::new(plant, spec, subject, table, joint, side).map_err(in_joint)?;
     let mut x0 = Vec::with_capacity(10);
     x0.extend(prob.start(&prob.ext_row, &prob.ext_active));
     x0.extend(prob.start(&prob.flex_row, &prob.flex_active));
@@ -197,7 +199,7 @@ pub fn fit_joint(
             xs
         })
         .collect();
-    fit_from_starts(&prob, spec, joint, side, &starts, LmOptions::default())
+    fit_from_starts(&prob, spec, joint, side, &starts, LmOptions::default()).map_err(in_joint)
 }
 
 /// Fits one joint side as [`fit_joint`] does, from one start: the values of an earlier fit
@@ -210,7 +212,7 @@ pub fn fit_joint(
 /// by 0.3 % in F_max, at no visible change of the objective).
 ///
 /// # Errors
-/// A missing data row, DoF or MTU.
+/// As [`fit_joint`].
 pub fn fit_joint_from(
     plant: &Plant,
     spec: &StrengthSpec,
@@ -219,9 +221,10 @@ pub fn fit_joint_from(
     joint: &StrengthJointSpec,
     from: &JointFit,
     opts: LmOptions,
-) -> Result<JointFit, String> {
+) -> Result<JointFit, FitError> {
     let side = from.side.as_str();
-    let prob = JointProblem::new(plant, spec, subject, table, joint, side)?;
+    let in_joint = |e: FitError| e.in_joint(&joint.joint, side);
+    let prob = JointProblem::new(plant, spec, subject, table, joint, side).map_err(in_joint)?;
     let x = |v: &MtuValues| {
         [
             v.f_max.ln(),
@@ -234,7 +237,7 @@ pub fn fit_joint_from(
     let mut start = Vec::with_capacity(10);
     start.extend(x(&from.extensor_values));
     start.extend(x(&from.flexor_values));
-    fit_from_starts(&prob, spec, joint, side, &[start], opts)
+    fit_from_starts(&prob, spec, joint, side, &[start], opts).map_err(in_joint)
 }
 
 /// The least-squares fit from each start, the best kept.
@@ -245,7 +248,7 @@ fn fit_from_starts(
     side: &str,
     starts: &[Vec<f64>],
     opts: LmOptions,
-) -> Result<JointFit, String> {
+) -> Result<JointFit, FitError> {
     let subject = prob.subject;
     let one = |lpee: [f64; 2]| {
         [
@@ -267,16 +270,24 @@ fn fit_from_starts(
             best = Some(res);
         }
     }
-    let res = best.ok_or("no start")?;
+    let res = best.ok_or(FitError::NoStart)?;
     let (ve, vf) = JointProblem::values(&res.x);
-    let (ex, fx) = (ve.params(prob.set)?, vf.params(prob.set)?);
+    let extensor = format!("{}_{side}", joint.extensor);
+    let flexor = format!("{}_{side}", joint.flexor);
+    let values = |v: &MtuValues, mtu: &str| {
+        v.params(prob.set).map_err(|source| FitError::Values {
+            mtu: mtu.to_string(),
+            source,
+        })
+    };
+    let (ex, fx) = (values(&ve, &extensor)?, values(&vf, &flexor)?);
     let (me, mf, mp) = prob.model(&ex, &fx);
     let (de, df, dp) = prob.data.clone();
     Ok(JointFit {
         joint: joint.joint.clone(),
         side: side.to_string(),
-        extensor: format!("{}_{side}", joint.extensor),
-        flexor: format!("{}_{side}", joint.flexor),
+        extensor,
+        flexor,
         extensor_values: ve,
         flexor_values: vf,
         rows: [prob.ext_row.key(), prob.flex_row.key()],
@@ -292,7 +303,7 @@ fn fit_from_starts(
 /// passive grids (Anderson angles), with the model's own MTU parameters.
 ///
 /// # Errors
-/// A missing data row, DoF or MTU.
+/// A [`FitError::Joint`] naming the joint and the side: a missing data row, DoF or MTU.
 pub fn joint_curves(
     plant: &Plant,
     spec: &StrengthSpec,
@@ -300,19 +311,21 @@ pub fn joint_curves(
     table: &AndersonTable,
     joint: &StrengthJointSpec,
     side: &str,
-) -> Result<(JointCurves, DirectionScore, DirectionScore, f64), String> {
+) -> Result<(JointCurves, DirectionScore, DirectionScore, f64), FitError> {
+    let in_joint = |e: FitError| e.in_joint(&joint.joint, side);
     let lo = joint.active_range_deg[0].min(joint.passive_range_deg[0]);
     let hi = joint.active_range_deg[1].max(joint.passive_range_deg[1]);
     let mut wide = joint.clone();
     wide.active_range_deg = [lo, hi];
     wide.passive_range_deg = [lo, hi];
-    let prob = JointProblem::new(plant, spec, subject, table, &wide, side)?;
+    let prob = JointProblem::new(plant, spec, subject, table, &wide, side).map_err(in_joint)?;
     let params = |name: &str| {
+        let mtu = format!("{name}_{side}");
         plant
             .muscles
-            .get(&format!("{name}_{side}"))
+            .get(&mtu)
             .map(|m| m.params)
-            .ok_or_else(|| format!("no MTU `{name}_{side}`"))
+            .ok_or_else(|| in_joint(FitError::NoMtu(mtu)))
     };
     let (ex, fx) = (params(&joint.extensor)?, params(&joint.flexor)?);
     let (me, mf, mp) = prob.model(&ex, &fx);
@@ -362,15 +375,13 @@ pub fn joint_curves(
 /// Every joint of a model's `[strength]` section, fitted on its first side.
 ///
 /// # Errors
-/// A model without a `[strength]` section, or a fit that cannot be set up.
-pub fn fit_all(file: &ModelFile, table: &AndersonTable) -> Result<Vec<JointFit>, String> {
-    let spec = file
-        .strength
-        .as_ref()
-        .ok_or("the model has no [strength] section")?;
-    let plant = Plant::from_model(file).map_err(|e| e.to_string())?;
+/// A model without a `[strength]` section or sides, one that does not assemble, or a fit that
+/// cannot be set up.
+pub fn fit_all(file: &ModelFile, table: &AndersonTable) -> Result<Vec<JointFit>, FitError> {
+    let spec = file.strength.as_ref().ok_or(FitError::NoStrength)?;
+    let plant = Plant::from_model(file)?;
     let subject = spec.subject(file)?;
-    let side = spec.sides.first().ok_or("strength.sides is empty")?;
+    let side = spec.sides.first().ok_or(FitError::NoSides)?;
     spec.joint
         .iter()
         .map(|j| fit_joint(&plant, spec, subject, table, j, side))
@@ -390,12 +401,12 @@ pub fn apply_fits(
     spec: &StrengthSpec,
     fits: &[JointFit],
     data_origin: &str,
-) -> Result<String, String> {
-    let mut doc: toml_edit::DocumentMut = text.parse().map_err(|e| format!("{e}"))?;
+) -> Result<String, FitError> {
+    let mut doc: toml_edit::DocumentMut = text.parse().map_err(FitError::Toml)?;
     let mtus = doc
         .get_mut("mtu")
         .and_then(toml_edit::Item::as_array_of_tables_mut)
-        .ok_or("no [[mtu]] tables")?;
+        .ok_or(FitError::NoMtuTables)?;
     let strip = |name: &str, side: &str| {
         name.strip_suffix(&format!("_{side}"))
             .unwrap_or(name)
@@ -419,7 +430,7 @@ pub fn apply_fits(
                 let table = mtus
                     .iter_mut()
                     .find(|t| t.get("name").and_then(|n| n.as_str()) == Some(name.as_str()))
-                    .ok_or_else(|| format!("no [[mtu]] named `{name}`"))?;
+                    .ok_or_else(|| FitError::NoMtuTable(name.clone()))?;
                 let comment = if side == &fit.side {
                     "  # identified: synmove model fit-muscles".to_string()
                 } else {

@@ -2,8 +2,8 @@
 //! active and passive grids, the model curves, the residuals and the data-derived start.
 
 use super::super::{
-    AndersonRow, AndersonTable, PathSamples, StrengthJointSpec, StrengthSpec, Subject, mtu_torques,
-    path_samples,
+    AndersonRow, AndersonTable, FitError, PathSamples, StrengthJointSpec, StrengthSpec, Subject,
+    mtu_torques, path_samples,
 };
 use super::{MtuValues, passive_tolerance};
 use crate::plant::activation::ActivationParams;
@@ -37,7 +37,7 @@ fn sample(
     dof: &str,
     deg: &[f64],
     sign: f64,
-) -> Result<PathSamples, String> {
+) -> Result<PathSamples, FitError> {
     let rad: Vec<f64> = deg.iter().map(|d| sign * d.to_radians()).collect();
     path_samples(plant, name, dof, &rad)
 }
@@ -52,12 +52,12 @@ impl<'a> JointProblem<'a> {
         table: &AndersonTable,
         joint: &StrengthJointSpec,
         side: &str,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, FitError> {
         let row = |dir: &str| {
             table
                 .row(&joint.joint, dir, &spec.sex, &spec.age)
                 .cloned()
-                .map_err(|e| e.to_string())
+                .map_err(FitError::from)
         };
         let dof = format!("{}_{side}", joint.dof);
         let (ex, fx) = (

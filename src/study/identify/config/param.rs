@@ -68,19 +68,33 @@ impl AndersonCoefficient {
 /// The coefficients a parameter of kind "anderson" may move: those `fit-muscles` reads.
 pub const ANDERSON_COEFFICIENTS: [&str; 7] = ["c1", "c2", "c3", "b1", "k1", "b2", "k2"];
 
+/// Why a data parameter's prior cannot be read: the built-in model's strength subject or the
+/// data tables (reported at the parameter's `direction`).
+#[derive(Debug, Clone, thiserror::Error)]
+enum PriorError {
+    /// The built-in model does not load.
+    #[error(transparent)]
+    Model(#[from] crate::model::ModelError),
+    /// The built-in model has no strength subject.
+    #[error("the built-in model has no [strength] section")]
+    NoStrength,
+    /// The data tables lack the row.
+    #[error(transparent)]
+    Data(#[from] crate::model::strength::DataError),
+    /// The row lacks the coefficient.
+    #[error("no coefficient `{0}`")]
+    NoCoefficient(String),
+}
+
 /// The built-in model's strength subject (sex, age), whose rows the data parameters move
 /// (read once: the built-in model does not change while the program runs).
-fn strength_subject() -> Result<(String, String), String> {
-    static SUBJECT: std::sync::OnceLock<Result<(String, String), String>> =
+fn strength_subject() -> Result<(String, String), PriorError> {
+    static SUBJECT: std::sync::OnceLock<Result<(String, String), PriorError>> =
         std::sync::OnceLock::new();
     SUBJECT
         .get_or_init(|| {
-            let file = crate::model::ModelFile::load(&crate::model::ModelFile::default_source())
-                .map_err(|e| e.to_string())?;
-            let s = file
-                .strength
-                .as_ref()
-                .ok_or("the built-in model has no [strength] section")?;
+            let file = crate::model::ModelFile::load(&crate::model::ModelFile::default_source())?;
+            let s = file.strength.as_ref().ok_or(PriorError::NoStrength)?;
             Ok((s.sex.clone(), s.age.clone()))
         })
         .clone()
@@ -103,8 +117,8 @@ pub(super) fn anderson_param(
     let (joint, direction, c) = leg_coefficient(p, at, v)?;
     let (sex, age) = match strength_subject() {
         Ok(s) => s,
-        Err(m) => {
-            v.error(at.key("direction"), m);
+        Err(e) => {
+            v.error(at.key("direction"), e.to_string());
             return None;
         }
     };
@@ -224,18 +238,17 @@ fn data_prior(coef: &AndersonCoefficient, at: &FieldPath, v: &mut Validator) -> 
         coef.direction.as_str(),
         coef.coefficient.as_str(),
     );
-    let value = |t: Result<AndersonTable, crate::model::strength::DataError>| {
-        let t = t.map_err(|e| e.to_string())?;
-        let r = t
-            .row(joint, direction, &coef.sex, &coef.age)
-            .map_err(|e| e.to_string())?;
-        r.coefficient(c)
-            .ok_or_else(|| format!("no coefficient `{c}`"))
-    };
+    let value =
+        |t: Result<AndersonTable, crate::model::strength::DataError>| -> Result<f64, PriorError> {
+            let t = t?;
+            let r = t.row(joint, direction, &coef.sex, &coef.age)?;
+            r.coefficient(c)
+                .ok_or_else(|| PriorError::NoCoefficient(c.to_string()))
+        };
     let (mean, sd) = match (value(AndersonTable::mean()), value(AndersonTable::sd())) {
         (Ok(m), Ok(s)) => (m, s),
         (Err(e), _) | (_, Err(e)) => {
-            v.error(at.key("direction"), e);
+            v.error(at.key("direction"), e.to_string());
             return None;
         }
     };
