@@ -176,34 +176,6 @@ pub enum SetupError {
         #[source]
         source: std::sync::Arc<rayon::ThreadPoolBuildError>,
     },
-    /// Not one of the paper's figures.
-    #[error("no figure `{0}` (fig5 … fig8)")]
-    NoFigure(String),
-    /// A figure built from the wrong number of runs.
-    #[error("{fig} takes {want} runs, got {got}")]
-    FigureRuns {
-        /// The figure.
-        fig: String,
-        /// Its number of runs.
-        want: usize,
-        /// The runs given.
-        got: usize,
-    },
-    /// One of a figure's scenarios failed to set up.
-    #[error("scenario {name}: {error}")]
-    FigureScenario {
-        /// The scenario.
-        name: String,
-        /// Why (its message is part of this one's).
-        error: Box<SimError>,
-    },
-    /// The paper's claim bounds (`golden/paper.toml`) cannot be read.
-    #[error("{0}")]
-    Claims(String),
-    /// The strength data of an identification's candidate cannot be refitted (the fit's
-    /// message).
-    #[error("the strength data cannot be refitted: {0}")]
-    Refit(String),
 }
 
 impl From<SetupError> for SimError {

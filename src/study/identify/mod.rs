@@ -64,6 +64,7 @@ use crate::report::{RenderError, write_atomic};
 use crate::sim::interrupt;
 use crate::sim::scenario::{apply_model_overrides, is_scenario_key, split_set};
 use crate::sim::{SetupError, SimError};
+use crate::study::StudyError;
 use crate::study::claims::{Claim, Limits, claims};
 use crate::study::paper::{
     ScenarioRun, controller_names, fig5, fig8, reproduce, run_scenario, stood,

@@ -189,9 +189,7 @@ pub fn validate(cfg: &Config, p: &[f64], on_figure: &mut dyn FnMut(&str)) -> Vec
         .map(|fig| {
             on_figure(fig);
             let built = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                let sets = sets.clone().map_err(|e| {
-                    SimError::from(SetupError::Refit(crate::sim::chain_message(&e)))
-                })?;
+                let sets = sets.clone().map_err(StudyError::from)?;
                 reproduce(
                     fig,
                     &sets,
@@ -200,7 +198,7 @@ pub fn validate(cfg: &Config, p: &[f64], on_figure: &mut dyn FnMut(&str)) -> Vec
                     &mut |_| {},
                 )
             }))
-            .unwrap_or_else(|_| Err(SimError::Panicked(format!("the held-out {fig}"))));
+            .unwrap_or_else(|_| Err(SimError::Panicked(format!("the held-out {fig}")).into()));
             match (built, &lim) {
                 (Ok(f), Ok(lim)) => {
                     let (held_out, other) = claims(&f, lim)
@@ -217,7 +215,7 @@ pub fn validate(cfg: &Config, p: &[f64], on_figure: &mut dyn FnMut(&str)) -> Vec
                     figure: fig.to_string(),
                     held_out: Vec::new(),
                     other: Vec::new(),
-                    endings: vec![format!("not run: {e}")],
+                    endings: vec![format!("not run: {}", crate::sim::chain_message(&e))],
                 },
                 (_, Err(e)) => Validation {
                     figure: fig.to_string(),

@@ -19,7 +19,8 @@ use crate::sim::metrics::{
 };
 use crate::sim::run::RunResult;
 use crate::sim::trace::{Column, Trace};
-use crate::sim::{Scenario, SetupError, SimError};
+use crate::sim::{Scenario, SimError};
+use crate::study::StudyError;
 
 mod fig5;
 mod fig6;
@@ -350,19 +351,19 @@ pub fn figure_sets(fig: &str, scenario: &str, sets: &[String]) -> Vec<String> {
 /// Figure `fig` from its runs, given in [`figure_scenarios`] order.
 ///
 /// # Errors
-/// A [`SimError::Setup`] for a name that is not a figure or a wrong number of runs, and for
-/// Fig. 8 the error of building its controller (the axes of J^λθ).
-pub fn build_figure(fig: &str, runs: &[ScenarioRun]) -> Result<Figure, SimError> {
+/// [`StudyError::NoFigure`] for a name that is not a figure, [`StudyError::FigureRuns`] for a
+/// wrong number of runs, and for Fig. 8 the error of building its controller (the axes of
+/// J^λθ).
+pub fn build_figure(fig: &str, runs: &[ScenarioRun]) -> Result<Figure, StudyError> {
     let want = figure_scenarios(fig)
-        .ok_or_else(|| SetupError::NoFigure(fig.to_string()))?
+        .ok_or_else(|| StudyError::NoFigure(fig.to_string()))?
         .len();
     if runs.len() != want {
-        return Err(SetupError::FigureRuns {
+        return Err(StudyError::FigureRuns {
             fig: fig.to_string(),
             want,
             got: runs.len(),
-        }
-        .into());
+        });
     }
     Ok(match fig {
         "fig5" => fig5(&runs[0]),
@@ -381,14 +382,15 @@ pub fn build_figure(fig: &str, runs: &[ScenarioRun]) -> Result<Figure, SimError>
 /// each run.
 ///
 /// # Errors
-/// As [`run_scenario`] (with the scenario's name) and [`build_figure`].
+/// As [`build_figure`], and [`StudyError::FigureScenario`] (the scenario's name, the error of
+/// [`run_scenario`] its source) for a scenario that cannot be set up.
 pub fn reproduce(
     fig: &str,
     sets: &[String],
     duration: Option<f64>,
     progress: &mut dyn FnMut(&str, f64),
     finished: &mut dyn FnMut(&ScenarioRun),
-) -> Result<Figure, SimError> {
+) -> Result<Figure, StudyError> {
     reproduce_recording(fig, sets, duration, &[], None, progress, finished)
 }
 
@@ -408,8 +410,8 @@ pub fn reproduce_recording(
     model: Option<&Path>,
     progress: &mut dyn FnMut(&str, f64),
     finished: &mut dyn FnMut(&ScenarioRun),
-) -> Result<Figure, SimError> {
-    let names = figure_scenarios(fig).ok_or_else(|| SetupError::NoFigure(fig.to_string()))?;
+) -> Result<Figure, StudyError> {
+    let names = figure_scenarios(fig).ok_or_else(|| StudyError::NoFigure(fig.to_string()))?;
     let mut runs = Vec::with_capacity(names.len());
     for name in names {
         let r = run_scenario_recording(
@@ -420,9 +422,9 @@ pub fn reproduce_recording(
             model,
             &mut |t| progress(name, t),
         )
-        .map_err(|e| SetupError::FigureScenario {
+        .map_err(|e| StudyError::FigureScenario {
             name: (*name).to_string(),
-            error: Box::new(e),
+            source: Box::new(e),
         })?;
         finished(&r);
         runs.push(r);

@@ -71,6 +71,7 @@ use crate::sim::metrics::Metrics;
 use crate::sim::scenario::{Scenario, check_key};
 use crate::sim::summary::{Ending, RunSummary, SUMMARY_RECORD};
 use crate::sim::{SetupError, SimError};
+use crate::study::StudyError;
 
 mod file;
 mod shard;
@@ -349,18 +350,16 @@ impl Grid {
     /// Reproduces figure `fig` at point `run` ([`reproduce`]) and evaluates the claims on it.
     fn figure_point(&self, fig: &str, run: usize) -> FigureOutcome {
         let start = std::time::Instant::now();
-        let built = Limits::paper()
-            .map_err(|e| SimError::from(SetupError::Claims(crate::sim::chain_message(&e))))
-            .and_then(|lim| {
-                let f = reproduce(
-                    fig,
-                    &self.sets_of(run),
-                    self.duration,
-                    &mut |_, _| {},
-                    &mut |_| {},
-                )?;
-                Ok((claims(&f, &lim), f.endings))
-            });
+        let built = Limits::paper().map_err(StudyError::from).and_then(|lim| {
+            let f = reproduce(
+                fig,
+                &self.sets_of(run),
+                self.duration,
+                &mut |_, _| {},
+                &mut |_| {},
+            )?;
+            Ok((claims(&f, &lim), f.endings))
+        });
         let wall_s = start.elapsed().as_secs_f64();
         match built {
             Ok((claims, endings)) => FigureOutcome {
