@@ -133,8 +133,12 @@ pub fn export_mot(dir: &Path, output: &Path, sto: Option<&Path>) -> Result<()> {
         || "motion".to_string(),
         |n| n.to_string_lossy().into_owned(),
     );
-    let mot = osim::to_mot(&skel, &trace, &name)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", dir.join("trace.csv").display()))?;
+    let mot = osim::to_mot(&skel, &trace, &name).with_context(|| {
+        format!(
+            "cannot export the motion of {}",
+            dir.join("trace.csv").display()
+        )
+    })?;
     write_atomic(output, mot.as_bytes())
         .with_context(|| format!("cannot write {}", output.display()))?;
     eprintln!("wrote {}", output.display());
@@ -143,8 +147,12 @@ pub fn export_mot(dir: &Path, output: &Path, sto: Option<&Path>) -> Result<()> {
         let name = sto
             .file_name()
             .map_or_else(|| "mtu".to_string(), |n| n.to_string_lossy().into_owned());
-        let text = osim::to_sto(&mtus, &trace, &name)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", dir.join("trace.csv").display()))?;
+        let text = osim::to_sto(&mtus, &trace, &name).with_context(|| {
+            format!(
+                "cannot export the MTU storage of {}",
+                dir.join("trace.csv").display()
+            )
+        })?;
         write_atomic(sto, text.as_bytes())
             .with_context(|| format!("cannot write {}", sto.display()))?;
         eprintln!("wrote {}", sto.display());

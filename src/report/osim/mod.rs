@@ -40,18 +40,11 @@ use nalgebra::{Matrix3, Vector3};
 use crate::model::ModelFile;
 use crate::plant::assembly::{Plant, PlantData};
 use crate::plant::skeleton::{JointKind, Skeleton};
-use crate::sim::trace::Trace;
 
-/// Why an export failed.
-#[derive(Debug, thiserror::Error)]
-pub enum OsimError {
-    /// The model cannot be assembled, or its joints have a shape OpenSim's joint cannot hold.
-    #[error("{0}")]
-    Model(String),
-    /// The trace lacks a column the export needs.
-    #[error("{0}")]
-    Trace(String),
-}
+mod error;
+
+use crate::sim::trace::Trace;
+pub use error::OsimError;
 
 /// Range written for a rotation without limits \[rad\].
 const FREE_ROTATION: f64 = 2.0 * std::f64::consts::PI;
@@ -132,15 +125,17 @@ fn xml_escape(s: &str) -> String {
 /// The `.osim` XML of the model in `file`, `<Model name="{name}">`.
 ///
 /// # Errors
-/// [`OsimError::Model`] when the model cannot be assembled or a body's chain of joints cannot
-/// be written as one OpenSim `CustomJoint`.
+/// [`OsimError::Plant`] when the model cannot be assembled, [`OsimError::Neutral`] when its
+/// paths cannot be placed, the chain variants (from [`OsimError::NoJoint`] to
+/// [`OsimError::TooManyAxes`]) when a body's chain of joints cannot be written as one
+/// OpenSim `CustomJoint`.
 pub fn to_osim(file: &ModelFile, name: &str) -> Result<String, OsimError> {
-    let plant = Plant::from_model(file).map_err(|e| OsimError::Model(e.to_string()))?;
+    let plant = Plant::from_model(file).map_err(OsimError::Plant)?;
     let skel = &plant.skeleton;
     let mut neutral = plant.data();
     plant
         .place_path_points(&mut neutral, &vec![0.0; skel.nv()])
-        .map_err(|e| OsimError::Model(e.to_string()))?;
+        .map_err(OsimError::Neutral)?;
     let mut s = String::new();
     let _ = writeln!(s, "<?xml version=\"1.0\" encoding=\"UTF-8\" ?>");
     let _ = writeln!(s, "<OpenSimDocument Version=\"40000\">");
@@ -275,7 +270,9 @@ type TransformCoordinate = (String, Vector3<f64>);
 fn write_joint(s: &mut String, skel: &Skeleton, b: usize, body: &str) -> Result<(), OsimError> {
     let joints = chain(skel, b);
     let Some(&first) = joints.first() else {
-        return Err(OsimError::Model(format!("body `{body}` has no joint")));
+        return Err(OsimError::NoJoint {
+            body: body.to_string(),
+        });
     };
     let parent = skel
         .joint(first)
@@ -336,8 +333,8 @@ fn write_joint(s: &mut String, skel: &Skeleton, b: usize, body: &str) -> Result<
 /// The rotations and the translations of the chain `joints` of `body`, in chain order.
 ///
 /// # Errors
-/// [`OsimError::Model`] for a chain one `CustomJoint` cannot hold: a placement inside it, a
-/// translation after a rotation, more than three rotations or translations.
+/// [`OsimError::PlacementInChain`], [`OsimError::TranslationAfterRotation`] or
+/// [`OsimError::TooManyAxes`] for a chain one `CustomJoint` cannot hold.
 fn transform_coordinates(
     skel: &Skeleton,
     joints: &[usize],
@@ -348,29 +345,30 @@ fn transform_coordinates(
     for (i, &j) in joints.iter().enumerate() {
         let jd = skel.joint(j);
         if i > 0 && !is_identity(&jd.placement.rot, &jd.placement.pos) {
-            return Err(OsimError::Model(format!(
-                "body `{body}`: joint `{}` has a placement inside its chain, which one OpenSim \
-                 CustomJoint cannot hold",
-                jd.name
-            )));
+            return Err(OsimError::PlacementInChain {
+                body: body.to_string(),
+                joint: jd.name.clone(),
+            });
         }
         match jd.kind {
             JointKind::Revolute => rotations.push((jd.name.clone(), jd.axis.into_inner())),
             JointKind::Prismatic => {
                 if !rotations.is_empty() {
-                    return Err(OsimError::Model(format!(
-                        "body `{body}`: translation `{}` after a rotation in its chain",
-                        jd.name
-                    )));
+                    return Err(OsimError::TranslationAfterRotation {
+                        body: body.to_string(),
+                        joint: jd.name.clone(),
+                    });
                 }
                 translations.push((jd.name.clone(), jd.axis.into_inner()));
             }
         }
     }
     if rotations.len() > 3 || translations.len() > 3 {
-        return Err(OsimError::Model(format!(
-            "body `{body}`: more than three rotations or translations in its chain"
-        )));
+        return Err(OsimError::TooManyAxes {
+            body: body.to_string(),
+            rotations: rotations.len(),
+            translations: translations.len(),
+        });
     }
     Ok((rotations, translations))
 }
@@ -450,7 +448,7 @@ fn storage_header(name: &str, rows: usize, columns: usize, degrees: bool) -> Str
 /// degrees, translations in metres, one row per sample; `name` is the file's first line.
 ///
 /// # Errors
-/// [`OsimError::Trace`] naming the first coordinate the trace lacks.
+/// [`OsimError::MissingCoordinate`] naming the first coordinate the trace lacks.
 pub fn to_mot(skel: &Skeleton, trace: &Trace, name: &str) -> Result<String, OsimError> {
     let cols: Vec<(usize, &str, bool)> = skel
         .joints()
@@ -459,11 +457,8 @@ pub fn to_mot(skel: &Skeleton, trace: &Trace, name: &str) -> Result<String, Osim
             trace
                 .index(&format!("q.{}", j.name))
                 .map(|c| (c, j.name.as_str(), j.kind == JointKind::Revolute))
-                .ok_or_else(|| {
-                    OsimError::Trace(format!(
-                        "no column `q.{}` (a motion needs every coordinate: record `q.*`)",
-                        j.name
-                    ))
+                .ok_or_else(|| OsimError::MissingCoordinate {
+                    column: format!("q.{}", j.name),
                 })
         })
         .collect::<Result<_, _>>()?;
@@ -490,16 +485,15 @@ pub fn to_mot(skel: &Skeleton, trace: &Trace, name: &str) -> Result<String, Osim
 /// MTUs named in `mtus`, as `/forceset/<MTU>/activation` and `/forceset/<MTU>/tendon_force`.
 ///
 /// # Errors
-/// [`OsimError::Trace`] naming the first column the trace lacks.
+/// [`OsimError::MissingMtuColumn`] naming the first column the trace lacks.
 pub fn to_sto(mtus: &[String], trace: &Trace, name: &str) -> Result<String, OsimError> {
     let mut cols = Vec::new();
     for m in mtus {
         for (channel, label) in [("a", "activation"), ("f_mtu", "tendon_force")] {
-            let c = trace.index(&format!("{channel}.{m}")).ok_or_else(|| {
-                OsimError::Trace(format!(
-                    "no column `{channel}.{m}` (record `a.*` and `f_mtu.*`)"
-                ))
-            })?;
+            let column = format!("{channel}.{m}");
+            let c = trace
+                .index(&column)
+                .ok_or(OsimError::MissingMtuColumn { column })?;
             cols.push((c, format!("/forceset/{m}/{label}")));
         }
     }
@@ -546,5 +540,23 @@ mod tests {
             * nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), 0.7);
         let [a, b, c] = xyz_body_fixed(r.matrix());
         assert!((a - 0.3).abs() < 1e-12 && (b + 0.2).abs() < 1e-12 && (c - 0.7).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_missing_column_is_named() {
+        let model = ModelFile::load(&ModelFile::default_source()).expect("the built-in model");
+        let skel = model.skeleton().expect("skeleton");
+        let trace = Trace::new(Vec::new());
+        let e = to_mot(&skel, &trace, "m.mot").expect_err("no coordinates");
+        let first = format!("q.{}", skel.joints()[0].name);
+        assert!(
+            matches!(&e, OsimError::MissingCoordinate { column } if *column == first),
+            "{e:?}"
+        );
+        let e = to_sto(&["Kn_Ex_l".to_string()], &trace, "m.sto").expect_err("no MTU columns");
+        assert!(
+            matches!(&e, OsimError::MissingMtuColumn { column } if column == "a.Kn_Ex_l"),
+            "{e:?}"
+        );
     }
 }
