@@ -27,7 +27,8 @@ use nalgebra::Vector3;
 use serde_json::json;
 
 use crate::model::ModelFile;
-use crate::plant::assembly::Plant;
+use crate::plant::SkeletonError;
+use crate::plant::assembly::{Plant, PlantError};
 use crate::sim::trace::{Trace, glob};
 
 mod layout;
@@ -88,15 +89,48 @@ pub struct ViewSpec<'a> {
     pub plot: &'a [String],
 }
 
-/// Why a viewer could not be made.
+/// Why a viewer could not be made: a model that does not assemble or whose paths cannot be
+/// placed, or a trace without what the viewer needs.
 #[derive(Debug, thiserror::Error)]
 pub enum ViewError {
-    /// The trace lacks what the viewer needs.
-    #[error("{0}")]
-    Trace(String),
-    /// The model cannot be assembled or its kinematics fail.
-    #[error("{0}")]
-    Model(String),
+    /// The model does not assemble into a plant.
+    #[error("the model does not assemble into a plant")]
+    Plant(#[source] PlantError),
+    /// The trace has no samples.
+    #[error("the trace has no samples")]
+    Empty,
+    /// The trace lacks a coordinate of the model.
+    #[error("the trace has no column `{column}`: the viewer needs every coordinate (record `q.*`)")]
+    MissingCoordinate {
+        /// The column, `q.<DoF>`.
+        column: String,
+    },
+    /// A plot pattern matches no column of the trace.
+    #[error("plot channel `{pattern}` matches no column of the trace (e.g. `q.Kn_FE_l`, `a.*_l`)")]
+    UnmatchedPlot {
+        /// The pattern.
+        pattern: String,
+    },
+    /// A coordinate of a kept frame is not finite.
+    #[error("the trace's coordinate `{column}` at t = {time_s} s is not finite")]
+    NonFinite {
+        /// The column, `q.<DoF>`.
+        column: String,
+        /// The sample's time \[s\].
+        time_s: f64,
+    },
+    /// The model's path points cannot be placed at a kept frame's coordinates.
+    #[error("the MTU paths cannot be placed at t = {time_s} s")]
+    Placement {
+        /// The sample's time \[s\].
+        time_s: f64,
+        /// What the kinematics say.
+        #[source]
+        source: SkeletonError,
+    },
+    /// The page's data cannot be encoded as JSON.
+    #[error("cannot encode the frames")]
+    Encode(#[source] serde_json::Error),
 }
 
 /// The trace rows kept as frames: every `stride`-th sample with stride = ⌈rate / [`MAX_FPS`]⌉
@@ -124,17 +158,18 @@ pub fn frame_rows(time: &[f64]) -> Vec<usize> {
 /// The HTML of the viewer of a run of `model` recorded in `trace`.
 ///
 /// # Errors
-/// [`ViewError::Trace`] when the trace has no samples, lacks a coordinate `q.<DoF>` of the
-/// model, or a plot pattern matches no column; [`ViewError::Model`] when the model cannot be
-/// assembled.
+/// [`ViewError::Empty`] when the trace has no samples, [`ViewError::MissingCoordinate`] when
+/// it lacks a coordinate `q.<DoF>` of the model, [`ViewError::UnmatchedPlot`] when a plot
+/// pattern matches no column, [`ViewError::NonFinite`] or [`ViewError::Placement`] for a frame
+/// that cannot be placed; [`ViewError::Plant`] when the model cannot be assembled.
 pub fn motion_html(
     model: &ModelFile,
     trace: &Trace,
     spec: &ViewSpec<'_>,
 ) -> Result<String, ViewError> {
-    let plant = Plant::from_model(model).map_err(|e| ViewError::Model(e.to_string()))?;
+    let plant = Plant::from_model(model).map_err(ViewError::Plant)?;
     if trace.is_empty() {
-        return Err(ViewError::Trace("the trace has no samples".into()));
+        return Err(ViewError::Empty);
     }
     let cols = Columns::find(&plant, trace, spec)?;
     let nm = plant.routing.n_mtu();
@@ -206,8 +241,7 @@ pub fn motion_html(
         "pelvis": layout.pelvis,
         "plot": plot_json,
     });
-    let meta = serde_json::to_string(&meta)
-        .map_err(|e| ViewError::Trace(format!("cannot encode the frames: {e}")))?;
+    let meta = serde_json::to_string(&meta).map_err(ViewError::Encode)?;
     let payload = format!("{{\"meta\":{meta},\"data\":{data}}}").replace("</", "<\\/");
     let title = html_escape(&format!("{} — synmove motion", spec.scenario));
     Ok(TEMPLATE
@@ -233,20 +267,18 @@ impl Columns {
     /// The columns of `trace` for `plant` and the plot patterns of `spec`.
     ///
     /// # Errors
-    /// [`ViewError::Trace`] for a missing coordinate or a plot pattern that matches nothing.
+    /// [`ViewError::MissingCoordinate`] for a missing coordinate, [`ViewError::UnmatchedPlot`]
+    /// for a plot pattern that matches nothing.
     fn find(plant: &Plant, trace: &Trace, spec: &ViewSpec<'_>) -> Result<Self, ViewError> {
         let skel = &plant.skeleton;
         let q_cols: Vec<usize> = skel
             .joints()
             .iter()
             .map(|j| {
-                trace.index(&format!("q.{}", j.name)).ok_or_else(|| {
-                    ViewError::Trace(format!(
-                        "the trace has no column `q.{}`: the viewer needs every coordinate \
-                         (record `q.*`)",
-                        j.name
-                    ))
-                })
+                let column = format!("q.{}", j.name);
+                trace
+                    .index(&column)
+                    .ok_or(ViewError::MissingCoordinate { column })
             })
             .collect::<Result<_, _>>()?;
         let optional = |name: String| trace.index(&name);
@@ -272,9 +304,7 @@ impl Columns {
                 .filter(|&i| glob(p, &trace.columns[i].name))
                 .collect();
             if hits.is_empty() {
-                return Err(ViewError::Trace(format!(
-                    "plot channel `{p}` matches no column of the trace (e.g. `q.Kn_FE_l`, `a.*_l`)"
-                )));
+                return Err(ViewError::UnmatchedPlot { pattern: p.clone() });
             }
             for i in hits {
                 if !plot.contains(&i) {
@@ -307,8 +337,8 @@ struct Frames {
 /// kinematics (mm), the activations (thousandths), the contact phases and forces (N).
 ///
 /// # Errors
-/// [`ViewError::Trace`] for coordinates that are not finite, [`ViewError::Model`] when the
-/// path points cannot be placed.
+/// [`ViewError::NonFinite`] for a coordinate that is not finite, [`ViewError::Placement`]
+/// when the path points cannot be placed.
 fn encode_frames(
     plant: &Plant,
     layout: &Layout,
@@ -332,15 +362,18 @@ fn encode_frames(
         for (qi, &c) in q.iter_mut().zip(&cols.q) {
             *qi = at(r, c);
         }
-        if q.iter().any(|x| !x.is_finite()) {
-            return Err(ViewError::Trace(format!(
-                "the trace's coordinates at t = {} s are not finite",
-                trace.time[r]
-            )));
+        if let Some(&c) = cols.q.iter().find(|&&c| !at(r, c).is_finite()) {
+            return Err(ViewError::NonFinite {
+                column: trace.columns[c].name.clone(),
+                time_s: trace.time[r],
+            });
         }
         plant
             .place_path_points(&mut pd, &q)
-            .map_err(|e| ViewError::Model(e.to_string()))?;
+            .map_err(|source| ViewError::Placement {
+                time_s: trace.time[r],
+                source,
+            })?;
         let pts = layout.place(plant, &pd);
         if f == 0 {
             first_points.clone_from(&pts);
@@ -454,5 +487,54 @@ mod tests {
         assert_eq!(round_sig(1.234_567), 1.235);
         assert_eq!(round_sig(-0.000_123_45), -0.000_123_5);
         assert_eq!(round_sig(0.0), 0.0);
+    }
+
+    #[test]
+    fn what_the_trace_lacks_is_named_by_its_variant() {
+        use crate::sim::trace::Column;
+        let model = ModelFile::load(&ModelFile::default_source()).expect("the built-in model");
+        let skel = model.skeleton().expect("skeleton");
+        let columns: Vec<Column> = skel
+            .joints()
+            .iter()
+            .map(|j| Column {
+                name: format!("q.{}", j.name),
+                unit: "rad".into(),
+            })
+            .collect();
+        fn spec(plot: &[String]) -> ViewSpec<'_> {
+            ViewSpec {
+                scenario: "s",
+                description: "",
+                ending: "completed",
+                plot,
+            }
+        }
+        let mut trace = Trace::new(columns.clone());
+        let e = motion_html(&model, &trace, &spec(&[])).expect_err("no samples");
+        assert!(matches!(e, ViewError::Empty), "{e:?}");
+        let mut row = vec![0.0; columns.len()];
+        row[3] = f64::NAN;
+        trace.push(0.0, &row);
+        let e = motion_html(&model, &trace, &spec(&[])).expect_err("NaN");
+        assert!(
+            matches!(&e, ViewError::NonFinite { column, .. } if *column == columns[3].name),
+            "{e:?}"
+        );
+        row[3] = 0.0;
+        trace.values.clone_from(&row);
+        let plot = ["nope.*".to_string()];
+        let e = motion_html(&model, &trace, &spec(&plot)).expect_err("unmatched");
+        assert!(
+            matches!(&e, ViewError::UnmatchedPlot { pattern } if pattern == "nope.*"),
+            "{e:?}"
+        );
+        let mut short = Trace::new(columns[1..].to_vec());
+        short.push(0.0, &row[1..]);
+        let e = motion_html(&model, &short, &spec(&[])).expect_err("a coordinate missing");
+        assert!(
+            matches!(&e, ViewError::MissingCoordinate { column } if *column == columns[0].name),
+            "{e:?}"
+        );
     }
 }
