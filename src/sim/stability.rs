@@ -38,9 +38,18 @@ pub struct Mode {
 /// What can go wrong.
 #[derive(Debug, thiserror::Error)]
 pub enum StabilityError {
-    /// The eigenvalue solver did not converge.
-    #[error("the eigenvalue decomposition failed: {0}")]
-    Eigen(String),
+    /// The eigenvalue solver failed on the Jacobian (faer's error, which is no
+    /// `std::error::Error` and so is kept as a field).
+    #[error(
+        "the eigenvalue decomposition of the {size}×{size} Jacobian failed: {}",
+        evd_reason(*.error)
+    )]
+    Eigen {
+        /// The Jacobian's rows (and columns).
+        size: usize,
+        /// faer's error.
+        error: faer::linalg::evd::EvdError,
+    },
     /// The Jacobian has a non-finite entry (the right-hand side is not finite near `y`).
     #[error("the Jacobian has a non-finite entry in column {column}")]
     NonFinite {
@@ -50,6 +59,13 @@ pub enum StabilityError {
     /// The system could not be set up for the linearisation, or failed at the state itself.
     #[error(transparent)]
     Sim(#[from] super::SimError),
+}
+
+/// What faer's eigendecomposition error means, in words.
+fn evd_reason(e: faer::linalg::evd::EvdError) -> &'static str {
+    match e {
+        faer::linalg::evd::EvdError::NoConvergence => "the iteration did not converge",
+    }
 }
 
 /// ∂f/∂y at `(t, y)` by central differences with steps `rel_step·(1 + |y_i|)`: truncation
@@ -182,7 +198,7 @@ pub fn modes_scaled(
     let m = faer::Mat::<f64>::from_fn(n, n, |r, c| j[(r, c)]);
     let eig = m
         .eigen()
-        .map_err(|e| StabilityError::Eigen(format!("{e:?}")))?;
+        .map_err(|error| StabilityError::Eigen { size: n, error })?;
     let (s, u) = (eig.S(), eig.U());
     let mut out: Vec<Mode> = (0..n)
         .filter(|&i| s[i].im >= 0.0)
