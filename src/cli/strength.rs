@@ -34,11 +34,11 @@ fn load(path: Option<&Path>) -> Result<(ModelSource, ModelFile)> {
 
 fn table(data: Option<&Path>) -> Result<AndersonTable> {
     match data {
-        None => AndersonTable::mean().map_err(|e| anyhow!("{e}")),
+        None => Ok(AndersonTable::mean()?),
         Some(p) => {
             let text = std::fs::read_to_string(p)
                 .with_context(|| format!("cannot read {}", p.display()))?;
-            AndersonTable::parse(&p.display().to_string(), &text).map_err(|e| anyhow!("{e}"))
+            Ok(AndersonTable::parse(&p.display().to_string(), &text)?)
         }
     }
 }
@@ -159,10 +159,7 @@ pub fn strength(path: Option<&Path>, as_json: bool, svg: Option<&Path>) -> Resul
     let plant =
         Plant::from_model(&file).with_context(|| format!("cannot assemble {}", source.origin))?;
     let subject = spec.subject(&file)?;
-    let (mean, sd) = (
-        table(None)?,
-        AndersonTable::sd().map_err(|e| anyhow!("{e}"))?,
-    );
+    let (mean, sd) = (table(None)?, AndersonTable::sd()?);
     let mut directions = Vec::new();
     let mut panels = Vec::new();
     let mut all_within = true;
@@ -294,18 +291,10 @@ fn joint_panel(
     side: &str,
     c: &JointCurves,
 ) -> Result<Panel> {
-    let er = mean
-        .row(&j.joint, "extension", &spec.sex, &spec.age)
-        .map_err(|e| anyhow!("{e}"))?;
-    let fr = mean
-        .row(&j.joint, "flexion", &spec.sex, &spec.age)
-        .map_err(|e| anyhow!("{e}"))?;
-    let es = sd
-        .row(&j.joint, "extension", &spec.sex, &spec.age)
-        .map_err(|e| anyhow!("{e}"))?;
-    let fs = sd
-        .row(&j.joint, "flexion", &spec.sex, &spec.age)
-        .map_err(|e| anyhow!("{e}"))?;
+    let er = mean.row(&j.joint, "extension", &spec.sex, &spec.age)?;
+    let fr = mean.row(&j.joint, "flexion", &spec.sex, &spec.age)?;
+    let es = sd.row(&j.joint, "extension", &spec.sex, &spec.age)?;
+    let fs = sd.row(&j.joint, "flexion", &spec.sex, &spec.age)?;
     let x = c.angles_deg.clone();
     let (elo, ehi) = band(er, es, subject, &x, false);
     let (flo, fhi) = band(fr, fs, subject, &x, false);

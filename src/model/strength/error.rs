@@ -1,9 +1,8 @@
 //! [`FitError`]: why a joint's curves, its fit to the strength data or the model file with the
-//! fitted values cannot be made.
+//! fitted values cannot be made; [`DataError`]: why a strength data table cannot be used.
 
 use std::sync::Arc;
 
-use super::DataError;
 use crate::plant::SkeletonError;
 use crate::plant::assembly::PlantError;
 use crate::plant::muscle::InvalidParameter;
@@ -106,4 +105,48 @@ impl From<PlantError> for FitError {
     fn from(e: PlantError) -> Self {
         Self::Plant(Arc::new(e))
     }
+}
+
+/// A strength data file (Anderson et al.'s Table 3, means or SDs) that cannot be used: the
+/// file, and the line of the record or the row that is missing.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum DataError {
+    /// A record csv cannot read, or one that does not deserialise into a row.
+    #[error("{origin}{}: the record cannot be read", line_suffix(*.line))]
+    Record {
+        /// The file.
+        origin: String,
+        /// The record's 1-based line, where csv knows it.
+        line: Option<u64>,
+        /// csv's error.
+        #[source]
+        source: Arc<csv::Error>,
+    },
+    /// A record with a coefficient that is not finite.
+    #[error("{origin}:{line}: every coefficient must be finite")]
+    NotFinite {
+        /// The file.
+        origin: String,
+        /// The record's 1-based line.
+        line: u64,
+    },
+    /// The table has no row of this joint, direction, sex and age group.
+    #[error("{origin}: no row {joint},{direction},{sex},{age}")]
+    NoRow {
+        /// The file.
+        origin: String,
+        /// Anderson's joint name.
+        joint: String,
+        /// The direction (extension, flexion).
+        direction: String,
+        /// The sex.
+        sex: String,
+        /// The age group.
+        age: String,
+    },
+}
+
+/// `:<line>` after a file's name, or nothing where the line is not known.
+fn line_suffix(line: Option<u64>) -> String {
+    line.map_or_else(String::new, |l| format!(":{l}"))
 }

@@ -38,7 +38,9 @@ mod error;
 pub mod fit;
 pub mod lm;
 
-pub use error::FitError;
+pub use error::{DataError, FitError};
+
+use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
@@ -157,23 +159,12 @@ pub struct AndersonTable {
     pub rows: Vec<AndersonRow>,
 }
 
-/// A data file that cannot be used.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{origin}:{line}: {message}")]
-pub struct DataError {
-    /// The file.
-    pub origin: String,
-    /// The 1-based line (0: the file as a whole).
-    pub line: u64,
-    /// What is wrong.
-    pub message: String,
-}
-
 impl AndersonTable {
     /// Parses a Table 3 CSV (header `joint,direction,sex,age,c1,…,k2`).
     ///
     /// # Errors
-    /// A [`DataError`] naming the file and line of the first bad record.
+    /// A [`DataError`] naming the file and line of the first bad record: csv's error as the
+    /// source of [`DataError::Record`], or [`DataError::NotFinite`].
     pub fn parse(origin: &str, text: &str) -> Result<Self, DataError> {
         let mut reader = csv::Reader::from_reader(text.as_bytes());
         let mut rows = Vec::new();
@@ -184,19 +175,18 @@ impl AndersonTable {
                         .iter()
                         .all(|x| x.is_finite());
                     if !finite {
-                        return Err(DataError {
+                        return Err(DataError::NotFinite {
                             origin: origin.into(),
                             line: rows.len() as u64 + 2,
-                            message: "every coefficient must be finite".into(),
                         });
                     }
                     rows.push(r);
                 }
                 Err(e) => {
-                    return Err(DataError {
+                    return Err(DataError::Record {
                         origin: origin.into(),
-                        line: e.position().map_or(0, csv::Position::line),
-                        message: e.to_string(),
+                        line: e.position().map(csv::Position::line),
+                        source: Arc::new(e),
                     });
                 }
             }
@@ -226,7 +216,7 @@ impl AndersonTable {
     /// The row of a joint, direction, sex and age group.
     ///
     /// # Errors
-    /// A [`DataError`] when the table has no such row.
+    /// [`DataError::NoRow`] when the table has no such row.
     pub fn row(
         &self,
         joint: &str,
@@ -237,10 +227,12 @@ impl AndersonTable {
         self.rows
             .iter()
             .find(|r| r.joint == joint && r.direction == direction && r.sex == sex && r.age == age)
-            .ok_or_else(|| DataError {
+            .ok_or_else(|| DataError::NoRow {
                 origin: self.origin.clone(),
-                line: 0,
-                message: format!("no row {joint},{direction},{sex},{age}"),
+                joint: joint.to_string(),
+                direction: direction.to_string(),
+                sex: sex.to_string(),
+                age: age.to_string(),
             })
     }
 }
@@ -530,7 +522,15 @@ mod tests {
     fn a_bad_record_names_its_line() {
         let text = "joint,direction,sex,age,c1,c2,c3,c4,c5,c6,b1,k1,b2,k2\nhip,extension,male,18-25,0.1,x,0,0,0,0,0,0,0,0\n";
         let e = AndersonTable::parse("t.csv", text).unwrap_err();
-        assert_eq!(e.line, 2, "{e}");
+        assert!(
+            matches!(&e, DataError::Record { line: Some(2), .. }),
+            "{e:?}"
+        );
         assert!(e.to_string().starts_with("t.csv:2:"));
+        let cause = std::error::Error::source(&e).map(ToString::to_string);
+        assert!(
+            cause.is_some_and(|c| c.contains("field 5")),
+            "csv's error, naming the field, is the source: {e:?}"
+        );
     }
 }
