@@ -39,9 +39,6 @@ pub enum PlantError {
         /// What failed.
         source: MtuError,
     },
-    /// A name in the model file does not resolve.
-    #[error("{0}")]
-    Name(String),
 }
 
 /// The musculo-skeletal model, immutable.
