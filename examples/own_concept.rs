@@ -144,7 +144,10 @@ fn run() -> Result<()> {
         let dof = |name: &str| {
             layout
                 .dof_index(name)
-                .ok_or_else(|| ControlError::Config(format!("the body has no DoF `{name}`")))
+                .ok_or_else(|| ControlError::UnknownDof {
+                    at: "arm-raise DoF",
+                    name: name.to_string(),
+                })
         };
         Ok(vec![Box::new(ArmRaise {
             dofs: vec![dof("Sh_FE_l")?, dof("Sh_FE_r")?],

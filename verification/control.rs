@@ -599,7 +599,7 @@ fn a_trajectory_concept_sets_theta_des_and_concepts_may_not_overlap() {
     let both: Vec<Box<dyn MovementConcept>> = vec![Box::new(traj.clone()), Box::new(traj)];
     assert!(matches!(
         Controller::new(&cfg, &s.layout, both),
-        Err(ControlError::Config(_))
+        Err(ControlError::SharedDof { .. })
     ));
 }
 

@@ -726,7 +726,10 @@ fn arm_raise_scenario(sets: &[&str]) -> Scenario {
 fn shoulder_ramp(layout: &ControlLayout, dof: &str) -> Result<ShoulderRamp, ControlError> {
     let d = layout
         .dof_index(dof)
-        .ok_or_else(|| ControlError::Config(format!("no DoF `{dof}`")))?;
+        .ok_or_else(|| ControlError::UnknownDof {
+            at: "shoulder ramp",
+            name: dof.to_string(),
+        })?;
     Ok(ShoulderRamp {
         dofs: [d],
         t0: 0.5,

@@ -151,45 +151,92 @@ impl ControllerConfig {
     /// Checks every length against the layout and every value's range.
     ///
     /// # Errors
-    /// [`ControlError::Config`] naming the first problem.
+    /// [`ControlError::Length`] or [`ControlError::Value`] for the first vector or value that
+    /// does not fit.
     pub fn check(&self, n_dof: usize, n_mtu: usize) -> Result<(), ControlError> {
-        let bad = |what: &str| Err(ControlError::Config(what.to_string()));
-        for (name, g) in [
-            ("theta_lambda", &self.theta_lambda),
-            ("theta", &self.theta),
-            ("tau", &self.tau),
+        use Rule::{Finite, NonNegative, OpenUnit, Positive, PositiveLimit};
+        for (fields, g) in [
+            (GAIN_FIELDS[0], &self.theta_lambda),
+            (GAIN_FIELDS[1], &self.theta),
+            (GAIN_FIELDS[2], &self.tau),
         ] {
-            if !g.is_valid(n_dof) {
-                return bad(&format!(
-                    "{name} gains need {n_dof} finite entries and positive limits"
-                ));
+            let [p, i, d, limit] = fields;
+            vector(p, &g.p, n_dof, Per::Dof, Finite)?;
+            vector(i, &g.i, n_dof, Per::Dof, Finite)?;
+            vector(d, &g.d, n_dof, Per::Dof, Finite)?;
+            vector(limit, &g.integral_limit, n_dof, Per::Dof, PositiveLimit)?;
+        }
+        vector("p_lambda", &self.p_lambda, n_mtu, Per::Mtu, Finite)?;
+        vector("d_lambda", &self.d_lambda, n_mtu, Per::Mtu, Finite)?;
+        vector("zeta_u", &self.zeta_u, n_mtu, Per::Mtu, Finite)?;
+        vector("zeta_theta", &self.zeta_theta, n_dof, Per::Dof, Finite)?;
+        let delays = &self.delays;
+        vector(
+            "delays.lambda",
+            &delays.lambda,
+            n_mtu,
+            Per::Mtu,
+            NonNegative,
+        )?;
+        vector("delays.theta", &delays.theta, n_dof, Per::Dof, NonNegative)?;
+        vector("delays.tau", &delays.tau, n_dof, Per::Dof, NonNegative)?;
+        vector("d_sde", &self.d_sde, n_mtu, Per::Mtu, Finite)?;
+        for (field, value, rule) in [
+            (
+                "tau_derivative_time_constant",
+                self.tau_derivative_time_constant,
+                Positive,
+            ),
+            ("rank_tolerance", self.rank_tolerance, OpenUnit),
+        ] {
+            if !rule.holds(value) {
+                return Err(ControlError::Value {
+                    field,
+                    index: None,
+                    value,
+                    rule,
+                });
             }
         }
-        let fin = |v: &[f64], n: usize| v.len() == n && v.iter().all(|x| x.is_finite());
-        let nonneg = |v: &[f64], n: usize| fin(v, n) && v.iter().all(|&x| x >= 0.0);
-        if !fin(&self.p_lambda, n_mtu) || !fin(&self.d_lambda, n_mtu) {
-            return bad("p_lambda and d_lambda need one finite entry per MTU");
-        }
-        if !fin(&self.zeta_u, n_mtu) || !fin(&self.zeta_theta, n_dof) {
-            return bad("zeta_u needs one entry per MTU, zeta_theta one per DoF");
-        }
-        if !nonneg(&self.delays.lambda, n_mtu)
-            || !nonneg(&self.delays.theta, n_dof)
-            || !nonneg(&self.delays.tau, n_dof)
-        {
-            return bad("delays must be finite, >= 0, one per MTU (lambda) or DoF (theta, tau)");
-        }
-        if !fin(&self.d_sde, n_mtu) {
-            return bad("d_sde needs one finite entry per MTU");
-        }
-        if !(self.tau_derivative_time_constant > 0.0
-            && self.tau_derivative_time_constant.is_finite())
-        {
-            return bad("tau_derivative_time_constant must be finite and > 0");
-        }
-        if !(self.rank_tolerance > 0.0 && self.rank_tolerance < 1.0) {
-            return bad("rank_tolerance must lie in (0, 1)");
-        }
         Ok(())
+    }
+}
+
+/// The fields of the three PID laws' gains, for [`ControlError`]'s `field`.
+const GAIN_FIELDS: [[&str; 4]; 3] = [
+    [
+        "theta_lambda.p",
+        "theta_lambda.i",
+        "theta_lambda.d",
+        "theta_lambda.integral_limit",
+    ],
+    ["theta.p", "theta.i", "theta.d", "theta.integral_limit"],
+    ["tau.p", "tau.i", "tau.d", "tau.integral_limit"],
+];
+
+/// Checks that `v` has `want` entries, each keeping `rule`.
+fn vector(
+    field: &'static str,
+    v: &[f64],
+    want: usize,
+    per: Per,
+    rule: Rule,
+) -> Result<(), ControlError> {
+    if v.len() != want {
+        return Err(ControlError::Length {
+            field,
+            got: v.len(),
+            want,
+            per,
+        });
+    }
+    match v.iter().position(|&x| !rule.holds(x)) {
+        Some(i) => Err(ControlError::Value {
+            field,
+            index: Some(i),
+            value: v[i],
+            rule,
+        }),
+        None => Ok(()),
     }
 }

@@ -81,9 +81,11 @@ impl Controller {
     /// Builds the controller for a layout, with the movement concepts that own DoFs.
     ///
     /// # Errors
-    /// [`ControlError::Layout`] / [`ControlError::Config`] for inconsistent inputs, a concept
-    /// DoF out of range, a DoF owned by two concepts, or a torque concept's DoF without
-    /// τ-PID gains (all three zero: its τ^des would act on nothing).
+    /// The layout's and the configuration's errors ([`ControlLayout::pattern`],
+    /// [`ControllerConfig::check`]); [`ControlError::DofIndex`] for a concept DoF out of range,
+    /// [`ControlError::SharedDof`] for a DoF owned by two concepts, [`ControlError::NoTauGains`]
+    /// for a torque concept's DoF without τ-PID gains (all three zero: its τ^des would act on
+    /// nothing).
     pub fn new(
         config: &ControllerConfig,
         layout: &ControlLayout,
@@ -98,31 +100,29 @@ impl Controller {
         for (ci, c) in concepts.iter().enumerate() {
             for (slot, &d) in c.dofs().iter().enumerate() {
                 if d >= n {
-                    return Err(ControlError::Config(format!(
-                        "concept {}: DoF index {d} out of range",
-                        c.name()
-                    )));
+                    return Err(ControlError::DofIndex {
+                        of: IndexOf::Concept(c.name().to_string()),
+                        dof: d,
+                        n_dof: n,
+                    });
                 }
                 if let Owner::Torque { concept, .. } | Owner::Angle { concept, .. } = owner[d] {
-                    return Err(ControlError::Config(format!(
-                        "DoF {} is owned by two concepts, `{}` and `{}`",
-                        layout.dof_names[d],
-                        concepts[concept].name(),
-                        c.name()
-                    )));
+                    return Err(ControlError::SharedDof {
+                        dof: layout.dof_names[d].clone(),
+                        concepts: Box::new([
+                            concepts[concept].name().to_string(),
+                            c.name().to_string(),
+                        ]),
+                    });
                 }
                 owner[d] = match c.kind() {
                     ConceptKind::Torque => {
                         let g = &config.tau;
                         if g.p[d] == 0.0 && g.i[d] == 0.0 && g.d[d] == 0.0 {
-                            return Err(ControlError::Config(format!(
-                                "concept `{}` gives torques for DoF {}, whose τ-PID gains \
-                                 (controller.dof[{}].tau) are all zero: its τ^des would not \
-                                 reach the muscles",
-                                c.name(),
-                                layout.dof_names[d],
-                                layout.dof_names[d]
-                            )));
+                            return Err(ControlError::NoTauGains {
+                                concept: c.name().to_string(),
+                                dof: layout.dof_names[d].clone(),
+                            });
                         }
                         torque_dofs.push(d);
                         Owner::Torque { concept: ci, slot }

@@ -46,7 +46,7 @@ mod sparse;
 pub mod structural;
 pub mod transformational;
 
-pub use concepts::{ConceptInputs, ConceptKind, MovementConcept};
+pub use concepts::{ConceptInputs, ConceptKind, MovementConcept, SquatProblem, TrajectoryProblem};
 pub use nullspace::CoContraction;
 pub use pid::PidGains;
 
@@ -60,12 +60,117 @@ use conceptional::NOT_IN_BLOCK;
 /// Errors of building or evaluating a controller.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ControlError {
-    /// The layout is inconsistent.
-    #[error("control layout: {0}")]
-    Layout(String),
-    /// The configuration does not fit the layout or has a bad value.
-    #[error("controller configuration: {0}")]
-    Config(String),
+    /// A vector of the configuration, the layout or the MTUs' values with the wrong number of
+    /// entries.
+    #[error("controller: `{field}` has {got} entries, expected {want} (one per {per})")]
+    Length {
+        /// The vector (`p_lambda`, `theta.i`, `layout.mtu_spans`, `l_CEopt`, …).
+        field: &'static str,
+        /// Its length.
+        got: usize,
+        /// The length the layout needs.
+        want: usize,
+        /// What it has one entry for.
+        per: Per,
+    },
+    /// A configuration value out of its range.
+    #[error("controller: `{field}{}` = {value}: {rule}", Index(*index))]
+    Value {
+        /// The field (`p_lambda`, `theta.integral_limit`, `rank_tolerance`, …).
+        field: &'static str,
+        /// The entry of a per-DoF or per-MTU vector; `None` for a scalar.
+        index: Option<usize>,
+        /// The value.
+        value: f64,
+        /// What it must be.
+        rule: Rule,
+    },
+    /// A DoF index beyond the layout's n_θ.
+    #[error("{of}: DoF index {dof} out of range (n_θ = {n_dof})")]
+    DofIndex {
+        /// Where it was given.
+        of: IndexOf,
+        /// The index.
+        dof: usize,
+        /// n_θ.
+        n_dof: usize,
+    },
+    /// An MTU's span lists a DoF twice.
+    #[error("control layout: MTU #{mtu} spans DoF index {dof} twice")]
+    SpanTwice {
+        /// The MTU's index.
+        mtu: usize,
+        /// The DoF's index.
+        dof: usize,
+    },
+    /// A DoF or MTU name the layout lists twice.
+    #[error("control layout: {kind} {name} listed twice")]
+    Duplicate {
+        /// `DoF` or `MTU`.
+        kind: Per,
+        /// The name.
+        name: String,
+    },
+    /// A DoF name the layout does not have.
+    #[error("{at} `{name}` is not a muscle-actuated DoF")]
+    UnknownDof {
+        /// Where it was named (`controller.dof`, `concept DoF`, …).
+        at: &'static str,
+        /// The name.
+        name: String,
+    },
+    /// An MTU name the layout does not have.
+    #[error("controller.mtu `{name}` is not an MTU of the model")]
+    UnknownMtu {
+        /// The name.
+        name: String,
+    },
+    /// A DoF of the layout without a `[[controller.dof]]` entry.
+    #[error("no [[controller.dof]] entry for DoF `{dof}`")]
+    MissingDofEntry {
+        /// The DoF.
+        dof: String,
+    },
+    /// A concept without its table.
+    #[error("no [controller.{table}] table")]
+    MissingTable {
+        /// The table (`tip`, `squat`, `trajectory`).
+        table: &'static str,
+    },
+    /// A stance concept without an x_COM,0.
+    #[error("x_COM,0: neither [controller.tip] x_com0 nor the model's value")]
+    NoComOffset,
+    /// A squat whose COM set-point follows the nominal posture, without the body's COM.
+    #[error(
+        "[controller.squat] com_setpoint = \"nominal\" needs the body's COM ahead of its ankle \
+         joints An_FE_l and An_FE_r (use \"fixed\" for a body without them)"
+    )]
+    NominalComNeedsBody,
+    /// The squat's plan or COM shift.
+    #[error("squat {0}")]
+    Squat(SquatProblem),
+    /// The trajectory's table.
+    #[error("trajectory: {0}")]
+    Trajectory(TrajectoryProblem),
+    /// A DoF owned by two concepts.
+    #[error("DoF {dof} is owned by two concepts, `{}` and `{}`", concepts[0], concepts[1])]
+    SharedDof {
+        /// The DoF.
+        dof: String,
+        /// The two concepts, in the order given (boxed: the error stays small).
+        concepts: Box<[String; 2]>,
+    },
+    /// A torque concept's DoF whose τ-PID gains are all zero.
+    #[error(
+        "concept `{concept}` gives torques for DoF {dof}, whose τ-PID gains \
+         (controller.dof[{dof}].tau) are all zero: its τ^des would not reach the muscles"
+    )]
+    NoTauGains {
+        /// The concept.
+        concept: String,
+        /// The DoF.
+        dof: String,
+    },
     /// An input slice has the wrong length.
     #[error("controller input `{name}` has length {got}, expected {expected}")]
     InputLength {
@@ -121,6 +226,98 @@ pub enum ControlError {
         /// The time.
         t: f64,
     },
+}
+
+/// What a vector of [`ControlError::Length`] has one entry for, or the kind of a name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Per {
+    /// A muscle-actuated DoF.
+    Dof,
+    /// An MTU.
+    Mtu,
+}
+
+impl std::fmt::Display for Per {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Dof => "DoF",
+            Self::Mtu => "MTU",
+        })
+    }
+}
+
+/// What a value of [`ControlError::Value`] (or of a concept's table) must be.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Rule {
+    /// Finite.
+    Finite,
+    /// Finite and ≥ 0.
+    NonNegative,
+    /// Finite and > 0.
+    Positive,
+    /// > 0, +∞ allowed (an anti-windup limit).
+    PositiveLimit,
+    /// In (0, 1).
+    OpenUnit,
+}
+
+impl Rule {
+    /// Whether `x` keeps the rule (NaN keeps none).
+    #[must_use]
+    pub fn holds(self, x: f64) -> bool {
+        match self {
+            Self::Finite => x.is_finite(),
+            Self::NonNegative => x.is_finite() && x >= 0.0,
+            Self::Positive => x.is_finite() && x > 0.0,
+            Self::PositiveLimit => x > 0.0,
+            Self::OpenUnit => x > 0.0 && x < 1.0,
+        }
+    }
+}
+
+impl std::fmt::Display for Rule {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Finite => "must be finite",
+            Self::NonNegative => "must be finite and >= 0",
+            Self::Positive => "must be finite and > 0",
+            Self::PositiveLimit => "must be > 0 (+inf: no limit)",
+            Self::OpenUnit => "must lie in (0, 1)",
+        })
+    }
+}
+
+/// Where a DoF index of [`ControlError::DofIndex`] was given.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum IndexOf {
+    /// The span of the MTU with this index ([`SparsePattern::new`]).
+    Span(usize),
+    /// The DoF of this MTU ([`ControlLayout::pattern`]).
+    Mtu(String),
+    /// The DoFs of this concept ([`Controller::new`]).
+    Concept(String),
+}
+
+impl std::fmt::Display for IndexOf {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Span(k) => write!(f, "control layout: MTU #{k}'s span"),
+            Self::Mtu(name) => write!(f, "control layout: MTU {name}"),
+            Self::Concept(name) => write!(f, "concept `{name}`"),
+        }
+    }
+}
+
+/// `[i]` for an entry, nothing for a scalar.
+struct Index(Option<usize>);
+
+impl std::fmt::Display for Index {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            Some(i) => write!(f, "[{i}]"),
+            None => Ok(()),
+        }
+    }
 }
 
 /// Leaves the vector registers' upper halves clean after faer's kernels (`vzeroupper` where

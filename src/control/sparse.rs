@@ -27,7 +27,8 @@ impl SparsePattern {
     /// The pattern of `spans\[k\]` = the DoFs MTU k spans.
     ///
     /// # Errors
-    /// [`ControlError::Layout`] for a DoF index ≥ `n_dof` or a DoF listed twice for one MTU.
+    /// [`ControlError::DofIndex`] for a DoF index ≥ `n_dof`, [`ControlError::SpanTwice`] for a
+    /// DoF listed twice for one MTU.
     pub fn new(n_dof: usize, spans: &[Vec<usize>]) -> Result<Self, ControlError> {
         let mut start = vec![0];
         let mut dr_start = vec![0];
@@ -35,10 +36,15 @@ impl SparsePattern {
         let mut mtu = Vec::new();
         for (k, s) in spans.iter().enumerate() {
             for (i, &d) in s.iter().enumerate() {
-                if d >= n_dof || s[..i].contains(&d) {
-                    return Err(ControlError::Layout(format!(
-                        "MTU #{k}: spanned DoF {d} is out of range or listed twice"
-                    )));
+                if d >= n_dof {
+                    return Err(ControlError::DofIndex {
+                        of: IndexOf::Span(k),
+                        dof: d,
+                        n_dof,
+                    });
+                }
+                if s[..i].contains(&d) {
+                    return Err(ControlError::SpanTwice { mtu: k, dof: d });
                 }
             }
             dof.extend_from_slice(s);
@@ -166,35 +172,44 @@ impl ControlLayout {
     /// Checks the lengths, indices and name uniqueness, and returns R's pattern.
     ///
     /// # Errors
-    /// [`ControlError::Layout`] naming the first problem.
+    /// [`ControlError::Length`], [`ControlError::Duplicate`], [`ControlError::DofIndex`] or
+    /// [`ControlError::SpanTwice`] naming the first problem.
     pub fn pattern(&self) -> Result<SparsePattern, ControlError> {
         let (n, m) = (self.n_dof(), self.n_mtu());
-        if self.mtu_dof.len() != m || self.mtu_spans.len() != m {
-            return Err(ControlError::Layout(format!(
-                "{m} MTU names, {} MTU DoFs, {} span lists",
-                self.mtu_dof.len(),
-                self.mtu_spans.len()
-            )));
+        for (field, got) in [
+            ("layout.mtu_dof", self.mtu_dof.len()),
+            ("layout.mtu_spans", self.mtu_spans.len()),
+        ] {
+            if got != m {
+                return Err(ControlError::Length {
+                    field,
+                    got,
+                    want: m,
+                    per: Per::Mtu,
+                });
+            }
         }
+        let twice = |kind, name: &String| ControlError::Duplicate {
+            kind,
+            name: name.clone(),
+        };
         for (i, name) in self.dof_names.iter().enumerate() {
             if self.dof_names[..i].contains(name) {
-                return Err(ControlError::Layout(format!("DoF {name} listed twice")));
+                return Err(twice(Per::Dof, name));
             }
         }
         for (i, name) in self.mtu_names.iter().enumerate() {
             if self.mtu_names[..i].contains(name) {
-                return Err(ControlError::Layout(format!("MTU {name} listed twice")));
+                return Err(twice(Per::Mtu, name));
             }
             if self.mtu_dof[i] >= n {
-                return Err(ControlError::Layout(format!(
-                    "MTU {name}: DoF index {} out of range",
-                    self.mtu_dof[i]
-                )));
+                return Err(ControlError::DofIndex {
+                    of: IndexOf::Mtu(name.clone()),
+                    dof: self.mtu_dof[i],
+                    n_dof: n,
+                });
             }
         }
-        SparsePattern::new(n, &self.mtu_spans).map_err(|e| match e {
-            ControlError::Layout(s) => ControlError::Layout(s),
-            other => other,
-        })
+        SparsePattern::new(n, &self.mtu_spans)
     }
 }

@@ -15,9 +15,9 @@ pub mod squat;
 pub mod tip;
 pub mod trajectory;
 
-pub use squat::{SquatComShift, SquatConcept, SquatPlan};
+pub use squat::{SquatComShift, SquatConcept, SquatPlan, SquatProblem};
 pub use tip::{TipConcept, TipConvention, TipLeg};
-pub use trajectory::TrajectoryConcept;
+pub use trajectory::{TrajectoryConcept, TrajectoryProblem};
 
 /// What a concept's output means.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -30,7 +30,47 @@
 //! nominal posture (`[controller.squat] com_setpoint = "fixed"`).
 
 use super::{ConceptInputs, ConceptKind, MovementConcept, TipConcept, TipLeg};
-use crate::control::ControlError;
+use crate::control::{ControlError, Rule};
+
+/// Why a squat plan or COM shift is refused ([`ControlError::Squat`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SquatProblem {
+    /// Fewer than two samples of Δ(s).
+    #[error("COM shift: {len} samples, need at least 2")]
+    ShiftSamples {
+        /// The samples given.
+        len: usize,
+    },
+    /// A sample of Δ(s) that is not finite, or Δ(0) ≠ 0.
+    #[error("COM shift: sample #{index} = {value} m must be finite (and 0 at #0)")]
+    ShiftSample {
+        /// The sample's index.
+        index: usize,
+        /// Its value \[m\].
+        value: f64,
+    },
+    /// A plan value out of its range.
+    #[error("plan: `{field}` = {value}: {rule}")]
+    Plan {
+        /// The [`SquatPlan`] field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        rule: Rule,
+    },
+    /// The bottom of the squat has no knee angle, |r (sin α − sin α0)| > 1.
+    #[error(
+        "plan: no knee angle keeps the hip over the ankle at {dorsiflexion_deg:.1}° of \
+         dorsiflexion (r (sin α − sin α0) = {arg:.3})"
+    )]
+    NoKneeAngle {
+        /// The ankle angle at the bottom \[°\].
+        dorsiflexion_deg: f64,
+        /// r (sin α − sin α0).
+        arg: f64,
+    },
+}
 
 /// The timing and geometry of the squat plan (45–47).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -89,12 +129,22 @@ impl SquatComShift {
     /// The shift from `samples` Δ(s_i), s_i = i/(n − 1), with Δ(0) = 0.
     ///
     /// # Errors
-    /// [`ControlError::Config`] with fewer than two samples, a non-finite one, or Δ(0) ≠ 0.
+    /// [`ControlError::Squat`] with fewer than two samples, a non-finite one, or Δ(0) ≠ 0.
     pub fn new(samples: Vec<f64>) -> Result<Self, ControlError> {
-        if samples.len() < 2 || samples.iter().any(|x| !x.is_finite()) || samples[0] != 0.0 {
-            return Err(ControlError::Config(format!(
-                "squat COM shift: need ≥ 2 finite samples starting at 0 (got {samples:?})"
-            )));
+        if samples.len() < 2 {
+            return Err(ControlError::Squat(SquatProblem::ShiftSamples {
+                len: samples.len(),
+            }));
+        }
+        if let Some((index, &value)) = samples
+            .iter()
+            .enumerate()
+            .find(|&(i, x)| !x.is_finite() || (i == 0 && *x != 0.0))
+        {
+            return Err(ControlError::Squat(SquatProblem::ShiftSample {
+                index,
+                value,
+            }));
         }
         Ok(Self { samples })
     }
@@ -129,35 +179,37 @@ impl SquatConcept {
     /// posture (module docs), `None` for a fixed x_COM,0.
     ///
     /// # Errors
-    /// [`ControlError::Config`] when a plan value is not finite or not positive, or when the
+    /// [`ControlError::Squat`] when a plan value is not finite or not positive, or when the
     /// bottom of the squat has no knee angle (|r (sin α − sin α(0))| > 1).
     pub fn new(
         tip: TipConcept,
         plan: SquatPlan,
         com_shift: Option<SquatComShift>,
     ) -> Result<Self, ControlError> {
-        let ok = plan.t_start.is_finite()
-            && plan.phase_duration > 0.0
-            && plan.phase_duration.is_finite()
-            && plan.ankle_amplitude.is_finite()
-            && plan.shank_thigh_ratio > 0.0
-            && plan.shank_thigh_ratio.is_finite()
-            && plan.k_factor.is_finite();
-        if !ok {
-            return Err(ControlError::Config(format!(
-                "squat plan: every value must be finite, Δt and r > 0 ({plan:?})"
-            )));
+        for (field, value, rule) in [
+            ("t_start", plan.t_start, Rule::Finite),
+            ("phase_duration", plan.phase_duration, Rule::Positive),
+            ("ankle_amplitude", plan.ankle_amplitude, Rule::Finite),
+            ("shank_thigh_ratio", plan.shank_thigh_ratio, Rule::Positive),
+            ("k_factor", plan.k_factor, Rule::Finite),
+        ] {
+            if !rule.holds(value) {
+                return Err(ControlError::Squat(SquatProblem::Plan {
+                    field,
+                    value,
+                    rule,
+                }));
+            }
         }
         for leg in tip.legs() {
             let a0 = -leg.nominal[2];
             let a1 = a0 + plan.ankle_amplitude;
             let arg = plan.shank_thigh_ratio * (a1.sin() - a0.sin());
             if !(arg.abs() <= 1.0) {
-                return Err(ControlError::Config(format!(
-                    "squat plan: no knee angle keeps the hip over the ankle at {:.1}° of \
-                     dorsiflexion (r (sin α − sin α0) = {arg:.3})",
-                    a1.to_degrees()
-                )));
+                return Err(ControlError::Squat(SquatProblem::NoKneeAngle {
+                    dorsiflexion_deg: a1.to_degrees(),
+                    arg,
+                }));
             }
         }
         Ok(Self {

@@ -4,6 +4,47 @@
 use super::{ConceptInputs, ConceptKind, MovementConcept};
 use crate::control::ControlError;
 
+/// Why a trajectory table is refused ([`ControlError::Trajectory`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TrajectoryProblem {
+    /// No samples, or not one row of angles per time.
+    #[error("{times} times and {rows} rows of angles (need the same number, ≥ 1)")]
+    Rows {
+        /// The times given.
+        times: usize,
+        /// The rows given.
+        rows: usize,
+    },
+    /// A time that is not finite or not after the one before.
+    #[error("time #{index} = {value} s: times must be finite and strictly increasing")]
+    Time {
+        /// The time's index.
+        index: usize,
+        /// Its value \[s\].
+        value: f64,
+    },
+    /// A row without one angle per DoF.
+    #[error("row {row} has {got} angles, expected {want} (one per DoF)")]
+    RowLength {
+        /// The row.
+        row: usize,
+        /// Its length.
+        got: usize,
+        /// The concept's DoFs.
+        want: usize,
+    },
+    /// An angle that is not finite.
+    #[error("row {row}, angle {col} = {value} rad must be finite")]
+    Angle {
+        /// The row.
+        row: usize,
+        /// The DoF's column.
+        col: usize,
+        /// The value \[rad\].
+        value: f64,
+    },
+}
+
 /// θ^des(t) for a set of DoFs from samples at strictly increasing times.
 #[derive(Debug, Clone)]
 pub struct TrajectoryConcept {
@@ -17,34 +58,40 @@ impl TrajectoryConcept {
     /// The trajectory of `dofs` with `angles\[i\]\[j\]` the angle \[rad\] of `dofs\[j\]` at `times\[i\]`.
     ///
     /// # Errors
-    /// [`ControlError::Config`] for no samples, times not finite or not strictly increasing,
+    /// [`ControlError::Trajectory`] for no samples, times not finite or not strictly increasing,
     /// a row of the wrong length or a non-finite angle.
     pub fn new(
         dofs: Vec<usize>,
         times: Vec<f64>,
         angles: &[Vec<f64>],
     ) -> Result<Self, ControlError> {
+        let bad = |p| Err(ControlError::Trajectory(p));
         if times.is_empty() || times.len() != angles.len() {
-            return Err(ControlError::Config(format!(
-                "trajectory: {} times and {} rows of angles (need the same number, ≥ 1)",
-                times.len(),
-                angles.len()
-            )));
+            return bad(TrajectoryProblem::Rows {
+                times: times.len(),
+                rows: angles.len(),
+            });
         }
-        if !times.iter().all(|t| t.is_finite()) || times.windows(2).any(|w| !(w[1] > w[0])) {
-            return Err(ControlError::Config(
-                "trajectory: times must be finite and strictly increasing".into(),
-            ));
+        if let Some((index, &value)) = times
+            .iter()
+            .enumerate()
+            .find(|&(i, t)| !t.is_finite() || (i > 0 && !(*t > times[i - 1])))
+        {
+            return bad(TrajectoryProblem::Time { index, value });
         }
         let mut flat = Vec::with_capacity(times.len() * dofs.len());
-        for (i, row) in angles.iter().enumerate() {
-            if row.len() != dofs.len() || !row.iter().all(|a| a.is_finite()) {
-                return Err(ControlError::Config(format!(
-                    "trajectory: row {i} must hold {} finite angles",
-                    dofs.len()
-                )));
+        for (row, r) in angles.iter().enumerate() {
+            if r.len() != dofs.len() {
+                return bad(TrajectoryProblem::RowLength {
+                    row,
+                    got: r.len(),
+                    want: dofs.len(),
+                });
             }
-            flat.extend_from_slice(row);
+            if let Some((col, &value)) = r.iter().enumerate().find(|(_, a)| !a.is_finite()) {
+                return bad(TrajectoryProblem::Angle { row, col, value });
+            }
+            flat.extend_from_slice(r);
         }
         Ok(Self {
             dofs,

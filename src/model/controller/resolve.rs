@@ -4,7 +4,9 @@
 use crate::control::concepts::{
     SquatComShift, SquatConcept, SquatPlan, TipConcept, TipLeg, TrajectoryConcept,
 };
-use crate::control::{ControlError, ControlLayout, ControllerConfig, MovementConcept, PidGains};
+use crate::control::{
+    ControlError, ControlLayout, ControllerConfig, MovementConcept, Per, PidGains,
+};
 
 use super::{ComSetpointSpec, ConceptName, ControllerSpec, PidSpec};
 
@@ -14,8 +16,10 @@ impl ControllerSpec {
     /// layout's MTUs' values.
     ///
     /// # Errors
-    /// [`ControlError::Config`] for a DoF of the layout without an entry, a name the layout
-    /// does not have, or a resolved value out of range.
+    /// [`ControlError::MissingDofEntry`] for a DoF of the layout without an entry,
+    /// [`ControlError::UnknownDof`] / [`ControlError::UnknownMtu`] for a name the layout does not
+    /// have, [`ControlError::Length`] / [`ControlError::Value`] for MTU values of the wrong
+    /// number or a resolved value out of range.
     pub fn resolve(
         &self,
         layout: &ControlLayout,
@@ -23,12 +27,15 @@ impl ControllerSpec {
         d_sde: &[f64],
     ) -> Result<ControllerConfig, ControlError> {
         let (n, m) = (layout.n_dof(), layout.n_mtu());
-        if l_ce_opt.len() != m || d_sde.len() != m {
-            return Err(ControlError::Config(format!(
-                "{m} MTUs but {} l_CEopt and {} D_SDE values",
-                l_ce_opt.len(),
-                d_sde.len()
-            )));
+        for (field, got) in [("l_CEopt", l_ce_opt.len()), ("D_SDE", d_sde.len())] {
+            if got != m {
+                return Err(ControlError::Length {
+                    field,
+                    got,
+                    want: m,
+                    per: Per::Mtu,
+                });
+            }
         }
         let mut cfg = ControllerConfig::new(n, l_ce_opt);
         cfg.see_ce_ratio = self.see_ce_ratio;
@@ -39,12 +46,12 @@ impl ControllerSpec {
         cfg.d_sde = d_sde.to_vec();
         let mut seen = vec![false; n];
         for d in &self.dof {
-            let j = layout.dof_index(&d.name).ok_or_else(|| {
-                ControlError::Config(format!(
-                    "controller.dof `{}` is not a muscle-actuated DoF",
-                    d.name
-                ))
-            })?;
+            let j = layout
+                .dof_index(&d.name)
+                .ok_or_else(|| ControlError::UnknownDof {
+                    at: "controller.dof",
+                    name: d.name.clone(),
+                })?;
             seen[j] = true;
             let set = |g: &mut PidGains, s: &PidSpec| {
                 g.p[j] = s.p;
@@ -62,10 +69,9 @@ impl ControllerSpec {
             cfg.delays.tau[j] = d.delay_tau;
         }
         if let Some(j) = seen.iter().position(|s| !s) {
-            return Err(ControlError::Config(format!(
-                "no [[controller.dof]] entry for DoF `{}`",
-                layout.dof_names[j]
-            )));
+            return Err(ControlError::MissingDofEntry {
+                dof: layout.dof_names[j].clone(),
+            });
         }
         cfg.zeta_u.fill(self.zeta_u);
         cfg.d_lambda.fill(self.d_lambda);
@@ -74,12 +80,11 @@ impl ControllerSpec {
             *p = self.p_lambda_times_l_ce_opt / l;
         }
         for o in &self.mtu {
-            let k = layout.mtu_index(&o.name).ok_or_else(|| {
-                ControlError::Config(format!(
-                    "controller.mtu `{}` is not an MTU of the model",
-                    o.name
-                ))
-            })?;
+            let k = layout
+                .mtu_index(&o.name)
+                .ok_or_else(|| ControlError::UnknownMtu {
+                    name: o.name.clone(),
+                })?;
             if let Some(x) = o.zeta_u {
                 cfg.zeta_u[k] = x;
             }
@@ -106,8 +111,10 @@ impl ControllerSpec {
     /// [`SQUAT_COM_SAMPLES`] ramp values).
     ///
     /// # Errors
-    /// [`ControlError::Config`] for an unknown DoF name, a missing table, no x_COM,0 at all, an
-    /// infeasible squat or trajectory, or a nominal COM set-point without `com_offset`.
+    /// [`ControlError::UnknownDof`] for an unknown DoF name, [`ControlError::MissingTable`],
+    /// [`ControlError::NoComOffset`] for no x_COM,0 at all, [`ControlError::Squat`] /
+    /// [`ControlError::Trajectory`] for an infeasible squat or trajectory,
+    /// [`ControlError::NominalComNeedsBody`] for a nominal COM set-point without `com_offset`.
     pub fn concepts(
         &self,
         layout: &ControlLayout,
@@ -115,18 +122,17 @@ impl ControllerSpec {
         mut com_offset: Option<&mut ComOffsetFn<'_>>,
     ) -> Result<Vec<Box<dyn MovementConcept>>, ControlError> {
         let dof = |name: &str| {
-            layout.dof_index(name).ok_or_else(|| {
-                ControlError::Config(format!("concept DoF `{name}` is not a muscle-actuated DoF"))
-            })
+            layout
+                .dof_index(name)
+                .ok_or_else(|| ControlError::UnknownDof {
+                    at: "concept DoF",
+                    name: name.to_string(),
+                })
         };
-        let missing = |t: &str| ControlError::Config(format!("no [controller.{t}] table"));
+        let missing = |table| ControlError::MissingTable { table };
         let tip = || -> Result<TipConcept, ControlError> {
             let t = self.tip.as_ref().ok_or_else(|| missing("tip"))?;
-            let x_com0 = t.x_com0.or(x_com0_model).ok_or_else(|| {
-                ControlError::Config(
-                    "x_COM,0: neither [controller.tip] x_com0 nor the model's value".into(),
-                )
-            })?;
+            let x_com0 = t.x_com0.or(x_com0_model).ok_or(ControlError::NoComOffset)?;
             let legs = t
                 .leg
                 .iter()
@@ -157,14 +163,9 @@ impl ControllerSpec {
                     let shift = match s.com_setpoint {
                         ComSetpointSpec::Fixed => None,
                         ComSetpointSpec::Nominal => {
-                            let f = com_offset.as_deref_mut().ok_or_else(|| {
-                                ControlError::Config(
-                                    "[controller.squat] com_setpoint = \"nominal\" needs the \
-                                     body's COM ahead of its ankle joints An_FE_l and An_FE_r \
-                                     (use \"fixed\" for a body without them)"
-                                        .into(),
-                                )
-                            })?;
+                            let f = com_offset
+                                .as_deref_mut()
+                                .ok_or(ControlError::NominalComNeedsBody)?;
                             Some(squat_com_shift(&tip, &plan, f)?)
                         }
                     };
