@@ -96,12 +96,47 @@ pub struct Generation {
 /// A problem with the settings or with a `tell`.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CmaesError {
-    /// Settings that define no strategy.
-    #[error("CMA-ES: {0}")]
-    Settings(String),
-    /// `tell` with a wrong number of values or for another generation.
-    #[error("CMA-ES: {0}")]
-    Tell(String),
+    /// No parameter to optimise.
+    #[error("CMA-ES: no parameter to optimise")]
+    NoParameters,
+    /// An initial mean that is not finite.
+    #[error("CMA-ES: the initial mean is not finite (coordinate {index} = {value})")]
+    Mean {
+        /// The coordinate.
+        index: usize,
+        /// Its value.
+        value: f64,
+    },
+    /// An initial step size that is not positive and finite.
+    #[error("CMA-ES: the initial step size must be positive, not {sigma}")]
+    StepSize {
+        /// σ as given.
+        sigma: f64,
+    },
+    /// A population of fewer than two candidates.
+    #[error("CMA-ES: the population must have at least 2 candidates, not {lambda}")]
+    Population {
+        /// λ as given.
+        lambda: usize,
+    },
+    /// `tell` for another generation than the current one.
+    #[error("CMA-ES: told generation {told} while at generation {current}")]
+    Generation {
+        /// The batch's generation.
+        told: u64,
+        /// The strategy's.
+        current: u64,
+    },
+    /// `tell` without one objective value (or one candidate) per member of the population.
+    #[error("CMA-ES: expected {want} {what}, got {got}")]
+    Count {
+        /// `objective values` or `candidates`.
+        what: &'static str,
+        /// How many were told.
+        got: usize,
+        /// λ.
+        want: usize,
+    },
 }
 
 impl Cmaes {
@@ -109,7 +144,8 @@ impl Cmaes {
     /// C = I.
     ///
     /// # Errors
-    /// [`CmaesError::Settings`] for an empty or non-finite mean, σ ≤ 0 or λ < 2.
+    /// [`CmaesError::NoParameters`] for an empty mean, [`CmaesError::Mean`] for a non-finite
+    /// one, [`CmaesError::StepSize`] for σ ≤ 0, [`CmaesError::Population`] for λ < 2.
     pub fn new(
         mean: &[f64],
         sigma: f64,
@@ -118,23 +154,20 @@ impl Cmaes {
     ) -> Result<Self, CmaesError> {
         let n = mean.len();
         if n == 0 {
-            return Err(CmaesError::Settings("no parameter to optimise".into()));
+            return Err(CmaesError::NoParameters);
         }
-        if mean.iter().any(|m| !m.is_finite()) {
-            return Err(CmaesError::Settings(
-                "the initial mean is not finite".into(),
-            ));
+        if let Some(index) = mean.iter().position(|m| !m.is_finite()) {
+            return Err(CmaesError::Mean {
+                index,
+                value: mean[index],
+            });
         }
         if !(sigma.is_finite() && sigma > 0.0) {
-            return Err(CmaesError::Settings(format!(
-                "the initial step size must be positive, not {sigma}"
-            )));
+            return Err(CmaesError::StepSize { sigma });
         }
         let lambda = lambda.unwrap_or_else(|| default_population(n));
         if lambda < 2 {
-            return Err(CmaesError::Settings(format!(
-                "the population must have at least 2 candidates, not {lambda}"
-            )));
+            return Err(CmaesError::Population { lambda });
         }
         let mu = lambda / 2;
         let raw: Vec<f64> = (1..=mu)
@@ -214,20 +247,23 @@ impl Cmaes {
     /// NaN ranks last), Tutorial Eqs. (39)–(47).
     ///
     /// # Errors
-    /// [`CmaesError::Tell`] when `batch` is not the current generation or `f` has not λ values.
+    /// [`CmaesError::Generation`] when `batch` is not the current generation,
+    /// [`CmaesError::Count`] when `f` or `batch` has not λ entries.
     pub fn tell(&mut self, batch: &Generation, f: &[f64]) -> Result<(), CmaesError> {
         if batch.generation != self.generation {
-            return Err(CmaesError::Tell(format!(
-                "told generation {} while at generation {}",
-                batch.generation, self.generation
-            )));
+            return Err(CmaesError::Generation {
+                told: batch.generation,
+                current: self.generation,
+            });
         }
-        if f.len() != self.lambda || batch.x.len() != self.lambda {
-            return Err(CmaesError::Tell(format!(
-                "expected {} objective values, got {}",
-                self.lambda,
-                f.len()
-            )));
+        for (what, got) in [("objective values", f.len()), ("candidates", batch.x.len())] {
+            if got != self.lambda {
+                return Err(CmaesError::Count {
+                    what,
+                    got,
+                    want: self.lambda,
+                });
+            }
         }
         let order = ranking(f);
         let n = self.n;

@@ -92,9 +92,46 @@ pub enum IdentifyError {
         /// The error.
         source: std::io::Error,
     },
-    /// A checkpoint that cannot be resumed.
-    #[error("{0}")]
-    Checkpoint(String),
+    /// A checkpoint file that does not parse as one.
+    #[error("{path}: not a readable checkpoint")]
+    CheckpointParse {
+        /// The file.
+        path: PathBuf,
+        /// The parser's error (its line and column).
+        #[source]
+        source: serde_json::Error,
+    },
+    /// Checkpoints written under another config text than the one given.
+    #[error(
+        "the checkpoints in {dir} were written under another config ({config}); resume with \
+         that config or use another --out"
+    )]
+    OtherConfig {
+        /// The output directory.
+        dir: PathBuf,
+        /// The origin of the config they were written under.
+        config: String,
+    },
+    /// Checkpoints in the output directory of a run without `--resume`.
+    #[error(
+        "{dir} holds checkpoints already: pass --resume to continue them, or use another --out"
+    )]
+    CheckpointsExist {
+        /// The output directory.
+        dir: PathBuf,
+    },
+    /// A checkpoint that cannot be written as JSON.
+    #[error("cannot write checkpoint {path} as JSON")]
+    CheckpointJson {
+        /// The file.
+        path: PathBuf,
+        /// The serialiser's error.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A checkpoint without a best candidate, asked for the identified model.
+    #[error("the checkpoint has no best candidate: no generation has run")]
+    NoGeneration,
     /// A parameter that a scenario's own file sets (found before the first generation): the
     /// identified model's value would not reach that scenario.
     #[error(
@@ -258,7 +295,7 @@ pub fn checkpoint_path(out: &Path, g: u64) -> PathBuf {
 /// The newest checkpoint in `out`, if any.
 ///
 /// # Errors
-/// [`IdentifyError::Io`] or [`IdentifyError::Checkpoint`] for one that cannot be read.
+/// [`IdentifyError::Io`] or [`IdentifyError::CheckpointParse`] for one that cannot be read.
 pub fn latest_checkpoint(out: &Path) -> Result<Option<Checkpoint>, IdentifyError> {
     let Ok(dir) = std::fs::read_dir(out) else {
         return Ok(None);
@@ -278,7 +315,7 @@ pub fn latest_checkpoint(out: &Path) -> Result<Option<Checkpoint>, IdentifyError
     let text = std::fs::read_to_string(&path).map_err(io(&path))?;
     serde_json::from_str(&text)
         .map(Some)
-        .map_err(|e| IdentifyError::Checkpoint(format!("{}: {e}", path.display())))
+        .map_err(|source| IdentifyError::CheckpointParse { path, source })
 }
 
 /// How to run.
@@ -323,21 +360,17 @@ pub fn run(
     let mut cp = match (opts.resume, latest_checkpoint(out)?) {
         (true, Some(cp)) => {
             if cp.config_text != cfg.text {
-                return Err(IdentifyError::Checkpoint(format!(
-                    "the checkpoints in {} were written under another config ({}); resume with \
-                     that config or use another --out",
-                    out.display(),
-                    cp.config
-                )));
+                return Err(IdentifyError::OtherConfig {
+                    dir: out.to_path_buf(),
+                    config: cp.config,
+                });
             }
             cp
         }
         (false, Some(_)) => {
-            return Err(IdentifyError::Checkpoint(format!(
-                "{} holds checkpoints already: pass --resume to continue them, or use another \
-                 --out",
-                out.display()
-            )));
+            return Err(IdentifyError::CheckpointsExist {
+                dir: out.to_path_buf(),
+            });
         }
         (_, None) => {
             let start: Vec<f64> = cfg
@@ -419,8 +452,11 @@ pub fn run(
         cp.history.push(rec.clone());
         cp.stopped = stop_reason(cfg, &cp);
         let path = checkpoint_path(out, g);
-        let json = serde_json::to_string_pretty(&cp)
-            .map_err(|e| IdentifyError::Checkpoint(e.to_string()))?;
+        let json =
+            serde_json::to_string_pretty(&cp).map_err(|source| IdentifyError::CheckpointJson {
+                path: path.clone(),
+                source,
+            })?;
         write_atomic(&path, json.as_bytes()).map_err(io(&path))?;
         done_now += 1;
         on_generation(&rec, &cp);

@@ -7,13 +7,11 @@ use super::*;
 /// overrides and the parameters applied, under a provenance comment.
 ///
 /// # Errors
+/// [`IdentifyError::NoGeneration`] for a checkpoint without a best candidate,
 /// [`IdentifyError::Refit`] when the best candidate's data cannot be refitted,
 /// [`IdentifyError::Sim`] when the overrides do not apply to the model.
 pub fn identified_model(cfg: &Config, cp: &Checkpoint) -> Result<String, IdentifyError> {
-    let best = cp
-        .best
-        .as_ref()
-        .ok_or_else(|| IdentifyError::Checkpoint("no generation has run".into()))?;
+    let best = cp.best.as_ref().ok_or(IdentifyError::NoGeneration)?;
     let (mut sets, refit) =
         Evaluator::new(cfg)
             .prepare(&best.params)
