@@ -604,6 +604,49 @@ fn a_trajectory_concept_sets_theta_des_and_concepts_may_not_overlap() {
 }
 
 #[test]
+fn configuration_and_layout_errors_name_the_field_entry_and_rule() {
+    let s = synthetic(11, 1.0, false);
+    let build = |cfg: &ControllerConfig, layout: &ControlLayout| {
+        Controller::new(cfg, layout, vec![])
+            .map(|_| ())
+            .expect_err("refused")
+    };
+    let mut cfg = table1_like(&s);
+    cfg.p_lambda[3] = f64::NAN;
+    let e = build(&cfg, &s.layout);
+    assert!(
+        matches!(
+            e,
+            ControlError::Value {
+                field: "p_lambda",
+                index: Some(3),
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(
+        e.to_string()
+            .contains("`p_lambda[3]` = NaN: must be finite"),
+        "{e}"
+    );
+    let mut cfg = table1_like(&s);
+    cfg.delays.tau.pop();
+    let e = build(&cfg, &s.layout).to_string();
+    assert!(
+        e.contains("`delays.tau` has") && e.contains("(one per DoF)"),
+        "{e}"
+    );
+    let mut layout = s.layout.clone();
+    layout.mtu_names[1] = layout.mtu_names[0].clone();
+    let e = build(&table1_like(&s), &layout);
+    assert!(matches!(&e, ControlError::Duplicate { name, .. } if *name == layout.mtu_names[0]));
+    let e = TrajectoryConcept::new(vec![0], vec![0.0, 1.0, 1.0], &vec![vec![0.0]; 3])
+        .expect_err("times");
+    assert!(e.to_string().contains("time #2 = 1 s"), "{e}");
+}
+
+#[test]
 fn wrong_input_lengths_are_errors() {
     let s = synthetic(12, 1.0, false);
     let mut c = Controller::new(&table1_like(&s), &s.layout, vec![]).expect("c");

@@ -406,6 +406,29 @@ mod tests {
     }
 
     #[test]
+    fn settings_and_tells_that_do_not_fit_are_named() {
+        let e = Cmaes::new(&[0.0, f64::NAN], 0.5, None, 1).expect_err("mean");
+        assert_eq!(
+            e.to_string(),
+            "CMA-ES: the initial mean is not finite (coordinate 1 = NaN)"
+        );
+        assert_eq!(
+            Cmaes::new(&[0.0], 0.5, Some(1), 1),
+            Err(CmaesError::Population { lambda: 1 })
+        );
+        let mut es = Cmaes::new(&[0.0, 0.0], 0.5, Some(4), 1).expect("es");
+        let g = es.ask();
+        assert_eq!(
+            es.tell(&g, &[0.0; 3]),
+            Err(CmaesError::Count {
+                what: "objective values",
+                got: 3,
+                want: 4
+            })
+        );
+    }
+
+    #[test]
     fn default_parameters_are_the_tutorials() {
         // n = 10: λ = 10, μ = 5, μ_eff ≈ 3.17 (the tutorial's Table 1 formulas).
         let es = Cmaes::new(&[0.0; 10], 1.0, None, 1).unwrap();
