@@ -222,14 +222,7 @@ fn vector(
     per: Per,
     rule: Rule,
 ) -> Result<(), ControlError> {
-    if v.len() != want {
-        return Err(ControlError::Length {
-            field,
-            got: v.len(),
-            want,
-            per,
-        });
-    }
+    per.check(&[(field, v.len())], want)?;
     match v.iter().position(|&x| !rule.holds(x)) {
         Some(i) => Err(ControlError::Value {
             field,

@@ -237,6 +237,25 @@ pub enum Per {
     Mtu,
 }
 
+impl Per {
+    /// The first of `lengths` (a vector's field and its length) that is not `want`, one entry
+    /// per `self`, as [`ControlError::Length`].
+    ///
+    /// # Errors
+    /// [`ControlError::Length`] naming that vector.
+    pub fn check(self, lengths: &[(&'static str, usize)], want: usize) -> Result<(), ControlError> {
+        match lengths.iter().find(|&&(_, got)| got != want) {
+            Some(&(field, got)) => Err(ControlError::Length {
+                field,
+                got,
+                want,
+                per: self,
+            }),
+            None => Ok(()),
+        }
+    }
+}
+
 impl std::fmt::Display for Per {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {

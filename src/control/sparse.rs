@@ -176,19 +176,13 @@ impl ControlLayout {
     /// [`ControlError::SpanTwice`] naming the first problem.
     pub fn pattern(&self) -> Result<SparsePattern, ControlError> {
         let (n, m) = (self.n_dof(), self.n_mtu());
-        for (field, got) in [
-            ("layout.mtu_dof", self.mtu_dof.len()),
-            ("layout.mtu_spans", self.mtu_spans.len()),
-        ] {
-            if got != m {
-                return Err(ControlError::Length {
-                    field,
-                    got,
-                    want: m,
-                    per: Per::Mtu,
-                });
-            }
-        }
+        Per::Mtu.check(
+            &[
+                ("layout.mtu_dof", self.mtu_dof.len()),
+                ("layout.mtu_spans", self.mtu_spans.len()),
+            ],
+            m,
+        )?;
         let twice = |kind, name: &String| ControlError::Duplicate {
             kind,
             name: name.clone(),

@@ -27,16 +27,7 @@ impl ControllerSpec {
         d_sde: &[f64],
     ) -> Result<ControllerConfig, ControlError> {
         let (n, m) = (layout.n_dof(), layout.n_mtu());
-        for (field, got) in [("l_CEopt", l_ce_opt.len()), ("D_SDE", d_sde.len())] {
-            if got != m {
-                return Err(ControlError::Length {
-                    field,
-                    got,
-                    want: m,
-                    per: Per::Mtu,
-                });
-            }
-        }
+        Per::Mtu.check(&[("l_CEopt", l_ce_opt.len()), ("D_SDE", d_sde.len())], m)?;
         let mut cfg = ControllerConfig::new(n, l_ce_opt);
         cfg.see_ce_ratio = self.see_ce_ratio;
         cfg.joint_stiffness = self.joint_stiffness;
