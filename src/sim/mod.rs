@@ -185,15 +185,16 @@ impl From<SetupError> for SimError {
     }
 }
 
-/// An error's message followed by each cause in its `source` chain, joined by ": ": the one
-/// line a trace, a summary or a figure's ending keeps of it.
+/// An error's message followed by each cause in its `source` chain, joined by ": " (a cause's
+/// own lines, such as a TOML error's snippet, joined by spaces): the one line a trace, a
+/// summary or a figure's ending keeps of it.
 #[must_use]
 pub fn chain_message(e: &(dyn std::error::Error + 'static)) -> String {
     let mut s = e.to_string();
     let mut cause = e.source();
     while let Some(c) = cause {
         s.push_str(": ");
-        s.push_str(&c.to_string());
+        s.push_str(c.to_string().replace('\n', " ").trim());
         cause = c.source();
     }
     s

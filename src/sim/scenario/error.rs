@@ -145,14 +145,7 @@ impl ScenarioError {
     /// [`SimError::Scenario`]: crate::sim::SimError::Scenario
     #[must_use]
     pub fn one_line(&self) -> String {
-        let mut s = self.to_string();
-        let mut cause = std::error::Error::source(self);
-        while let Some(c) = cause {
-            s.push_str(": ");
-            s.push_str(c.to_string().replace('\n', " ").trim());
-            cause = c.source();
-        }
-        s
+        crate::sim::chain_message(self)
     }
 }
 
