@@ -62,23 +62,6 @@ impl PidGains {
     pub fn is_empty(&self) -> bool {
         self.p.is_empty()
     }
-
-    /// Whether all four vectors have length `n` and every gain is finite (limits may be +∞
-    /// and must be > 0).
-    #[must_use]
-    pub fn is_valid(&self, n: usize) -> bool {
-        self.p.len() == n
-            && self.i.len() == n
-            && self.d.len() == n
-            && self.integral_limit.len() == n
-            && self
-                .p
-                .iter()
-                .chain(&self.i)
-                .chain(&self.d)
-                .all(|x| x.is_finite())
-            && self.integral_limit.iter().all(|&l| l > 0.0)
-    }
 }
 
 /// One PID output `p e + d ė + clamp(z)` (the clamped integral contribution).
